@@ -1,0 +1,32 @@
+cmake_minimum_required(VERSION 3.25)
+project(mvcnet LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+
+option(MVCNET_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(MVCNET_BUILD_BENCH "Build the benchmarks under tests/bench" ON)
+
+# Debian's libtorch-dev 1.13 installs its CMake package under the multiarch prefix.
+find_package(Torch REQUIRED)
+
+# Warnings for our code only; torch headers are system headers and stay quiet.
+add_library(mvcnet_warnings INTERFACE)
+target_compile_options(mvcnet_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+
+add_subdirectory(ops)
+
+if(MVCNET_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,17 @@
+# libmvcnet_ops: the custom ops. Depends on LibTorch only.
+file(GLOB MVCNET_OPS_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/cpu/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/autograd/*.cpp)
+
+add_library(mvcnet_ops SHARED ${MVCNET_OPS_SOURCES})
+target_include_directories(mvcnet_ops PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(mvcnet_ops PUBLIC ${TORCH_LIBRARIES} PRIVATE mvcnet_warnings)
+target_compile_options(mvcnet_ops PRIVATE -O3)
+# The torch headers dominate compile time: parse them once per target.
+target_precompile_headers(mvcnet_ops PRIVATE <ATen/ATen.h> <torch/library.h> <torch/autograd.h>)
+
+# Consumers that use the ops only through the dispatcher (TorchScript, torch.ops) still
+# need the library's static registrations: keep it linked even without a direct symbol.
+add_library(mvcnet_ops_registered INTERFACE)
+target_link_libraries(mvcnet_ops_registered INTERFACE -Wl,--no-as-needed mvcnet_ops -Wl,--as-needed)

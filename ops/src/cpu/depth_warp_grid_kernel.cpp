@@ -1,0 +1,200 @@
+#include <ATen/Parallel.h>
+#include <torch/library.h>
+
+#include <array>
+#include <cmath>
+
+#include "../backend.h"
+#include "../depth_warp_grid.h"
+#include "grid_math.h"
+
+namespace mvcnet::ops::detail {
+namespace {
+
+constexpr const char* kOp = "mvcnet::depth_warp_grid";
+
+using Mat3 = std::array<double, 9>;
+
+// Per batch element: points are mapped as X_src = Z * A [u v 1]^T + t, with
+// A = R_src_key * K_key^-1, then projected with K_src.
+struct Projection {
+  Mat3 A;
+  std::array<double, 3> t;
+  Mat3 K;
+};
+
+Mat3 read3x3(const at::Tensor& m) {  // m: [3,3] (any stride, any float dtype)
+  auto a = m.to(at::kDouble).contiguous();
+  const double* p = a.data_ptr<double>();
+  Mat3 r;
+  for (int i = 0; i < 9; ++i) r[i] = p[i];
+  return r;
+}
+
+bool all_finite(const Mat3& m) {
+  for (double v : m)
+    if (!std::isfinite(v)) return false;
+  return true;
+}
+
+Mat3 inverse_intrinsics(const Mat3& K, int64_t b, const char* name) {
+  TORCH_CHECK(all_finite(K), kOp, ": argument '", name, "' has non-finite entries at batch ", b);
+  TORCH_CHECK(K[6] == 0 && K[7] == 0 && K[8] == 1, kOp, ": argument '", name, "' at batch ", b,
+              " must have last row [0, 0, 1], got [", K[6], ", ", K[7], ", ", K[8], "]");
+  const double det = K[0] * K[4] - K[1] * K[3];
+  TORCH_CHECK(det != 0 && std::isfinite(1 / det), kOp, ": argument '", name, "' at batch ", b,
+              " is singular");
+  // Closed-form inverse of [[a b c] [d e f] [0 0 1]].
+  Mat3 inv{};
+  inv[0] = K[4] / det;
+  inv[1] = -K[1] / det;
+  inv[3] = -K[3] / det;
+  inv[4] = K[0] / det;
+  inv[2] = -(inv[0] * K[2] + inv[1] * K[5]);
+  inv[5] = -(inv[3] * K[2] + inv[4] * K[5]);
+  inv[8] = 1;
+  return inv;
+}
+
+Projection make_projection(const at::Tensor& T, const at::Tensor& K_key, const at::Tensor& K_src,
+                           int64_t b) {
+  auto Td = T.to(at::kDouble).contiguous();
+  const double* tp = Td.data_ptr<double>();
+  for (int i = 0; i < 16; ++i)
+    TORCH_CHECK(std::isfinite(tp[i]), kOp, ": argument 'T_src_key' has non-finite entries at batch ",
+                b);
+  TORCH_CHECK(tp[12] == 0 && tp[13] == 0 && tp[14] == 0 && tp[15] == 1, kOp,
+              ": argument 'T_src_key' at batch ", b, " must have last row [0, 0, 0, 1], got [",
+              tp[12], ", ", tp[13], ", ", tp[14], ", ", tp[15], "]");
+  const Mat3 Kinv = inverse_intrinsics(read3x3(K_key), b, "K_key");
+  Projection p;
+  p.K = read3x3(K_src);
+  inverse_intrinsics(p.K, b, "K_src");  // validates K_src the same way
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      double s = 0;
+      for (int k = 0; k < 3; ++k) s += tp[r * 4 + k] * Kinv[k * 3 + c];
+      p.A[r * 3 + c] = s;
+    }
+    p.t[r] = tp[r * 4 + 3];
+  }
+  return p;
+}
+
+inline bool depth_ok(double z) { return std::isfinite(z) && z > 0; }
+
+// A projection within rounding error of the border (for example the last column under
+// the identity pose) counts as inside and is snapped onto it.
+inline bool inside(double& coord, int64_t size) {
+  constexpr double kEps = 1e-6;  // pixels
+  const double last = double(size - 1);
+  if (!(coord >= -kEps && coord <= last + kEps)) return false;
+  coord = std::min(std::max(coord, 0.0), last);
+  return true;
+}
+
+// Occluded when the source depth map has a measurement around x_w and none of the
+// (up to four) measured neighbours agrees with the point's depth. Missing source depth
+// cannot prove an occlusion, so it keeps the point valid.
+template <typename scalar_t>
+bool occluded(const scalar_t* dsrc, int64_t Hs, int64_t Ws, double us, double vs, double z,
+              double tol) {
+  const int64_t x0 = static_cast<int64_t>(std::floor(us)), y0 = static_cast<int64_t>(std::floor(vs));
+  bool any = false;
+  for (int64_t y = y0; y <= y0 + 1; ++y) {
+    if (y < 0 || y >= Hs) continue;
+    for (int64_t x = x0; x <= x0 + 1; ++x) {
+      if (x < 0 || x >= Ws) continue;
+      const double d = static_cast<double>(dsrc[y * Ws + x]);
+      if (!depth_ok(d)) continue;
+      if (std::abs(z - d) <= tol * z) return false;
+      any = true;
+    }
+  }
+  return any;
+}
+
+template <typename scalar_t>
+void warp_grid_rows(const scalar_t* depth, const scalar_t* dsrc, const Projection& P, int64_t H,
+                    int64_t W, int64_t Hs, int64_t Ws, double tol, int64_t row_begin,
+                    int64_t row_end, scalar_t* grid, bool* valid) {
+  const auto& A = P.A;
+  const auto& K = P.K;
+  for (int64_t v = row_begin; v < row_end; ++v) {
+    for (int64_t u = 0; u < W; ++u) {
+      const int64_t i = v * W + u;
+      const double Z = static_cast<double>(depth[i]);
+      double gx = kInvalidGrid, gy = kInvalidGrid;
+      bool ok = depth_ok(Z);
+      if (ok) {
+        const double X = Z * (A[0] * u + A[1] * v + A[2]) + P.t[0];
+        const double Y = Z * (A[3] * u + A[4] * v + A[5]) + P.t[1];
+        const double Zs = Z * (A[6] * u + A[7] * v + A[8]) + P.t[2];
+        ok = Zs > 0;
+        if (ok) {
+          double us = (K[0] * X + K[1] * Y) / Zs + K[2];
+          double vs = (K[3] * X + K[4] * Y) / Zs + K[5];
+          ok = inside(us, Ws) && inside(vs, Hs);
+          if (ok && dsrc) ok = !occluded(dsrc, Hs, Ws, us, vs, Zs, tol);
+          if (ok) {
+            gx = normalize_coord(us, Ws);
+            gy = normalize_coord(vs, Hs);
+          }
+        }
+      }
+      grid[2 * i] = static_cast<scalar_t>(gx);
+      grid[2 * i + 1] = static_cast<scalar_t>(gy);
+      valid[i] = ok;
+    }
+  }
+}
+
+std::tuple<at::Tensor, at::Tensor> depth_warp_grid_cpu(const at::Tensor& depth_key,
+                                                       const at::Tensor& T_src_key,
+                                                       const at::Tensor& K_key,
+                                                       const at::Tensor& K_src, int64_t src_height,
+                                                       int64_t src_width,
+                                                       const c10::optional<at::Tensor>& depth_src,
+                                                       double occlusion_tol) {
+  check_depth_warp_grid_args(depth_key, T_src_key, K_key, K_src, src_height, src_width, depth_src,
+                             occlusion_tol);
+  check_backend(kOp, "depth_key", depth_key);
+  const int64_t B = depth_key.size(0), H = depth_key.size(2), W = depth_key.size(3);
+  auto depth = depth_key.contiguous();
+  at::Tensor dsrc;
+  if (depth_src.has_value() && depth_src->defined())
+    dsrc = depth_src->to(depth.scalar_type()).contiguous();
+  auto grid = at::empty({B, H, W, 2}, depth.options());
+  auto valid = at::empty({B, H, W}, depth.options().dtype(at::kBool));
+  if (B == 0 || H == 0 || W == 0) return {grid, valid};
+
+  std::vector<Projection> proj;
+  proj.reserve(B);
+  for (int64_t b = 0; b < B; ++b) proj.push_back(make_projection(T_src_key[b], K_key[b], K_src[b], b));
+
+  AT_DISPATCH_FLOATING_TYPES(depth.scalar_type(), "depth_warp_grid_cpu", [&] {
+    const scalar_t* dp = depth.data_ptr<scalar_t>();
+    const scalar_t* sp = dsrc.defined() ? dsrc.data_ptr<scalar_t>() : nullptr;
+    scalar_t* gp = grid.data_ptr<scalar_t>();
+    bool* vp = valid.data_ptr<bool>();
+    const int64_t grain = std::max<int64_t>(1, 4096 / std::max<int64_t>(W, 1));
+    at::parallel_for(0, B * H, grain, [&](int64_t begin, int64_t end) {
+      for (int64_t r = begin; r < end;) {
+        const int64_t b = r / H, row = r % H;
+        const int64_t row_end = std::min(H, row + (end - r));
+        warp_grid_rows(dp + b * H * W, sp ? sp + b * src_height * src_width : nullptr, proj[b], H,
+                       W, src_height, src_width, occlusion_tol, row, row_end, gp + b * H * W * 2,
+                       vp + b * H * W);
+        r += row_end - row;
+      }
+    });
+  });
+  return {grid, valid};
+}
+
+}  // namespace
+}  // namespace mvcnet::ops::detail
+
+TORCH_LIBRARY_IMPL(mvcnet, CPU, m) {
+  m.impl("depth_warp_grid", &mvcnet::ops::detail::depth_warp_grid_cpu);
+}

@@ -1,0 +1,78 @@
+#include <ATen/CPUGeneratorImpl.h>
+#include <ATen/Parallel.h>
+#include <torch/library.h>
+
+#include <mutex>
+
+#include "../backend.h"
+#include "../stochastic_label_pool.h"
+
+namespace mvcnet::ops::detail {
+namespace {
+
+// SplitMix64 finaliser: a counter-based generator, so every block's draw depends on
+// (seed, block) only and the result is the same for any thread count.
+__extension__ using uint128 = unsigned __int128;
+
+inline uint64_t mix(uint64_t z) {
+  z += 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+uint64_t draw_seed(int64_t seed) {
+  if (seed >= 0) return static_cast<uint64_t>(seed);
+  auto gen = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  return at::check_generator<at::CPUGeneratorImpl>(gen)->random64();
+}
+
+at::Tensor stochastic_label_pool_cpu(const at::Tensor& labels_in, int64_t f, int64_t void_label,
+                                     int64_t seed) {
+  check_stochastic_label_pool_args(labels_in, f, seed);
+  check_backend("mvcnet::stochastic_label_pool", "labels", labels_in);
+  auto labels = labels_in.contiguous();
+  const int64_t B = labels.size(0), H = labels.size(1), W = labels.size(2);
+  const int64_t Hc = (H + f - 1) / f, Wc = (W + f - 1) / f;
+  auto out = at::empty({B, Hc, Wc}, labels.options());
+  if (out.numel() == 0) return out;
+  const uint64_t key = mix(draw_seed(seed));
+  const int64_t* in = labels.data_ptr<int64_t>();
+  int64_t* o = out.data_ptr<int64_t>();
+  at::parallel_for(0, B * Hc * Wc, 256, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      const int64_t b = i / (Hc * Wc), yc = (i / Wc) % Hc, xc = i % Wc;
+      const int64_t y0 = yc * f, y1 = std::min(H, y0 + f), x0 = xc * f, x1 = std::min(W, x0 + f);
+      const int64_t* base = in + b * H * W;
+      uint64_t n = 0;
+      for (int64_t y = y0; y < y1; ++y)
+        for (int64_t x = x0; x < x1; ++x) n += base[y * W + x] != void_label;
+      if (n == 0) {
+        o[i] = void_label;
+        continue;
+      }
+      // Multiply-shift maps the 64-bit draw uniformly onto [0, n).
+      uint64_t k = static_cast<uint64_t>(
+          (static_cast<uint128>(mix(key ^ static_cast<uint64_t>(i))) * n) >> 64);
+      int64_t label = void_label;
+      for (int64_t y = y0; y < y1 && label == void_label; ++y)
+        for (int64_t x = x0; x < x1; ++x) {
+          const int64_t l = base[y * W + x];
+          if (l != void_label && k-- == 0) {
+            label = l;
+            break;
+          }
+        }
+      o[i] = label;
+    }
+  });
+  return out;
+}
+
+}  // namespace
+}  // namespace mvcnet::ops::detail
+
+TORCH_LIBRARY_IMPL(mvcnet, CPU, m) {
+  m.impl("stochastic_label_pool", &mvcnet::ops::detail::stochastic_label_pool_cpu);
+}

@@ -1,0 +1,96 @@
+#include <ATen/Parallel.h>
+#include <torch/library.h>
+
+#include <cmath>
+
+#include "../backend.h"
+#include "../checks.h"
+#include "../view_max_pool.h"
+
+namespace mvcnet::ops::detail {
+namespace {
+
+constexpr const char* kOp = "mvcnet::view_max_pool";
+constexpr int64_t kChunk = 512;  // pixels of one plane processed together
+
+std::tuple<at::Tensor, at::Tensor> view_max_pool_cpu(const at::Tensor& feats_in,
+                                                     const at::Tensor& valid_in) {
+  check_view_max_pool_args(feats_in, valid_in);
+  check_backend(kOp, "feats", feats_in);
+  auto feats = feats_in.contiguous();
+  auto valid = valid_in.contiguous();
+  const int64_t V = feats.size(0), B = feats.size(1), C = feats.size(2);
+  const int64_t HW = feats.size(3) * feats.size(4);
+  auto pooled = at::empty({B, C, feats.size(3), feats.size(4)}, feats.options());
+  auto index = at::empty(pooled.sizes(), feats.options().dtype(at::kLong));
+  if (pooled.numel() == 0) return {pooled, index};
+  AT_DISPATCH_FLOATING_TYPES(feats.scalar_type(), "view_max_pool_cpu", [&] {
+    const scalar_t* f = feats.data_ptr<scalar_t>();
+    const bool* m = valid.data_ptr<bool>();
+    scalar_t* out = pooled.data_ptr<scalar_t>();
+    int64_t* idx = index.data_ptr<int64_t>();
+    const int64_t chunks = (HW + kChunk - 1) / kChunk;
+    at::parallel_for(0, B * C * chunks, 1, [&](int64_t begin, int64_t end) {
+      for (int64_t job = begin; job < end; ++job) {
+        const int64_t plane = job / chunks, p0 = (job % chunks) * kChunk;
+        const int64_t b = plane / C, n = std::min(kChunk, HW - p0);
+        scalar_t* best = out + plane * HW + p0;
+        int64_t* arg = idx + plane * HW + p0;
+        std::fill(arg, arg + n, int64_t(-1));
+        std::fill(best, best + n, scalar_t(0));
+        for (int64_t v = 0; v < V; ++v) {
+          const scalar_t* fv = f + (v * B * C + plane) * HW + p0;
+          const bool* mv = m + (v * B + b) * HW + p0;
+          for (int64_t k = 0; k < n; ++k) {
+            const scalar_t x = fv[k];
+            // First valid view, a larger value, or a NaN (propagated as in torch.max).
+            const bool take = mv[k] && (arg[k] < 0 || x > best[k] || std::isnan(x));
+            best[k] = take ? x : best[k];
+            arg[k] = take ? v : arg[k];
+          }
+        }
+      }
+    });
+  });
+  return {pooled, index};
+}
+
+at::Tensor view_max_pool_backward_cpu(const at::Tensor& grad_in, const at::Tensor& index_in,
+                                      int64_t V) {
+  constexpr const char* op = "mvcnet::_view_max_pool_backward";
+  check_dim(op, "grad_pooled", grad_in, 4, "[B,C,H,W]");
+  check_floating(op, "grad_pooled", grad_in);
+  check_dim(op, "view_index", index_in, 4, "[B,C,H,W]");
+  check_dtype(op, "view_index", index_in, at::kLong, "view indices");
+  TORCH_CHECK(index_in.sizes() == grad_in.sizes(), op,
+              ": 'view_index' and 'grad_pooled' must have the same shape, got ",
+              shape_str(index_in.sizes()), " and ", shape_str(grad_in.sizes()));
+  TORCH_CHECK(V >= 0, op, ": argument 'num_views' must be >= 0, got ", V);
+  auto g = grad_in.contiguous();
+  auto index = index_in.contiguous();
+  std::vector<int64_t> shape{V};
+  for (auto s : g.sizes()) shape.push_back(s);
+  auto grad = at::empty(shape, g.options());
+  if (grad.numel() == 0) return grad;
+  const int64_t N = g.numel();
+  AT_DISPATCH_FLOATING_TYPES(g.scalar_type(), "view_max_pool_backward_cpu", [&] {
+    const scalar_t* gp = g.data_ptr<scalar_t>();
+    const int64_t* ip = index.data_ptr<int64_t>();
+    scalar_t* out = grad.data_ptr<scalar_t>();
+    at::parallel_for(0, N, 4096, [&](int64_t begin, int64_t end) {
+      for (int64_t v = 0; v < V; ++v) {
+        scalar_t* ov = out + v * N;
+        for (int64_t i = begin; i < end; ++i) ov[i] = ip[i] == v ? gp[i] : scalar_t(0);
+      }
+    });
+  });
+  return grad;
+}
+
+}  // namespace
+}  // namespace mvcnet::ops::detail
+
+TORCH_LIBRARY_IMPL(mvcnet, CPU, m) {
+  m.impl("view_max_pool", &mvcnet::ops::detail::view_max_pool_cpu);
+  m.impl("_view_max_pool_backward", &mvcnet::ops::detail::view_max_pool_backward_cpu);
+}

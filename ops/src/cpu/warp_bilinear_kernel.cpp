@@ -1,0 +1,178 @@
+#include <ATen/Parallel.h>
+#include <torch/library.h>
+
+#include <cstring>
+#include <memory>
+
+#include "../backend.h"
+#include "../warp_bilinear.h"
+#include "bilinear_taps.h"
+
+namespace mvcnet::ops::detail {
+namespace {
+
+constexpr const char* kOp = "mvcnet::warp_bilinear";
+
+struct Dims {
+  int64_t B, C, Hs, Ws, H, W;
+  int64_t src_plane() const { return Hs * Ws; }
+  int64_t out_plane() const { return H * W; }
+  int64_t tiles() const { return (out_plane() + kTile - 1) / kTile; }
+};
+
+Dims dims_of(const at::Tensor& src, const at::Tensor& grid) {
+  return {src.size(0), src.size(1), src.size(2), src.size(3), grid.size(1), grid.size(2)};
+}
+
+template <typename scalar_t>
+void forward_impl(const Dims& d, const scalar_t* src, const scalar_t* grid, const bool* valid,
+                  scalar_t* out) {
+  at::parallel_for(0, d.B * d.tiles(), 1, [&](int64_t begin, int64_t end) {
+    auto taps = std::make_unique<BilinearTaps<scalar_t>>();
+    for (int64_t job = begin; job < end; ++job) {
+      const int64_t b = job / d.tiles(), p0 = (job % d.tiles()) * kTile;
+      const int64_t n = std::min(kTile, d.out_plane() - p0);
+      const int64_t pix = b * d.out_plane() + p0;
+      taps->compute(grid + 2 * pix, valid + pix, n, d.Hs, d.Ws);
+      const auto& t = *taps;
+      for (int64_t c = 0; c < d.C; ++c) {
+        const scalar_t* s = src + (b * d.C + c) * d.src_plane();
+        scalar_t* o = out + (b * d.C + c) * d.out_plane() + p0;
+        std::fill(o, o + n, scalar_t(0));
+        for (int64_t j = 0; j < t.count; ++j)
+          o[t.pixel[j]] = t.weight[0][j] * s[t.index[0][j]] + t.weight[1][j] * s[t.index[1][j]] +
+                          t.weight[2][j] * s[t.index[2][j]] + t.weight[3][j] * s[t.index[3][j]];
+      }
+    }
+  });
+}
+
+// Each task owns whole channel planes of grad_src, so the scatter needs no atomics and
+// the plane it writes stays in cache.
+template <typename scalar_t>
+void grad_src_impl(const Dims& d, const scalar_t* grad_out, const scalar_t* grid,
+                   const bool* valid, scalar_t* grad_src) {
+  at::parallel_for(0, d.B * d.C, 1, [&](int64_t begin, int64_t end) {
+    auto taps = std::make_unique<BilinearTaps<scalar_t>>();
+    for (int64_t plane = begin; plane < end;) {
+      const int64_t b = plane / d.C, c_begin = plane % d.C;
+      const int64_t c_end = std::min(d.C, c_begin + (end - plane));
+      std::memset(grad_src + plane * d.src_plane(), 0,
+                  sizeof(scalar_t) * (c_end - c_begin) * d.src_plane());
+      for (int64_t p0 = 0; p0 < d.out_plane(); p0 += kTile) {
+        const int64_t n = std::min(kTile, d.out_plane() - p0);
+        const int64_t pix = b * d.out_plane() + p0;
+        taps->compute(grid + 2 * pix, valid + pix, n, d.Hs, d.Ws);
+        const auto& t = *taps;
+        for (int64_t c = c_begin; c < c_end; ++c) {
+          scalar_t* gs = grad_src + (b * d.C + c) * d.src_plane();
+          const scalar_t* g = grad_out + (b * d.C + c) * d.out_plane() + p0;
+          for (int64_t j = 0; j < t.count; ++j) {
+            const scalar_t gv = g[t.pixel[j]];
+            gs[t.index[0][j]] += t.weight[0][j] * gv;
+            gs[t.index[1][j]] += t.weight[1][j] * gv;
+            gs[t.index[2][j]] += t.weight[2][j] * gv;
+            gs[t.index[3][j]] += t.weight[3][j] * gv;
+          }
+        }
+      }
+      plane += c_end - c_begin;
+    }
+  });
+}
+
+// d out / d grid, summed over channels. Taps outside the source contribute a value of 0.
+template <typename scalar_t>
+void grad_grid_impl(const Dims& d, const scalar_t* grad_out, const scalar_t* src,
+                    const scalar_t* grid, const bool* valid, scalar_t* grad_grid) {
+  const scalar_t sx = scalar_t(d.Ws - 1) / 2, sy = scalar_t(d.Hs - 1) / 2;
+  at::parallel_for(0, d.B * d.out_plane(), 1024, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      const int64_t b = i / d.out_plane(), p = i % d.out_plane();
+      grad_grid[2 * i] = grad_grid[2 * i + 1] = scalar_t(0);
+      if (!valid[i]) continue;
+      const scalar_t ix = unnormalize_coord(grid[2 * i], d.Ws);
+      const scalar_t iy = unnormalize_coord(grid[2 * i + 1], d.Hs);
+      if (!(ix > scalar_t(-1) && ix < scalar_t(d.Ws) && iy > scalar_t(-1) && iy < scalar_t(d.Hs)))
+        continue;
+      const scalar_t fx = std::floor(ix), fy = std::floor(iy);
+      const int64_t x0 = static_cast<int64_t>(fx), y0 = static_cast<int64_t>(fy);
+      const scalar_t e = ix - fx, s = iy - fy;
+      const bool in_x0 = x0 >= 0, in_x1 = x0 + 1 < d.Ws, in_y0 = y0 >= 0, in_y1 = y0 + 1 < d.Hs;
+      scalar_t gx = 0, gy = 0;
+      for (int64_t c = 0; c < d.C; ++c) {
+        const scalar_t* sp = src + (b * d.C + c) * d.src_plane();
+        const scalar_t g = grad_out[(b * d.C + c) * d.out_plane() + p];
+        const scalar_t nw = (in_y0 && in_x0) ? sp[y0 * d.Ws + x0] : scalar_t(0);
+        const scalar_t ne = (in_y0 && in_x1) ? sp[y0 * d.Ws + x0 + 1] : scalar_t(0);
+        const scalar_t sw = (in_y1 && in_x0) ? sp[(y0 + 1) * d.Ws + x0] : scalar_t(0);
+        const scalar_t se = (in_y1 && in_x1) ? sp[(y0 + 1) * d.Ws + x0 + 1] : scalar_t(0);
+        gx += g * ((ne - nw) * (1 - s) + (se - sw) * s);
+        gy += g * ((sw - nw) * (1 - e) + (se - ne) * e);
+      }
+      grad_grid[2 * i] = gx * sx;
+      grad_grid[2 * i + 1] = gy * sy;
+    }
+  });
+}
+
+at::Tensor warp_bilinear_cpu(const at::Tensor& src_in, const at::Tensor& grid_in,
+                             const at::Tensor& valid_in) {
+  check_warp_bilinear_args(src_in, grid_in, valid_in);
+  check_backend(kOp, "src", src_in);
+  auto src = src_in.contiguous();
+  auto grid = grid_in.contiguous();
+  auto valid = valid_in.contiguous();
+  const Dims d = dims_of(src, grid);
+  auto out = at::empty({d.B, d.C, d.H, d.W}, src.options());
+  if (out.numel() == 0) return out;
+  AT_DISPATCH_FLOATING_TYPES(src.scalar_type(), "warp_bilinear_cpu", [&] {
+    forward_impl<scalar_t>(d, src.data_ptr<scalar_t>(), grid.data_ptr<scalar_t>(),
+                           valid.data_ptr<bool>(), out.data_ptr<scalar_t>());
+  });
+  return out;
+}
+
+std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward_cpu(const at::Tensor& grad_out_in,
+                                                              const at::Tensor& src_in,
+                                                              const at::Tensor& grid_in,
+                                                              const at::Tensor& valid_in,
+                                                              std::array<bool, 2> output_mask) {
+  check_warp_bilinear_args(src_in, grid_in, valid_in);
+  check_backend(kOp, "src", src_in);
+  auto src = src_in.contiguous();
+  auto grid = grid_in.contiguous();
+  auto valid = valid_in.contiguous();
+  const Dims d = dims_of(src, grid);
+  TORCH_CHECK(grad_out_in.sizes() == at::IntArrayRef({d.B, d.C, d.H, d.W}),
+              "mvcnet::_warp_bilinear_backward: argument 'grad_out' must have shape [B,C,H,W] = ",
+              shape_str({d.B, d.C, d.H, d.W}), ", got ", shape_str(grad_out_in.sizes()));
+  auto grad_out = grad_out_in.to(src.scalar_type()).contiguous();
+  at::Tensor grad_src, grad_grid;
+  AT_DISPATCH_FLOATING_TYPES(src.scalar_type(), "warp_bilinear_backward_cpu", [&] {
+    if (output_mask[0]) {
+      grad_src = at::empty_like(src);
+      if (grad_src.numel() > 0 && d.out_plane() > 0)
+        grad_src_impl<scalar_t>(d, grad_out.data_ptr<scalar_t>(), grid.data_ptr<scalar_t>(),
+                                valid.data_ptr<bool>(), grad_src.data_ptr<scalar_t>());
+      else
+        grad_src.zero_();
+    }
+    if (output_mask[1]) {
+      grad_grid = at::zeros_like(grid);
+      if (grad_grid.numel() > 0 && src.numel() > 0)
+        grad_grid_impl<scalar_t>(d, grad_out.data_ptr<scalar_t>(), src.data_ptr<scalar_t>(),
+                                 grid.data_ptr<scalar_t>(), valid.data_ptr<bool>(),
+                                 grad_grid.data_ptr<scalar_t>());
+    }
+  });
+  return {grad_src, grad_grid};
+}
+
+}  // namespace
+}  // namespace mvcnet::ops::detail
+
+TORCH_LIBRARY_IMPL(mvcnet, CPU, m) {
+  m.impl("warp_bilinear", &mvcnet::ops::detail::warp_bilinear_cpu);
+  m.impl("_warp_bilinear_backward", &mvcnet::ops::detail::warp_bilinear_backward_cpu);
+}

@@ -1,0 +1,14 @@
+#pragma once
+
+#include <ATen/ATen.h>
+
+namespace mvcnet::ops::detail {
+
+void check_pool_grid_args(const at::Tensor& grid, const at::Tensor& valid, int64_t factor);
+
+// mvcnet::_pool_grid_backward: d coarse grid / d fine grid (each fine cell of a valid
+// coarse cell receives 1/count of its gradient).
+at::Tensor pool_grid_backward(const at::Tensor& grad_coarse, const at::Tensor& valid_coarse,
+                              int64_t fine_height, int64_t fine_width, int64_t factor);
+
+}  // namespace mvcnet::ops::detail

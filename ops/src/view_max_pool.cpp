@@ -1,0 +1,48 @@
+#include "view_max_pool.h"
+
+#include <ATen/core/dispatch/Dispatcher.h>
+#include <torch/library.h>
+
+#include "checks.h"
+#include "mvcnet_ops/ops.h"
+
+namespace mvcnet::ops {
+namespace detail {
+
+void check_view_max_pool_args(const at::Tensor& feats, const at::Tensor& valid) {
+  constexpr const char* op = "mvcnet::view_max_pool";
+  check_dim(op, "feats", feats, 5, "[V,B,C,H,W]");
+  check_floating(op, "feats", feats);
+  check_dim(op, "valid", valid, 4, "[V,B,H,W]");
+  check_size(op, "valid", valid, 0, feats.size(0), "[V,B,H,W]", "number of views of feats");
+  check_size(op, "valid", valid, 1, feats.size(1), "[V,B,H,W]", "batch size of feats");
+  check_size(op, "valid", valid, 2, feats.size(3), "[V,B,H,W]", "height of feats");
+  check_size(op, "valid", valid, 3, feats.size(4), "[V,B,H,W]", "width of feats");
+  check_dtype(op, "valid", valid, at::kBool, "a mask");
+  check_same_device(op, "valid", valid, "feats", feats);
+}
+
+at::Tensor view_max_pool_backward(const at::Tensor& grad_pooled, const at::Tensor& view_index,
+                                  int64_t num_views) {
+  static auto op = c10::Dispatcher::singleton()
+                       .findSchemaOrThrow("mvcnet::_view_max_pool_backward", "")
+                       .typed<decltype(view_max_pool_backward)>();
+  return op.call(grad_pooled, view_index, num_views);
+}
+
+}  // namespace detail
+
+std::tuple<at::Tensor, at::Tensor> view_max_pool(const at::Tensor& feats, const at::Tensor& valid) {
+  static auto op = c10::Dispatcher::singleton()
+                       .findSchemaOrThrow("mvcnet::view_max_pool", "")
+                       .typed<decltype(view_max_pool)>();
+  return op.call(feats, valid);
+}
+
+}  // namespace mvcnet::ops
+
+TORCH_LIBRARY_FRAGMENT(mvcnet, m) {
+  m.def("view_max_pool(Tensor feats, Tensor valid) -> (Tensor pooled, Tensor view_index)");
+  m.def(
+      "_view_max_pool_backward(Tensor grad_pooled, Tensor view_index, int num_views) -> Tensor");
+}

@@ -1,0 +1,14 @@
+#pragma once
+
+#include <ATen/ATen.h>
+
+namespace mvcnet::ops::detail {
+
+void check_view_max_pool_args(const at::Tensor& feats, const at::Tensor& valid);
+
+// mvcnet::_view_max_pool_backward: [V,B,C,H,W] gradient, grad_pooled at the winning
+// view of every element, 0 elsewhere.
+at::Tensor view_max_pool_backward(const at::Tensor& grad_pooled, const at::Tensor& view_index,
+                                  int64_t num_views);
+
+}  // namespace mvcnet::ops::detail

@@ -1,0 +1,5 @@
+find_package(Python3 COMPONENTS Interpreter)
+add_subdirectory(ops)
+if(MVCNET_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

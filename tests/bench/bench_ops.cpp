@@ -1,0 +1,150 @@
+// Forward + backward of the custom ops against the same computation in stock ATen,
+// in one binary and one run, plus the machine's copy bandwidth as the memory bound.
+// Usage: mvcnet_bench_ops [--threads N] [--reps N] [--json FILE]
+#include <ATen/ATen.h>
+#include <ATen/Parallel.h>
+#include <torch/autograd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "../reference/aten_reference.h"
+#include "mvcnet_ops/ops.h"
+
+namespace {
+
+double median_seconds(const std::function<void()>& fn, int reps) {
+  fn();  // warm-up: page faults, allocator, thread pool
+  std::vector<double> t;
+  for (int i = 0; i < reps; ++i) {
+    const auto a = std::chrono::steady_clock::now();
+    fn();
+    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count());
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+struct Row {
+  std::string name;
+  double ours_s, aten_s, bytes;
+};
+
+at::Tensor intrinsics(int64_t B, double f, double cx, double cy) {
+  auto K = at::zeros({3, 3}, at::kFloat);
+  K[0][0] = f, K[1][1] = f, K[0][2] = cx, K[1][2] = cy, K[2][2] = 1;
+  return K.expand({B, 3, 3}).contiguous();
+}
+
+at::Tensor small_motion(int64_t V) {
+  // Poses of a hand-held camera a few frames apart: ~3 deg and ~5 cm.
+  std::vector<at::Tensor> Ts;
+  for (int64_t v = 0; v < V; ++v) {
+    const double a = 0.05 * (v + 1) / V, c = std::cos(a), s = std::sin(a);
+    auto T = at::eye(4, at::kFloat);
+    T[0][0] = c, T[0][2] = s, T[2][0] = -s, T[2][2] = c;
+    T[0][3] = 0.05 * (v + 1) / V, T[1][3] = 0.01;
+    Ts.push_back(T);
+  }
+  return at::stack(Ts);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int threads = 2, reps = 7;
+  std::string json;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--reps") && i + 1 < argc) reps = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--json") && i + 1 < argc) json = argv[++i];
+    else {
+      std::fprintf(stderr, "usage: %s [--threads N] [--reps N] [--json FILE]\n", argv[0]);
+      return 2;
+    }
+  }
+  at::set_num_threads(threads);
+  const int64_t V = 6, C = 64, H = 240, W = 320, HW = H * W;
+  std::printf("mvcnet ops benchmark: V=%ld C=%ld %ldx%ld float32, %d threads, median of %d\n",
+              V, C, W, H, threads, reps);
+
+  // Memory bound: a plain parallel copy of a buffer far larger than the caches.
+  auto big = at::rand({64 * 1024 * 1024});  // 256 MiB
+  auto dst = at::empty_like(big);
+  const double copy_s = median_seconds([&] { dst.copy_(big); }, reps);
+  const double bandwidth = 2.0 * big.numel() * 4 / copy_s;  // read + write
+  std::printf("copy bandwidth: %.2f GB/s\n", bandwidth / 1e9);
+
+  auto gen = at::detail::createCPUGenerator(1);
+  auto depth_key = (at::rand({1, 1, H, W}, gen) * 2 + 1.5).expand({V, 1, H, W}).contiguous();
+  auto depth_src = (at::rand({V, 1, H, W}, gen) * 2 + 1.5);
+  auto T = small_motion(V);
+  auto K = intrinsics(V, 262.5, 159.5, 119.5);
+  auto src = at::randn({V, C, H, W}, gen).set_requires_grad(true);
+  auto grad_out = at::randn({V, C, H, W}, gen);
+
+  std::vector<Row> rows;
+  auto warp = [&](bool ours) {
+    if (src.grad().defined()) src.mutable_grad().reset();
+    at::Tensor out;
+    if (ours) {
+      auto [grid, valid] = mvcnet::ops::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05);
+      out = mvcnet::ops::warp_bilinear(src, grid, valid);
+    } else {
+      auto [grid, valid] = mvcnet::reference::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05);
+      out = mvcnet::reference::warp_bilinear(src, grid, valid);
+    }
+    out.backward(grad_out);
+  };
+  // Bytes that must move: depths in, grid and mask out and back in, features in and
+  // out, incoming gradient in, feature gradient out.
+  const double warp_bytes = V * HW * (4.0 + 4 + 8 + 1) + V * HW * (8.0 + 1) + 4.0 * V * C * HW * 4;
+  rows.push_back({"depth_warp_grid + warp_bilinear fwd+bwd", median_seconds([&] { warp(true); }, reps),
+                  median_seconds([&] { warp(false); }, reps), warp_bytes});
+
+  auto feats = at::randn({V, 1, C, H, W}, gen).set_requires_grad(true);
+  auto fvalid = at::rand({V, 1, H, W}, gen) > 0.2;
+  auto grad_pooled = at::randn({1, C, H, W}, gen);
+  auto pool = [&](bool ours) {
+    if (feats.grad().defined()) feats.mutable_grad().reset();
+    auto pooled = ours ? std::get<0>(mvcnet::ops::view_max_pool(feats, fvalid))
+                       : std::get<0>(mvcnet::reference::view_max_pool(feats, fvalid));
+    pooled.backward(grad_pooled);
+  };
+  // Forward: V feature maps and masks in, pooled values and int64 indices out.
+  // Backward: gradient and indices in, V gradient maps out.
+  const double pool_bytes = V * C * HW * 4.0 + V * HW + C * HW * (4.0 + 8) + C * HW * (4.0 + 8) +
+                            V * C * HW * 4.0;
+  rows.push_back({"view_max_pool fwd+bwd", median_seconds([&] { pool(true); }, reps),
+                  median_seconds([&] { pool(false); }, reps), pool_bytes});
+
+  std::printf("\n%-42s %10s %10s %8s %10s %12s\n", "case", "ours ms", "ATen ms", "speedup",
+              "ours GB/s", "x mem bound");
+  for (const auto& r : rows) {
+    const double bound_s = r.bytes / bandwidth;
+    std::printf("%-42s %10.1f %10.1f %7.2fx %10.2f %11.2fx\n", r.name.c_str(), r.ours_s * 1e3,
+                r.aten_s * 1e3, r.aten_s / r.ours_s, r.bytes / r.ours_s / 1e9, r.ours_s / bound_s);
+  }
+  if (!json.empty()) {
+    std::ofstream f(json + ".tmp");
+    f << "{\n  \"threads\": " << threads << ",\n  \"copy_bandwidth_gbps\": " << bandwidth / 1e9
+      << ",\n  \"cases\": [\n";
+    for (size_t i = 0; i < rows.size(); ++i) {
+      const auto& r = rows[i];
+      f << "    {\"name\": \"" << r.name << "\", \"ours_ms\": " << r.ours_s * 1e3
+        << ", \"aten_ms\": " << r.aten_s * 1e3 << ", \"speedup\": " << r.aten_s / r.ours_s
+        << ", \"bytes\": " << r.bytes << ", \"times_memory_bound\": "
+        << r.ours_s / (r.bytes / bandwidth) << "}" << (i + 1 < rows.size() ? "," : "") << "\n";
+    }
+    f << "  ]\n}\n";
+    f.close();
+    std::rename((json + ".tmp").c_str(), json.c_str());
+  }
+  return 0;
+}

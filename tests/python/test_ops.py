@@ -1,0 +1,84 @@
+"""Loads libmvcnet_ops.so into Python with torch.ops.load_library, calls every op,
+checks them against stock PyTorch and backpropagates. Run by ctest with the path of
+the library as the only argument."""
+import sys
+
+import torch
+import torch.nn.functional as F
+
+
+def intrinsics(batch, fx, fy, cx, cy):
+    K = torch.tensor([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+    return K.expand(batch, 3, 3).contiguous()
+
+
+def main(library):
+    torch.ops.load_library(library)
+    ops = torch.ops.mvcnet
+    torch.manual_seed(0)
+    B, H, W = 2, 12, 16
+
+    # depth_warp_grid: identity pose -> pixel centres, a pure x translation -> fx t / Z.
+    depth = torch.full((B, 1, H, W), 2.0)
+    K = intrinsics(B, 20.0, 20.0, 7.5, 5.5)
+    T = torch.eye(4).expand(B, 4, 4).clone()
+    T[:, 0, 3] = 0.2  # shift = 20 * 0.2 / 2 = 2 px
+    grid, valid = ops.depth_warp_grid(depth, T, K, K, H, W)
+    assert grid.shape == (B, H, W, 2) and valid.dtype == torch.bool
+    assert valid[:, :, : W - 2].all() and not valid[:, :, W - 2 :].any()
+    xs = torch.arange(W - 2, dtype=torch.float32) + 2
+    assert torch.allclose(grid[0, 3, : W - 2, 0], xs * 2 / (W - 1) - 1, atol=1e-6)
+
+    # warp_bilinear == grid_sample on valid pixels; gradients flow to src and grid.
+    src = torch.randn(B, 5, H, W, requires_grad=True)
+    g = grid.clone().requires_grad_(True)
+    out = ops.warp_bilinear(src, g, valid)
+    ref = F.grid_sample(src, grid, mode="bilinear", padding_mode="zeros", align_corners=True)
+    ref = ref * valid.unsqueeze(1)
+    assert torch.allclose(out, ref, atol=1e-5), (out - ref).abs().max()
+    out.square().sum().backward()
+    assert src.grad is not None and src.grad.abs().sum() > 0
+    assert g.grad is not None and torch.isfinite(g.grad).all()
+    assert torch.autograd.gradcheck(
+        lambda s: ops.warp_bilinear(s, grid.double(), valid),
+        (torch.randn(B, 2, H, W, dtype=torch.float64, requires_grad=True),),
+    )
+
+    # pool_grid: 2x2 means where all four fine cells are valid.
+    cg, cv = ops.pool_grid(grid, valid, 2)
+    assert cg.shape == (B, H // 2, W // 2, 2) and cv.shape == (B, H // 2, W // 2)
+    assert torch.allclose(cg[0, 0, 0], grid[0, :2, :2].reshape(-1, 2).mean(0))
+
+    # view_max_pool against a masked max; gradient reaches only the winning view.
+    feats = torch.randn(3, B, 4, H, W, requires_grad=True)
+    fvalid = torch.rand(3, B, H, W) > 0.3
+    pooled, index = ops.view_max_pool(feats, fvalid)
+    masked = feats.detach().masked_fill(~fvalid.unsqueeze(2), float("-inf"))
+    values, ref_index = masked.max(0)
+    any_valid = fvalid.any(0).unsqueeze(1).expand_as(values)
+    assert torch.equal(pooled.detach(), torch.where(any_valid, values, torch.zeros(())))
+    assert torch.equal(index, torch.where(any_valid, ref_index, torch.full((), -1)))
+    pooled.sum().backward()
+    assert feats.grad.sum().item() == (index >= 0).sum().item()
+    assert torch.autograd.gradcheck(
+        lambda f: ops.view_max_pool(f, fvalid[:, :1, :4, :4])[0],
+        (torch.randn(3, 1, 2, 4, 4, dtype=torch.float64, requires_grad=True),),
+    )
+
+    # stochastic_label_pool: seeded, ceil sizes, labels drawn from their block.
+    labels = torch.randint(1, 14, (B, H + 1, W + 3))
+    a = ops.stochastic_label_pool(labels, 4, 0, 3)
+    assert a.shape == (B, 4, 5) and torch.equal(a, ops.stochastic_label_pool(labels, 4, 0, 3))
+
+    # Errors surface as RuntimeError naming the argument.
+    try:
+        ops.warp_bilinear(src, grid.double(), valid)
+    except RuntimeError as e:
+        assert "'grid'" in str(e), str(e)
+    else:
+        raise AssertionError("dtype mismatch was accepted")
+    print("python ops test: all checks passed")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
