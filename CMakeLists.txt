@@ -18,6 +18,9 @@ option(MVCNET_BUILD_BENCH "Build the benchmarks under tests/bench" ON)
 
 # Debian's libtorch-dev 1.13 installs its CMake package under the multiarch prefix.
 find_package(Torch REQUIRED)
+# at::parallel_for is inline and only parallel in code compiled with OpenMP (the backend
+# Debian's libtorch uses); without it our kernels would silently run on one thread.
+find_package(OpenMP REQUIRED)
 
 # Warnings for our code only; torch headers are system headers and stay quiet.
 add_library(mvcnet_warnings INTERFACE)

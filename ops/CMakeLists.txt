@@ -6,7 +6,7 @@ file(GLOB MVCNET_OPS_SOURCES CONFIGURE_DEPENDS
 
 add_library(mvcnet_ops SHARED ${MVCNET_OPS_SOURCES})
 target_include_directories(mvcnet_ops PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(mvcnet_ops PUBLIC ${TORCH_LIBRARIES} PRIVATE mvcnet_warnings)
+target_link_libraries(mvcnet_ops PUBLIC ${TORCH_LIBRARIES} OpenMP::OpenMP_CXX PRIVATE mvcnet_warnings)
 target_compile_options(mvcnet_ops PRIVATE -O3)
 # The torch headers dominate compile time: parse them once per target.
 target_precompile_headers(mvcnet_ops PRIVATE <ATen/ATen.h> <torch/library.h> <torch/autograd.h>)

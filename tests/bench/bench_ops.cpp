@@ -2,10 +2,12 @@
 // in one binary and one run, plus the machine's copy bandwidth as the memory bound.
 // Usage: mvcnet_bench_ops [--threads N] [--reps N] [--json FILE]
 #include <ATen/ATen.h>
+#include <ATen/core/dispatch/Dispatcher.h>
 #include <ATen/Parallel.h>
 #include <torch/autograd.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -82,8 +84,12 @@ int main(int argc, char** argv) {
   std::printf("copy bandwidth: %.2f GB/s\n", bandwidth / 1e9);
 
   auto gen = at::detail::createCPUGenerator(1);
-  auto depth_key = (at::rand({1, 1, H, W}, gen) * 2 + 1.5).expand({V, 1, H, W}).contiguous();
-  auto depth_src = (at::rand({V, 1, H, W}, gen) * 2 + 1.5);
+  // A smooth indoor-like surface (slanted floor-to-wall depth with bumps); the source
+  // views see the same surface, so the occlusion test passes where it should.
+  auto us = at::arange(W, at::kFloat).view({1, W}), vs = at::arange(H, at::kFloat).view({H, 1});
+  auto surface = 2.0 + 0.8 * vs / H + 0.3 * at::sin(us / 25.0) * at::cos(vs / 30.0);
+  auto depth_key = surface.expand({V, 1, H, W}).contiguous();
+  auto depth_src = depth_key.clone();
   auto T = small_motion(V);
   auto K = intrinsics(V, 262.5, 159.5, 119.5);
   auto src = at::randn({V, C, H, W}, gen).set_requires_grad(true);
@@ -108,8 +114,34 @@ int main(int argc, char** argv) {
   rows.push_back({"depth_warp_grid + warp_bilinear fwd+bwd", median_seconds([&] { warp(true); }, reps),
                   median_seconds([&] { warp(false); }, reps), warp_bytes});
 
+  // Where the time of the warping goes, for each implementation.
+  {
+    at::NoGradGuard no_grad;
+    auto [g_ours, v_ours] = mvcnet::ops::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05);
+    auto [g_ref, v_ref] = mvcnet::reference::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05);
+    auto s = src.detach();
+    const std::array<bool, 2> mask{true, false};
+    std::printf("\nwarping components (ms)         ours     ATen\n");
+    std::printf("  grid                      %8.1f %8.1f\n",
+                1e3 * median_seconds([&] { mvcnet::ops::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05); }, reps),
+                1e3 * median_seconds([&] { mvcnet::reference::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05); }, reps));
+    std::printf("  sample forward            %8.1f %8.1f\n",
+                1e3 * median_seconds([&] { mvcnet::ops::warp_bilinear(s, g_ours, v_ours); }, reps),
+                1e3 * median_seconds([&] { mvcnet::reference::warp_bilinear(s, g_ref, v_ref); }, reps));
+    static auto ours_bwd = c10::Dispatcher::singleton()
+                               .findSchemaOrThrow("mvcnet::_warp_bilinear_backward", "")
+                               .typed<std::tuple<at::Tensor, at::Tensor>(
+                                   const at::Tensor&, const at::Tensor&, const at::Tensor&,
+                                   const at::Tensor&, std::array<bool, 2>)>();
+    std::printf("  sample backward (src)     %8.1f %8.1f\n",
+                1e3 * median_seconds([&] { ours_bwd.call(grad_out, s, g_ours, v_ours, mask); }, reps),
+                1e3 * median_seconds([&] { at::grid_sampler_2d_backward(grad_out, s, g_ref, 0, 0, true, mask); }, reps));
+  }
+
   auto feats = at::randn({V, 1, C, H, W}, gen).set_requires_grad(true);
-  auto fvalid = at::rand({V, 1, H, W}, gen) > 0.2;
+  // The masks a real MaxPool batch has: where each view's warp into the keyframe is valid.
+  auto fvalid = std::get<1>(mvcnet::ops::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05))
+                    .unsqueeze(1);
   auto grad_pooled = at::randn({1, C, H, W}, gen);
   auto pool = [&](bool ours) {
     if (feats.grad().defined()) feats.mutable_grad().reset();

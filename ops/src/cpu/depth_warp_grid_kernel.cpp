@@ -83,15 +83,6 @@ Projection make_projection(const at::Tensor& T, const at::Tensor& K_key, const a
 
 inline bool depth_ok(double z) { return std::isfinite(z) && z > 0; }
 
-// A projection within rounding error of the border (for example the last column under
-// the identity pose) counts as inside and is snapped onto it.
-inline bool inside(double& coord, int64_t size) {
-  constexpr double kEps = 1e-6;  // pixels
-  const double last = double(size - 1);
-  if (!(coord >= -kEps && coord <= last + kEps)) return false;
-  coord = std::min(std::max(coord, 0.0), last);
-  return true;
-}
 
 // Occluded when the source depth map has a measurement around x_w and none of the
 // (up to four) measured neighbours agrees with the point's depth. Missing source depth
@@ -114,37 +105,53 @@ bool occluded(const scalar_t* dsrc, int64_t Hs, int64_t Ws, double us, double vs
   return any;
 }
 
+// Projection of one row, written branch-free so that the compiler vectorises it; the
+// occlusion test (branchy, only with depth_src) runs afterwards on the valid pixels.
 template <typename scalar_t>
 void warp_grid_rows(const scalar_t* depth, const scalar_t* dsrc, const Projection& P, int64_t H,
                     int64_t W, int64_t Hs, int64_t Ws, double tol, int64_t row_begin,
                     int64_t row_end, scalar_t* grid, bool* valid) {
+  constexpr double kEps = 1e-6;  // pixels: a projection this close to the border is inside
   const auto& A = P.A;
   const auto& K = P.K;
+  const double umax = double(Ws - 1), vmax = double(Hs - 1);
+  const double sx = Ws > 1 ? 2.0 / umax : 0.0, ox = Ws > 1 ? -1.0 : 0.0;
+  const double sy = Hs > 1 ? 2.0 / vmax : 0.0, oy = Hs > 1 ? -1.0 : 0.0;
   for (int64_t v = row_begin; v < row_end; ++v) {
+    const scalar_t* z_row = depth + v * W;
+    scalar_t* g_row = grid + 2 * v * W;
+    bool* m_row = valid + v * W;
+    const double bx = A[1] * v + A[2], by = A[4] * v + A[5], bz = A[7] * v + A[8];
+    const auto project = [&](double Z, int64_t u, double& us, double& vs) {
+      const double X = Z * (A[0] * u + bx) + P.t[0];
+      const double Y = Z * (A[3] * u + by) + P.t[1];
+      const double Zs = Z * (A[6] * u + bz) + P.t[2];
+      const double inv = 1.0 / Zs;
+      us = (K[0] * X + K[1] * Y) * inv + K[2];
+      vs = (K[3] * X + K[4] * Y) * inv + K[5];
+      return Zs;
+    };
     for (int64_t u = 0; u < W; ++u) {
-      const int64_t i = v * W + u;
-      const double Z = static_cast<double>(depth[i]);
-      double gx = kInvalidGrid, gy = kInvalidGrid;
-      bool ok = depth_ok(Z);
-      if (ok) {
-        const double X = Z * (A[0] * u + A[1] * v + A[2]) + P.t[0];
-        const double Y = Z * (A[3] * u + A[4] * v + A[5]) + P.t[1];
-        const double Zs = Z * (A[6] * u + A[7] * v + A[8]) + P.t[2];
-        ok = Zs > 0;
-        if (ok) {
-          double us = (K[0] * X + K[1] * Y) / Zs + K[2];
-          double vs = (K[3] * X + K[4] * Y) / Zs + K[5];
-          ok = inside(us, Ws) && inside(vs, Hs);
-          if (ok && dsrc) ok = !occluded(dsrc, Hs, Ws, us, vs, Zs, tol);
-          if (ok) {
-            gx = normalize_coord(us, Ws);
-            gy = normalize_coord(vs, Hs);
-          }
-        }
+      const double Z = static_cast<double>(z_row[u]);
+      double us, vs;
+      const double Zs = project(Z, u, us, vs);
+      // Comparisons are false for NaN, so missing (0 or NaN) and infinite depth fail here.
+      const bool ok = Z > 0 && Z < HUGE_VAL && Zs > 0 && us >= -kEps && us <= umax + kEps &&
+                      vs >= -kEps && vs <= vmax + kEps;
+      const double uc = std::min(std::max(us, 0.0), umax), vc = std::min(std::max(vs, 0.0), vmax);
+      g_row[2 * u] = static_cast<scalar_t>(ok ? uc * sx + ox : kInvalidGrid);
+      g_row[2 * u + 1] = static_cast<scalar_t>(ok ? vc * sy + oy : kInvalidGrid);
+      m_row[u] = ok;
+    }
+    if (!dsrc) continue;
+    for (int64_t u = 0; u < W; ++u) {
+      if (!m_row[u]) continue;
+      double us, vs;
+      const double Zs = project(static_cast<double>(z_row[u]), u, us, vs);
+      if (occluded(dsrc, Hs, Ws, us, vs, Zs, tol)) {
+        m_row[u] = false;
+        g_row[2 * u] = g_row[2 * u + 1] = static_cast<scalar_t>(kInvalidGrid);
       }
-      grid[2 * i] = static_cast<scalar_t>(gx);
-      grid[2 * i + 1] = static_cast<scalar_t>(gy);
-      valid[i] = ok;
     }
   }
 }

@@ -2,16 +2,48 @@
 #include <torch/library.h>
 
 #include <cmath>
+#include <type_traits>
 
 #include "../backend.h"
 #include "../checks.h"
 #include "../view_max_pool.h"
+#include "mvcnet_ops/cpu_features.h"
+#include "simd_avx2.h"
 
 namespace mvcnet::ops::detail {
 namespace {
 
 constexpr const char* kOp = "mvcnet::view_max_pool";
-constexpr int64_t kChunk = 512;  // pixels of one plane processed together
+constexpr int64_t kChunk = 2048;  // pixels of one plane processed together
+
+template <typename scalar_t>
+void view_max_chunk(const scalar_t* fv, int64_t view_stride, const bool* mv, int64_t mask_stride,
+                    int64_t V, int64_t n, scalar_t* best, int64_t* arg) {
+  if constexpr (std::is_same_v<scalar_t, float>) {
+    if (cpu_simd_enabled()) return avx2::view_max(fv, view_stride, mv, mask_stride, V, n, best, arg);
+  }
+  for (int64_t k = 0; k < n; ++k) {
+    scalar_t top = 0;
+    int64_t win = -1;
+    for (int64_t v = 0; v < V; ++v) {
+      const scalar_t x = fv[v * view_stride + k];
+      // First valid view, a larger value, or a NaN (propagated as in torch.max).
+      if (mv[v * mask_stride + k] && (win < 0 || x > top || std::isnan(x))) top = x, win = v;
+    }
+    best[k] = top;
+    arg[k] = win;
+  }
+}
+
+template <typename scalar_t>
+void view_max_backward_range(const scalar_t* g, const int64_t* idx, int64_t n, int64_t V,
+                             int64_t stride, scalar_t* out) {
+  if constexpr (std::is_same_v<scalar_t, float>) {
+    if (cpu_simd_enabled()) return avx2::view_max_backward(g, idx, n, V, stride, out);
+  }
+  for (int64_t i = 0; i < n; ++i)
+    for (int64_t v = 0; v < V; ++v) out[v * stride + i] = idx[i] == v ? g[i] : scalar_t(0);
+}
 
 std::tuple<at::Tensor, at::Tensor> view_max_pool_cpu(const at::Tensor& feats_in,
                                                      const at::Tensor& valid_in) {
@@ -36,19 +68,9 @@ std::tuple<at::Tensor, at::Tensor> view_max_pool_cpu(const at::Tensor& feats_in,
         const int64_t b = plane / C, n = std::min(kChunk, HW - p0);
         scalar_t* best = out + plane * HW + p0;
         int64_t* arg = idx + plane * HW + p0;
-        std::fill(arg, arg + n, int64_t(-1));
-        std::fill(best, best + n, scalar_t(0));
-        for (int64_t v = 0; v < V; ++v) {
-          const scalar_t* fv = f + (v * B * C + plane) * HW + p0;
-          const bool* mv = m + (v * B + b) * HW + p0;
-          for (int64_t k = 0; k < n; ++k) {
-            const scalar_t x = fv[k];
-            // First valid view, a larger value, or a NaN (propagated as in torch.max).
-            const bool take = mv[k] && (arg[k] < 0 || x > best[k] || std::isnan(x));
-            best[k] = take ? x : best[k];
-            arg[k] = take ? v : arg[k];
-          }
-        }
+        const scalar_t* fv = f + plane * HW + p0;  // view v is v * B * C * HW further
+        const bool* mv = m + b * HW + p0;           // view v is v * B * HW further
+        view_max_chunk(fv, B * C * HW, mv, B * HW, V, n, best, arg);
       }
     });
   });
@@ -78,10 +100,7 @@ at::Tensor view_max_pool_backward_cpu(const at::Tensor& grad_in, const at::Tenso
     const int64_t* ip = index.data_ptr<int64_t>();
     scalar_t* out = grad.data_ptr<scalar_t>();
     at::parallel_for(0, N, 4096, [&](int64_t begin, int64_t end) {
-      for (int64_t v = 0; v < V; ++v) {
-        scalar_t* ov = out + v * N;
-        for (int64_t i = begin; i < end; ++i) ov[i] = ip[i] == v ? gp[i] : scalar_t(0);
-      }
+      view_max_backward_range(gp + begin, ip + begin, end - begin, V, N, out + begin);
     });
   });
   return grad;

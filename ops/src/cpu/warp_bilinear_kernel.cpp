@@ -3,10 +3,14 @@
 
 #include <cstring>
 #include <memory>
+#include <type_traits>
+#include <vector>
 
 #include "../backend.h"
 #include "../warp_bilinear.h"
 #include "bilinear_taps.h"
+#include "mvcnet_ops/cpu_features.h"
+#include "warp_bilinear_avx2.h"
 
 namespace mvcnet::ops::detail {
 namespace {
@@ -24,25 +28,83 @@ Dims dims_of(const at::Tensor& src, const at::Tensor& grid) {
   return {src.size(0), src.size(1), src.size(2), src.size(3), grid.size(1), grid.size(2)};
 }
 
+// Tap offsets are int32 (what AVX2 gathers take).
+void check_index_range(const Dims& d) {
+  TORCH_CHECK(d.src_plane() < (int64_t(1) << 31), kOp, ": argument 'src' has ", d.Hs, "x", d.Ws,
+              " pixels per channel; at most 2^31 are supported");
+}
+
+// The AVX2 path (float32): taps of every output pixel once, then one task per
+// (batch element, channel block), each with its own reusable scratch image.
+std::vector<avx2::PaddedTap> padded_taps(const Dims& d, const float* grid, const bool* valid) {
+  std::vector<avx2::PaddedTap> taps(d.B * d.out_plane());
+  at::parallel_for(0, d.B * d.out_plane(), 4096, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      const float ix = unnormalize_coord(grid[2 * i], d.Ws);
+      const float iy = unnormalize_coord(grid[2 * i + 1], d.Hs);
+      if (!(valid[i] && ix > -1.0f && ix < float(d.Ws) && iy > -1.0f && iy < float(d.Hs))) {
+        taps[i] = {-1, 0.0f, 0.0f};
+        continue;
+      }
+      const float fx = std::floor(ix), fy = std::floor(iy);
+      const int64_t x0 = static_cast<int64_t>(fx), y0 = static_cast<int64_t>(fy);
+      taps[i] = {static_cast<int32_t>((y0 + 1) * (d.Ws + 2) + x0 + 1), ix - fx, iy - fy};
+    }
+  });
+  return taps;
+}
+
+template <typename Fn>
+void for_each_channel_block(const Dims& d, Fn&& fn) {
+  const int64_t blocks = (d.C + avx2::kChannelBlock - 1) / avx2::kChannelBlock;
+  at::parallel_for(0, d.B * blocks, 1, [&](int64_t begin, int64_t end) {
+    thread_local std::vector<float> scratch;
+    scratch.resize(std::max<size_t>(scratch.size(), avx2::scratch_floats(d.Hs, d.Ws)));
+    for (int64_t job = begin; job < end; ++job)
+      fn(job / blocks, (job % blocks) * avx2::kChannelBlock, scratch.data());
+  });
+}
+
+bool use_simd(const Dims& d) {
+  // The padded scratch offsets are int32 as well.
+  return cpu_simd_enabled() && (d.Hs + 2) * (d.Ws + 2) < (int64_t(1) << 31);
+}
+
+void forward_avx2(const Dims& d, const float* src, const float* grid, const bool* valid,
+                  float* out) {
+  const auto taps = padded_taps(d, grid, valid);
+  for_each_channel_block(d, [&](int64_t b, int64_t c0, float* scratch) {
+    avx2::warp_forward_block(src + b * d.C * d.src_plane(), d.C, c0, d.Hs, d.Ws,
+                             taps.data() + b * d.out_plane(), d.out_plane(),
+                             out + b * d.C * d.out_plane(), scratch);
+  });
+}
+
+void grad_src_avx2(const Dims& d, const float* grad_out, const float* grid, const bool* valid,
+                   float* grad_src) {
+  const auto taps = padded_taps(d, grid, valid);
+  for_each_channel_block(d, [&](int64_t b, int64_t c0, float* scratch) {
+    avx2::warp_backward_block(grad_out + b * d.C * d.out_plane(), d.C, c0, d.Hs, d.Ws,
+                              taps.data() + b * d.out_plane(), d.out_plane(),
+                              grad_src + b * d.C * d.src_plane(), scratch);
+  });
+}
+
 template <typename scalar_t>
 void forward_impl(const Dims& d, const scalar_t* src, const scalar_t* grid, const bool* valid,
                   scalar_t* out) {
+  if constexpr (std::is_same_v<scalar_t, float>) {
+    if (use_simd(d)) return forward_avx2(d, src, grid, valid, out);
+  }
   at::parallel_for(0, d.B * d.tiles(), 1, [&](int64_t begin, int64_t end) {
     auto taps = std::make_unique<BilinearTaps<scalar_t>>();
     for (int64_t job = begin; job < end; ++job) {
       const int64_t b = job / d.tiles(), p0 = (job % d.tiles()) * kTile;
-      const int64_t n = std::min(kTile, d.out_plane() - p0);
       const int64_t pix = b * d.out_plane() + p0;
-      taps->compute(grid + 2 * pix, valid + pix, n, d.Hs, d.Ws);
-      const auto& t = *taps;
-      for (int64_t c = 0; c < d.C; ++c) {
-        const scalar_t* s = src + (b * d.C + c) * d.src_plane();
-        scalar_t* o = out + (b * d.C + c) * d.out_plane() + p0;
-        std::fill(o, o + n, scalar_t(0));
-        for (int64_t j = 0; j < t.count; ++j)
-          o[t.pixel[j]] = t.weight[0][j] * s[t.index[0][j]] + t.weight[1][j] * s[t.index[1][j]] +
-                          t.weight[2][j] * s[t.index[2][j]] + t.weight[3][j] * s[t.index[3][j]];
-      }
+      taps->compute(grid + 2 * pix, valid + pix, std::min(kTile, d.out_plane() - p0), d.Hs, d.Ws);
+      for (int64_t c = 0; c < d.C; ++c)
+        taps->gather(src + (b * d.C + c) * d.src_plane(), d.Ws,
+                     out + (b * d.C + c) * d.out_plane() + p0);
     }
   });
 }
@@ -52,6 +114,9 @@ void forward_impl(const Dims& d, const scalar_t* src, const scalar_t* grid, cons
 template <typename scalar_t>
 void grad_src_impl(const Dims& d, const scalar_t* grad_out, const scalar_t* grid,
                    const bool* valid, scalar_t* grad_src) {
+  if constexpr (std::is_same_v<scalar_t, float>) {
+    if (use_simd(d)) return grad_src_avx2(d, grad_out, grid, valid, grad_src);
+  }
   at::parallel_for(0, d.B * d.C, 1, [&](int64_t begin, int64_t end) {
     auto taps = std::make_unique<BilinearTaps<scalar_t>>();
     for (int64_t plane = begin; plane < end;) {
@@ -63,18 +128,9 @@ void grad_src_impl(const Dims& d, const scalar_t* grad_out, const scalar_t* grid
         const int64_t n = std::min(kTile, d.out_plane() - p0);
         const int64_t pix = b * d.out_plane() + p0;
         taps->compute(grid + 2 * pix, valid + pix, n, d.Hs, d.Ws);
-        const auto& t = *taps;
-        for (int64_t c = c_begin; c < c_end; ++c) {
-          scalar_t* gs = grad_src + (b * d.C + c) * d.src_plane();
-          const scalar_t* g = grad_out + (b * d.C + c) * d.out_plane() + p0;
-          for (int64_t j = 0; j < t.count; ++j) {
-            const scalar_t gv = g[t.pixel[j]];
-            gs[t.index[0][j]] += t.weight[0][j] * gv;
-            gs[t.index[1][j]] += t.weight[1][j] * gv;
-            gs[t.index[2][j]] += t.weight[2][j] * gv;
-            gs[t.index[3][j]] += t.weight[3][j] * gv;
-          }
-        }
+        for (int64_t c = c_begin; c < c_end; ++c)
+          taps->scatter(grad_out + (b * d.C + c) * d.out_plane() + p0, d.Ws,
+                        grad_src + (b * d.C + c) * d.src_plane());
       }
       plane += c_end - c_begin;
     }
@@ -124,6 +180,7 @@ at::Tensor warp_bilinear_cpu(const at::Tensor& src_in, const at::Tensor& grid_in
   auto grid = grid_in.contiguous();
   auto valid = valid_in.contiguous();
   const Dims d = dims_of(src, grid);
+  check_index_range(d);
   auto out = at::empty({d.B, d.C, d.H, d.W}, src.options());
   if (out.numel() == 0) return out;
   AT_DISPATCH_FLOATING_TYPES(src.scalar_type(), "warp_bilinear_cpu", [&] {
@@ -144,6 +201,7 @@ std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward_cpu(const at::Tensor& 
   auto grid = grid_in.contiguous();
   auto valid = valid_in.contiguous();
   const Dims d = dims_of(src, grid);
+  check_index_range(d);
   TORCH_CHECK(grad_out_in.sizes() == at::IntArrayRef({d.B, d.C, d.H, d.W}),
               "mvcnet::_warp_bilinear_backward: argument 'grad_out' must have shape [B,C,H,W] = ",
               shape_str({d.B, d.C, d.H, d.W}), ", got ", shape_str(grad_out_in.sizes()));
