@@ -10,6 +10,7 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <functional>
@@ -36,7 +37,10 @@ double median_seconds(const std::function<void()>& fn, int reps) {
 struct Row {
   std::string name;
   double ours_s, aten_s, bytes;
+  double min_speedup;  // target: ours at least this much faster than stock ATen
 };
+
+constexpr double kMaxTimesMemoryBound = 4.0;  // target for every case
 
 at::Tensor intrinsics(int64_t B, double f, double cx, double cy) {
   auto K = at::zeros({3, 3}, at::kFloat);
@@ -112,7 +116,7 @@ int main(int argc, char** argv) {
   // out, incoming gradient in, feature gradient out.
   const double warp_bytes = V * HW * (4.0 + 4 + 8 + 1) + V * HW * (8.0 + 1) + 4.0 * V * C * HW * 4;
   rows.push_back({"depth_warp_grid + warp_bilinear fwd+bwd", median_seconds([&] { warp(true); }, reps),
-                  median_seconds([&] { warp(false); }, reps), warp_bytes});
+                  median_seconds([&] { warp(false); }, reps), warp_bytes, 3.0});
 
   // Where the time of the warping goes, for each implementation.
   {
@@ -154,7 +158,7 @@ int main(int argc, char** argv) {
   const double pool_bytes = V * C * HW * 4.0 + V * HW + C * HW * (4.0 + 8) + C * HW * (4.0 + 8) +
                             V * C * HW * 4.0;
   rows.push_back({"view_max_pool fwd+bwd", median_seconds([&] { pool(true); }, reps),
-                  median_seconds([&] { pool(false); }, reps), pool_bytes});
+                  median_seconds([&] { pool(false); }, reps), pool_bytes, 2.0});
 
   std::printf("\n%-42s %10s %10s %8s %10s %12s\n", "case", "ours ms", "ATen ms", "speedup",
               "ours GB/s", "x mem bound");
@@ -163,9 +167,22 @@ int main(int argc, char** argv) {
     std::printf("%-42s %10.1f %10.1f %7.2fx %10.2f %11.2fx\n", r.name.c_str(), r.ours_s * 1e3,
                 r.aten_s * 1e3, r.aten_s / r.ours_s, r.bytes / r.ours_s / 1e9, r.ours_s / bound_s);
   }
+  bool all_met = true;
+  for (const auto& r : rows) {
+    const bool fast = r.aten_s / r.ours_s >= r.min_speedup;
+    const bool bound = r.ours_s / (r.bytes / bandwidth) <= kMaxTimesMemoryBound;
+    all_met = all_met && fast && bound;
+    std::printf("target %-42s >= %.0fx ATen: %s, <= %.0fx memory bound: %s\n", r.name.c_str(),
+                r.min_speedup, fast ? "met" : "MISSED", kMaxTimesMemoryBound, bound ? "met" : "MISSED");
+  }
+  const char* mmap_env = std::getenv("MALLOC_MMAP_THRESHOLD_");
+  std::printf("allocator: %s\n", mmap_env ? "MALLOC_MMAP_THRESHOLD_ set (freed memory reused)"
+                                          : "glibc default (large tensors are fresh mmaps)");
   if (!json.empty()) {
     std::ofstream f(json + ".tmp");
-    f << "{\n  \"threads\": " << threads << ",\n  \"copy_bandwidth_gbps\": " << bandwidth / 1e9
+    f << "{\n  \"threads\": " << threads << ",\n  \"allocator_reuse\": " << (mmap_env ? "true" : "false")
+      << ",\n  \"targets_met\": " << (all_met ? "true" : "false")
+      << ",\n  \"copy_bandwidth_gbps\": " << bandwidth / 1e9
       << ",\n  \"cases\": [\n";
     for (size_t i = 0; i < rows.size(); ++i) {
       const auto& r = rows[i];

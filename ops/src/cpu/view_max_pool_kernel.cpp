@@ -8,6 +8,7 @@
 #include "../checks.h"
 #include "../view_max_pool.h"
 #include "mvcnet_ops/cpu_features.h"
+#include "huge_pages.h"
 #include "simd_avx2.h"
 
 namespace mvcnet::ops::detail {
@@ -56,6 +57,8 @@ std::tuple<at::Tensor, at::Tensor> view_max_pool_cpu(const at::Tensor& feats_in,
   auto pooled = at::empty({B, C, feats.size(3), feats.size(4)}, feats.options());
   auto index = at::empty(pooled.sizes(), feats.options().dtype(at::kLong));
   if (pooled.numel() == 0) return {pooled, index};
+  advise_huge_pages(pooled);
+  advise_huge_pages(index);
   AT_DISPATCH_FLOATING_TYPES(feats.scalar_type(), "view_max_pool_cpu", [&] {
     const scalar_t* f = feats.data_ptr<scalar_t>();
     const bool* m = valid.data_ptr<bool>();
@@ -94,6 +97,7 @@ at::Tensor view_max_pool_backward_cpu(const at::Tensor& grad_in, const at::Tenso
   for (auto s : g.sizes()) shape.push_back(s);
   auto grad = at::empty(shape, g.options());
   if (grad.numel() == 0) return grad;
+  advise_huge_pages(grad);
   const int64_t N = g.numel();
   AT_DISPATCH_FLOATING_TYPES(g.scalar_type(), "view_max_pool_backward_cpu", [&] {
     const scalar_t* gp = g.data_ptr<scalar_t>();

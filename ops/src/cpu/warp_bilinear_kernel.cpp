@@ -9,6 +9,7 @@
 #include "../backend.h"
 #include "../warp_bilinear.h"
 #include "bilinear_taps.h"
+#include "huge_pages.h"
 #include "mvcnet_ops/cpu_features.h"
 #include "warp_bilinear_avx2.h"
 
@@ -183,6 +184,7 @@ at::Tensor warp_bilinear_cpu(const at::Tensor& src_in, const at::Tensor& grid_in
   check_index_range(d);
   auto out = at::empty({d.B, d.C, d.H, d.W}, src.options());
   if (out.numel() == 0) return out;
+  advise_huge_pages(out);
   AT_DISPATCH_FLOATING_TYPES(src.scalar_type(), "warp_bilinear_cpu", [&] {
     forward_impl<scalar_t>(d, src.data_ptr<scalar_t>(), grid.data_ptr<scalar_t>(),
                            valid.data_ptr<bool>(), out.data_ptr<scalar_t>());
@@ -210,6 +212,7 @@ std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward_cpu(const at::Tensor& 
   AT_DISPATCH_FLOATING_TYPES(src.scalar_type(), "warp_bilinear_backward_cpu", [&] {
     if (output_mask[0]) {
       grad_src = at::empty_like(src);
+      advise_huge_pages(grad_src);
       if (grad_src.numel() > 0 && d.out_plane() > 0)
         grad_src_impl<scalar_t>(d, grad_out.data_ptr<scalar_t>(), grid.data_ptr<scalar_t>(),
                                 valid.data_ptr<bool>(), grad_src.data_ptr<scalar_t>());

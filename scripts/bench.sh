@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Builds and runs the benchmarks (not part of the test suite). Results are printed and
+# written as JSON under build/bench/.
+#
+# The ops benchmark runs twice: with glibc's default allocator settings, where every
+# tensor above 32 MiB is a fresh mmap and its first touch costs page faults, and with
+# MALLOC_MMAP_THRESHOLD_ raised so freed memory is reused, as a long training run with
+# jemalloc/tcmalloc (or these variables) would. Both peers see the same setting.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build="${BUILD_DIR:-build}"
+cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build "$build" --target mvcnet_bench_ops
+mkdir -p "$build/bench"
+threads="${BENCH_THREADS:-2}"
+
+echo "== ops, default glibc allocator =="
+"$build/bin/mvcnet_bench_ops" --threads "$threads" --reps 11 --json "$build/bench/ops_default_alloc.json"
+echo
+echo "== ops, allocator reusing freed memory (MALLOC_MMAP_THRESHOLD_=4G) =="
+MALLOC_MMAP_THRESHOLD_=4294967296 MALLOC_TRIM_THRESHOLD_=17179869184 \
+  "$build/bin/mvcnet_bench_ops" --threads "$threads" --reps 11 --json "$build/bench/ops_reuse_alloc.json"
