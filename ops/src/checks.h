@@ -37,15 +37,14 @@ inline void check_size(const char* op, const char* name, const at::Tensor& t, in
 }
 
 inline void check_floating(const char* op, const char* name, const at::Tensor& t) {
-  TORCH_CHECK(t.scalar_type() == at::kFloat || t.scalar_type() == at::kDouble, op,
-              ": argument '", name, "' must have dtype float32 or float64, got ",
-              t.scalar_type());
+  TORCH_CHECK(t.scalar_type() == at::kFloat || t.scalar_type() == at::kDouble, op, ": argument '",
+              name, "' must have dtype float32 or float64, got ", t.scalar_type());
 }
 
 inline void check_dtype(const char* op, const char* name, const at::Tensor& t,
                         at::ScalarType expected, const char* why) {
-  TORCH_CHECK(t.scalar_type() == expected, op, ": argument '", name, "' must have dtype ",
-              expected, " (", why, "), got ", t.scalar_type());
+  TORCH_CHECK(t.scalar_type() == expected, op, ": argument '", name, "' must have dtype ", expected,
+              " (", why, "), got ", t.scalar_type());
 }
 
 inline void check_cpu(const char* op, const char* name, const at::Tensor& t) {

@@ -14,8 +14,7 @@ namespace detail {
 void check_depth_warp_grid_args(const at::Tensor& depth_key, const at::Tensor& T_src_key,
                                 const at::Tensor& K_key, const at::Tensor& K_src,
                                 int64_t src_height, int64_t src_width,
-                                const c10::optional<at::Tensor>& depth_src,
-                                double occlusion_tol) {
+                                const c10::optional<at::Tensor>& depth_src, double occlusion_tol) {
   constexpr const char* op = "mvcnet::depth_warp_grid";
   check_dim(op, "depth_key", depth_key, 4, "[B,1,H,W]");
   check_size(op, "depth_key", depth_key, 1, 1, "[B,1,H,W]", "one depth channel");

@@ -14,8 +14,8 @@ void check_stochastic_label_pool_args(const at::Tensor& labels, int64_t factor, 
   check_dim(op, "labels", labels, 3, "[B,H,W]");
   check_dtype(op, "labels", labels, at::kLong, "class labels");
   check_positive(op, "factor", factor);
-  TORCH_CHECK(seed >= -1, op, ": argument 'seed' must be >= 0, or -1 for the default generator, got ",
-              seed);
+  TORCH_CHECK(seed >= -1, op,
+              ": argument 'seed' must be >= 0, or -1 for the default generator, got ", seed);
 }
 
 }  // namespace detail

@@ -43,6 +43,5 @@ std::tuple<at::Tensor, at::Tensor> view_max_pool(const at::Tensor& feats, const 
 
 TORCH_LIBRARY_FRAGMENT(mvcnet, m) {
   m.def("view_max_pool(Tensor feats, Tensor valid) -> (Tensor pooled, Tensor view_index)");
-  m.def(
-      "_view_max_pool_backward(Tensor grad_pooled, Tensor view_index, int num_views) -> Tensor");
+  m.def("_view_max_pool_backward(Tensor grad_pooled, Tensor view_index, int num_views) -> Tensor");
 }

@@ -2,8 +2,8 @@
 // in one binary and one run, plus the machine's copy bandwidth as the memory bound.
 // Usage: mvcnet_bench_ops [--threads N] [--reps N] [--json FILE]
 #include <ATen/ATen.h>
-#include <ATen/core/dispatch/Dispatcher.h>
 #include <ATen/Parallel.h>
+#include <ATen/core/dispatch/Dispatcher.h>
 #include <torch/autograd.h>
 
 #include <algorithm>
@@ -67,9 +67,12 @@ int main(int argc, char** argv) {
   int threads = 2, reps = 7;
   std::string json;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--reps") && i + 1 < argc) reps = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--json") && i + 1 < argc) json = argv[++i];
+    if (!std::strcmp(argv[i], "--threads") && i + 1 < argc)
+      threads = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--reps") && i + 1 < argc)
+      reps = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--json") && i + 1 < argc)
+      json = argv[++i];
     else {
       std::fprintf(stderr, "usage: %s [--threads N] [--reps N] [--json FILE]\n", argv[0]);
       return 2;
@@ -77,8 +80,8 @@ int main(int argc, char** argv) {
   }
   at::set_num_threads(threads);
   const int64_t V = 6, C = 64, H = 240, W = 320, HW = H * W;
-  std::printf("mvcnet ops benchmark: V=%ld C=%ld %ldx%ld float32, %d threads, median of %d\n",
-              V, C, W, H, threads, reps);
+  std::printf("mvcnet ops benchmark: V=%ld C=%ld %ldx%ld float32, %d threads, median of %d\n", V, C,
+              W, H, threads, reps);
 
   // Memory bound: a plain parallel copy of a buffer far larger than the caches.
   auto big = at::rand({64 * 1024 * 1024});  // 256 MiB
@@ -107,7 +110,8 @@ int main(int argc, char** argv) {
       auto [grid, valid] = mvcnet::ops::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05);
       out = mvcnet::ops::warp_bilinear(src, grid, valid);
     } else {
-      auto [grid, valid] = mvcnet::reference::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05);
+      auto [grid, valid] =
+          mvcnet::reference::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05);
       out = mvcnet::reference::warp_bilinear(src, grid, valid);
     }
     out.backward(grad_out);
@@ -115,31 +119,44 @@ int main(int argc, char** argv) {
   // Bytes that must move: depths in, grid and mask out and back in, features in and
   // out, incoming gradient in, feature gradient out.
   const double warp_bytes = V * HW * (4.0 + 4 + 8 + 1) + V * HW * (8.0 + 1) + 4.0 * V * C * HW * 4;
-  rows.push_back({"depth_warp_grid + warp_bilinear fwd+bwd", median_seconds([&] { warp(true); }, reps),
+  rows.push_back({"depth_warp_grid + warp_bilinear fwd+bwd",
+                  median_seconds([&] { warp(true); }, reps),
                   median_seconds([&] { warp(false); }, reps), warp_bytes, 3.0});
 
   // Where the time of the warping goes, for each implementation.
   {
     at::NoGradGuard no_grad;
     auto [g_ours, v_ours] = mvcnet::ops::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05);
-    auto [g_ref, v_ref] = mvcnet::reference::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05);
+    auto [g_ref, v_ref] =
+        mvcnet::reference::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05);
     auto s = src.detach();
     const std::array<bool, 2> mask{true, false};
     std::printf("\nwarping components (ms)         ours     ATen\n");
-    std::printf("  grid                      %8.1f %8.1f\n",
-                1e3 * median_seconds([&] { mvcnet::ops::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05); }, reps),
-                1e3 * median_seconds([&] { mvcnet::reference::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05); }, reps));
-    std::printf("  sample forward            %8.1f %8.1f\n",
-                1e3 * median_seconds([&] { mvcnet::ops::warp_bilinear(s, g_ours, v_ours); }, reps),
-                1e3 * median_seconds([&] { mvcnet::reference::warp_bilinear(s, g_ref, v_ref); }, reps));
+    std::printf(
+        "  grid                      %8.1f %8.1f\n",
+        1e3 * median_seconds(
+                  [&] { mvcnet::ops::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05); },
+                  reps),
+        1e3 * median_seconds(
+                  [&] {
+                    mvcnet::reference::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05);
+                  },
+                  reps));
+    std::printf(
+        "  sample forward            %8.1f %8.1f\n",
+        1e3 * median_seconds([&] { mvcnet::ops::warp_bilinear(s, g_ours, v_ours); }, reps),
+        1e3 * median_seconds([&] { mvcnet::reference::warp_bilinear(s, g_ref, v_ref); }, reps));
     static auto ours_bwd = c10::Dispatcher::singleton()
                                .findSchemaOrThrow("mvcnet::_warp_bilinear_backward", "")
                                .typed<std::tuple<at::Tensor, at::Tensor>(
                                    const at::Tensor&, const at::Tensor&, const at::Tensor&,
                                    const at::Tensor&, std::array<bool, 2>)>();
-    std::printf("  sample backward (src)     %8.1f %8.1f\n",
-                1e3 * median_seconds([&] { ours_bwd.call(grad_out, s, g_ours, v_ours, mask); }, reps),
-                1e3 * median_seconds([&] { at::grid_sampler_2d_backward(grad_out, s, g_ref, 0, 0, true, mask); }, reps));
+    std::printf(
+        "  sample backward (src)     %8.1f %8.1f\n",
+        1e3 * median_seconds([&] { ours_bwd.call(grad_out, s, g_ours, v_ours, mask); }, reps),
+        1e3 *
+            median_seconds(
+                [&] { at::grid_sampler_2d_backward(grad_out, s, g_ref, 0, 0, true, mask); }, reps));
   }
 
   auto feats = at::randn({V, 1, C, H, W}, gen).set_requires_grad(true);
@@ -155,8 +172,8 @@ int main(int argc, char** argv) {
   };
   // Forward: V feature maps and masks in, pooled values and int64 indices out.
   // Backward: gradient and indices in, V gradient maps out.
-  const double pool_bytes = V * C * HW * 4.0 + V * HW + C * HW * (4.0 + 8) + C * HW * (4.0 + 8) +
-                            V * C * HW * 4.0;
+  const double pool_bytes =
+      V * C * HW * 4.0 + V * HW + C * HW * (4.0 + 8) + C * HW * (4.0 + 8) + V * C * HW * 4.0;
   rows.push_back({"view_max_pool fwd+bwd", median_seconds([&] { pool(true); }, reps),
                   median_seconds([&] { pool(false); }, reps), pool_bytes, 2.0});
 
@@ -173,23 +190,25 @@ int main(int argc, char** argv) {
     const bool bound = r.ours_s / (r.bytes / bandwidth) <= kMaxTimesMemoryBound;
     all_met = all_met && fast && bound;
     std::printf("target %-42s >= %.0fx ATen: %s, <= %.0fx memory bound: %s\n", r.name.c_str(),
-                r.min_speedup, fast ? "met" : "MISSED", kMaxTimesMemoryBound, bound ? "met" : "MISSED");
+                r.min_speedup, fast ? "met" : "MISSED", kMaxTimesMemoryBound,
+                bound ? "met" : "MISSED");
   }
   const char* mmap_env = std::getenv("MALLOC_MMAP_THRESHOLD_");
   std::printf("allocator: %s\n", mmap_env ? "MALLOC_MMAP_THRESHOLD_ set (freed memory reused)"
                                           : "glibc default (large tensors are fresh mmaps)");
   if (!json.empty()) {
     std::ofstream f(json + ".tmp");
-    f << "{\n  \"threads\": " << threads << ",\n  \"allocator_reuse\": " << (mmap_env ? "true" : "false")
+    f << "{\n  \"threads\": " << threads
+      << ",\n  \"allocator_reuse\": " << (mmap_env ? "true" : "false")
       << ",\n  \"targets_met\": " << (all_met ? "true" : "false")
-      << ",\n  \"copy_bandwidth_gbps\": " << bandwidth / 1e9
-      << ",\n  \"cases\": [\n";
+      << ",\n  \"copy_bandwidth_gbps\": " << bandwidth / 1e9 << ",\n  \"cases\": [\n";
     for (size_t i = 0; i < rows.size(); ++i) {
       const auto& r = rows[i];
       f << "    {\"name\": \"" << r.name << "\", \"ours_ms\": " << r.ours_s * 1e3
         << ", \"aten_ms\": " << r.aten_s * 1e3 << ", \"speedup\": " << r.aten_s / r.ours_s
-        << ", \"bytes\": " << r.bytes << ", \"times_memory_bound\": "
-        << r.ours_s / (r.bytes / bandwidth) << "}" << (i + 1 < rows.size() ? "," : "") << "\n";
+        << ", \"bytes\": " << r.bytes
+        << ", \"times_memory_bound\": " << r.ours_s / (r.bytes / bandwidth) << "}"
+        << (i + 1 < rows.size() ? "," : "") << "\n";
     }
     f << "  ]\n}\n";
     f.close();

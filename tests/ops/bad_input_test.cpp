@@ -14,11 +14,11 @@ namespace ops = mvcnet::ops;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
 
-#define EXPECT_OP_ERROR(stmt, ...)                                       \
-  try {                                                                  \
-    stmt;                                                                \
-    ADD_FAILURE() << "no error from: " #stmt;                            \
-  } catch (const c10::Error& e) {                                        \
+#define EXPECT_OP_ERROR(stmt, ...)                                            \
+  try {                                                                       \
+    stmt;                                                                     \
+    ADD_FAILURE() << "no error from: " #stmt;                                 \
+  } catch (const c10::Error& e) {                                             \
     EXPECT_THAT(std::string(e.what_without_backtrace()), AllOf(__VA_ARGS__)); \
   }
 
@@ -73,7 +73,8 @@ TEST(BadInput, WarpBilinear) {
   auto src = torch::rand({2, 3, 4, 5});
   auto grid = torch::zeros({2, 6, 7, 2});
   auto valid = torch::ones({2, 6, 7}, torch::kBool);
-  EXPECT_OP_ERROR(ops::warp_bilinear(src[0], grid, valid), HasSubstr("'src'"), HasSubstr("[B,C,Hs,Ws]"));
+  EXPECT_OP_ERROR(ops::warp_bilinear(src[0], grid, valid), HasSubstr("'src'"),
+                  HasSubstr("[B,C,Hs,Ws]"));
   EXPECT_OP_ERROR(ops::warp_bilinear(src, grid.slice(0, 0, 1), valid), HasSubstr("'grid'"),
                   HasSubstr("batch size of src"));
   EXPECT_OP_ERROR(ops::warp_bilinear(src, grid.repeat({1, 1, 1, 2}), valid), HasSubstr("'grid'"),
@@ -84,16 +85,19 @@ TEST(BadInput, WarpBilinear) {
                   HasSubstr("Bool"));
   EXPECT_OP_ERROR(ops::warp_bilinear(src, grid, valid.slice(2, 0, 6)), HasSubstr("'valid'"),
                   HasSubstr("leading sizes of grid"));
-  EXPECT_OP_ERROR(ops::warp_bilinear(src.to(torch::kMeta), grid.to(torch::kMeta), valid.to(torch::kMeta)),
-                  HasSubstr("'src'"), HasSubstr("CPU tensor"));
+  EXPECT_OP_ERROR(
+      ops::warp_bilinear(src.to(torch::kMeta), grid.to(torch::kMeta), valid.to(torch::kMeta)),
+      HasSubstr("'src'"), HasSubstr("CPU tensor"));
 }
 
 TEST(BadInput, PoolGridViewMaxPoolAndLabelPool) {
   auto grid = torch::zeros({1, 4, 4, 2});
   auto valid = torch::ones({1, 4, 4}, torch::kBool);
   EXPECT_OP_ERROR(ops::pool_grid(grid, valid, 0), HasSubstr("'factor'"), HasSubstr("positive"));
-  EXPECT_OP_ERROR(ops::pool_grid(grid.select(3, 0), valid, 2), HasSubstr("'grid'"), HasSubstr("[B,H,W,2]"));
-  EXPECT_OP_ERROR(ops::pool_grid(grid, valid.to(torch::kInt), 2), HasSubstr("'valid'"), HasSubstr("Bool"));
+  EXPECT_OP_ERROR(ops::pool_grid(grid.select(3, 0), valid, 2), HasSubstr("'grid'"),
+                  HasSubstr("[B,H,W,2]"));
+  EXPECT_OP_ERROR(ops::pool_grid(grid, valid.to(torch::kInt), 2), HasSubstr("'valid'"),
+                  HasSubstr("Bool"));
 
   auto feats = torch::rand({3, 2, 4, 5, 6});
   auto fv = torch::ones({3, 2, 5, 6}, torch::kBool);
@@ -108,7 +112,8 @@ TEST(BadInput, PoolGridViewMaxPoolAndLabelPool) {
   auto labels = torch::zeros({1, 4, 4}, torch::kLong);
   EXPECT_OP_ERROR(ops::stochastic_label_pool(labels.to(torch::kInt), 2), HasSubstr("'labels'"),
                   HasSubstr("Long"));
-  EXPECT_OP_ERROR(ops::stochastic_label_pool(labels[0], 2), HasSubstr("'labels'"), HasSubstr("[B,H,W]"));
+  EXPECT_OP_ERROR(ops::stochastic_label_pool(labels[0], 2), HasSubstr("'labels'"),
+                  HasSubstr("[B,H,W]"));
   EXPECT_OP_ERROR(ops::stochastic_label_pool(labels, -1), HasSubstr("'factor'"));
   EXPECT_OP_ERROR(ops::stochastic_label_pool(labels, 2, 0, -5), HasSubstr("'seed'"));
 }

@@ -68,8 +68,8 @@ TEST(DepthWarpGrid, AgreesWithAtenCompositionOnRandomScenes) {
     auto Ks = intrinsics(B, 26, 27, 13.2, 9.7, dtype);
     for (bool occl : {false, true}) {
       auto ds = occl ? depth_src : torch::Tensor();
-      auto [grid, valid] = ops::depth_warp_grid(depth, T, Kk, Ks, Hs, Ws,
-                                                occl ? c10::optional<at::Tensor>(ds) : c10::nullopt);
+      auto [grid, valid] = ops::depth_warp_grid(
+          depth, T, Kk, Ks, Hs, Ws, occl ? c10::optional<at::Tensor>(ds) : c10::nullopt);
       auto [rgrid, rvalid] = reference::depth_warp_grid(depth, T, Kk, Ks, Hs, Ws, ds);
       // Pixels within float rounding of the image border may flip; there must be few.
       const auto mismatch = (valid != rvalid).sum().item<int64_t>();
@@ -106,14 +106,18 @@ TEST(DepthWarpGrid, NearObjectInSourceOccludesFarKeyframePoint) {
 
 TEST(DepthWarpGrid, EmptyBatchAndNonContiguousInputs) {
   auto K = intrinsics(0, 10, 10, 4.5, 4.5);
-  auto [g, v] = ops::depth_warp_grid(torch::zeros({0, 1, 5, 6}), torch::zeros({0, 4, 4}), K, K, 5, 6);
+  auto [g, v] =
+      ops::depth_warp_grid(torch::zeros({0, 1, 5, 6}), torch::zeros({0, 4, 4}), K, K, 5, 6);
   EXPECT_EQ(g.sizes(), torch::IntArrayRef({0, 5, 6, 2}));
   EXPECT_EQ(v.sizes(), torch::IntArrayRef({0, 5, 6}));
 
   auto gen = at::detail::createCPUGenerator(3);
   auto depth = random_depth(2, 8, 12, gen).transpose(2, 3).contiguous().transpose(2, 3);
   ASSERT_FALSE(depth.is_contiguous());
-  auto T = torch::stack({random_pose(gen), random_pose(gen)}).transpose(1, 2).contiguous().transpose(1, 2);
+  auto T = torch::stack({random_pose(gen), random_pose(gen)})
+               .transpose(1, 2)
+               .contiguous()
+               .transpose(1, 2);
   auto K2 = intrinsics(2, 10, 10, 5.5, 3.5);
   auto [a, av] = ops::depth_warp_grid(depth, T, K2, K2, 8, 12);
   auto [b, bv] = ops::depth_warp_grid(depth.contiguous(), T.contiguous(), K2, K2, 8, 12);

@@ -33,11 +33,14 @@ WarpResult warp_with_grads(const torch::Tensor& src, const torch::Tensor& grid,
 }
 
 TEST(SimdPaths, WarpBilinearAgreesWithPortablePathAndAten) {
-  if (!ops::cpu_simd_available()) GTEST_SKIP() << "this CPU has no AVX2: only the portable path exists";
+  if (!ops::cpu_simd_available())
+    GTEST_SKIP() << "this CPU has no AVX2: only the portable path exists";
   auto gen = at::detail::createCPUGenerator(21);
-  const std::vector<std::array<int64_t, 6>> shapes = {
-      // B, C, Hs, Ws, H, W
-      {2, 37, 11, 13, 9, 10}, {1, 16, 8, 8, 8, 8}, {3, 5, 1, 7, 4, 3}, {1, 3, 6, 1, 5, 5}};
+  const std::vector<std::array<int64_t, 6>> shapes = {// B, C, Hs, Ws, H, W
+                                                      {2, 37, 11, 13, 9, 10},
+                                                      {1, 16, 8, 8, 8, 8},
+                                                      {3, 5, 1, 7, 4, 3},
+                                                      {1, 3, 6, 1, 5, 5}};
   for (const auto& [B, C, Hs, Ws, H, W] : shapes) {
     auto src = torch::randn({B, C, Hs, Ws}, gen);
     auto grid = torch::rand({B, H, W, 2}, gen) * 2.4 - 1.2;
@@ -63,7 +66,8 @@ TEST(SimdPaths, WarpBilinearAgreesWithPortablePathAndAten) {
 }
 
 TEST(SimdPaths, ViewMaxPoolAgreesWithPortablePath) {
-  if (!ops::cpu_simd_available()) GTEST_SKIP() << "this CPU has no AVX2: only the portable path exists";
+  if (!ops::cpu_simd_available())
+    GTEST_SKIP() << "this CPU has no AVX2: only the portable path exists";
   auto feats = torch::randn({5, 2, 3, 7, 11});
   feats[1][0][0][0][0] = std::nanf("");
   feats[2][1][2][3][3] = -INFINITY;

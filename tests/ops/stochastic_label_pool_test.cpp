@@ -15,7 +15,8 @@ namespace ops = mvcnet::ops;
 TEST(StochasticLabelPool, FrequenciesMatchBlockFrequencies) {
   // Every 4x4 block holds 8 px of class 1, 4 of class 2, 3 of class 3 and 1 void pixel,
   // so each output must be 1, 2, 3 with probabilities 8/15, 4/15, 3/15.
-  auto block = torch::tensor({1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 0}, torch::kLong).view({4, 4});
+  auto block =
+      torch::tensor({1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 0}, torch::kLong).view({4, 4});
   auto labels = block.repeat({8, 8}).unsqueeze(0);  // 64 blocks
   std::map<int64_t, int64_t> count;
   int64_t total = 0;

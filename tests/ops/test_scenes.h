@@ -43,14 +43,13 @@ inline torch::Tensor random_pose(torch::Generator& gen) {
 
 // Smooth random depth in [1, 4] m with a few holes (0) and NaNs, [B,1,H,W].
 inline torch::Tensor random_depth(int64_t B, int64_t H, int64_t W, torch::Generator& gen,
-                                  double hole_fraction = 0.05,
-                                  torch::Dtype dtype = torch::kFloat) {
+                                  double hole_fraction = 0.05, torch::Dtype dtype = torch::kFloat) {
   auto coarse = torch::rand({B, 1, 4, 5}, gen, torch::kDouble) * 3 + 1;
-  auto d = torch::nn::functional::interpolate(
-      coarse, torch::nn::functional::InterpolateFuncOptions()
-                  .size(std::vector<int64_t>{H, W})
-                  .mode(torch::kBilinear)
-                  .align_corners(true));
+  auto d =
+      torch::nn::functional::interpolate(coarse, torch::nn::functional::InterpolateFuncOptions()
+                                                     .size(std::vector<int64_t>{H, W})
+                                                     .mode(torch::kBilinear)
+                                                     .align_corners(true));
   auto holes = torch::rand({B, 1, H, W}, gen, torch::kDouble) < hole_fraction;
   d = d.masked_fill(holes, 0.0);
   auto nans = torch::rand({B, 1, H, W}, gen, torch::kDouble) < hole_fraction / 2;

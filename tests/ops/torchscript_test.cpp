@@ -18,9 +18,9 @@ namespace ops = mvcnet::ops;
 
 // Lets TorchScript source say mvcnet.op(...) for torch.ops.mvcnet.op(...).
 struct OpsResolver : torch::jit::Resolver {
-  std::shared_ptr<torch::jit::SugaredValue> resolveValue(const std::string& name,
-                                                         torch::jit::GraphFunction& m,
-                                                         const torch::jit::SourceRange& loc) override {
+  std::shared_ptr<torch::jit::SugaredValue> resolveValue(
+      const std::string& name, torch::jit::GraphFunction& m,
+      const torch::jit::SourceRange& loc) override {
     if (name == "mvcnet") return std::make_shared<torch::jit::BuiltinModule>("mvcnet");
     return torch::jit::nativeResolver()->resolveValue(name, m, loc);
   }
@@ -53,7 +53,8 @@ TEST(TorchScript, ScriptedOpsSaveLoadRunAndBackpropagate) {
   auto labels = torch::randint(0, 5, {2, 8, 10}, gen, torch::kLong);
   auto feats = torch::randn({3, 2, 4, 8, 10}, gen).set_requires_grad(true);
   auto fvalid = torch::rand({3, 2, 8, 10}, gen) > 0.3;
-  auto out = loaded.forward({depth, T, K, src, depth_src, labels, feats, fvalid}).toTuple()->elements();
+  auto out =
+      loaded.forward({depth, T, K, src, depth_src, labels, feats, fvalid}).toTuple()->elements();
 
   auto [grid, valid] = ops::depth_warp_grid(depth, T, K, K, 8, 10, depth_src, 0.05);
   EXPECT_TRUE(torch::equal(out[0].toTensor(), ops::warp_bilinear(src, grid, valid)));

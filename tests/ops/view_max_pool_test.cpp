@@ -42,7 +42,8 @@ TEST(ViewMaxPool, AgreesWithMaskedMaxOfAten) {
     auto f = feats.clone().set_requires_grad(true), r = feats.clone().set_requires_grad(true);
     auto w = torch::randn_like(rp);
     auto g = torch::autograd::grad({(std::get<0>(ops::view_max_pool(f, valid)) * w).sum()}, {f})[0];
-    auto gr = torch::autograd::grad({(std::get<0>(reference::view_max_pool(r, valid)) * w).sum()}, {r})[0];
+    auto gr = torch::autograd::grad({(std::get<0>(reference::view_max_pool(r, valid)) * w).sum()},
+                                    {r})[0];
     EXPECT_TRUE(torch::equal(g, gr));
   }
 }
@@ -71,9 +72,11 @@ TEST(ViewMaxPool, GradcheckFloat64SendsGradientToTheWinnerOnly) {
 }
 
 TEST(ViewMaxPool, EmptyAndNonContiguousInputs) {
-  auto [p, i] = ops::view_max_pool(torch::zeros({2, 0, 3, 4, 4}), torch::zeros({2, 0, 4, 4}, torch::kBool));
+  auto [p, i] =
+      ops::view_max_pool(torch::zeros({2, 0, 3, 4, 4}), torch::zeros({2, 0, 4, 4}, torch::kBool));
   EXPECT_EQ(p.sizes(), torch::IntArrayRef({0, 3, 4, 4}));
-  auto [p0, i0] = ops::view_max_pool(torch::zeros({0, 2, 3, 4, 4}), torch::zeros({0, 2, 4, 4}, torch::kBool));
+  auto [p0, i0] =
+      ops::view_max_pool(torch::zeros({0, 2, 3, 4, 4}), torch::zeros({0, 2, 4, 4}, torch::kBool));
   EXPECT_TRUE((i0 == -1).all().item<bool>());
   auto feats = torch::randn({2, 3, 4, 5, 6}).transpose(3, 4).contiguous().transpose(3, 4);
   auto valid = torch::rand({2, 3, 5, 6}) > 0.5;

@@ -65,7 +65,8 @@ TEST(WarpBilinear, GradientsMatchGridSamplerBackward) {
     auto g = torch::autograd::grad({(ops::warp_bilinear(src, grid, valid) * w).sum()}, {src, grid});
     return std::make_pair(g[0], g[1]);
   }();
-  auto r = torch::autograd::grad({(reference::warp_bilinear(src, grid, valid) * w).sum()}, {src, grid});
+  auto r =
+      torch::autograd::grad({(reference::warp_bilinear(src, grid, valid) * w).sum()}, {src, grid});
   EXPECT_TRUE(torch::allclose(gs, r[0], 1e-5, 1e-5));
   EXPECT_TRUE(torch::allclose(gg, r[1], 1e-4, 1e-5)) << (gg - r[1]).abs().max();
 }
@@ -112,8 +113,9 @@ TEST(WarpBilinear, EmptyBatchAndNonContiguousInputs) {
   auto grid = random_grid(2, 5, 4, gen, torch::kFloat).transpose(1, 2);
   auto valid = (torch::rand({2, 5, 4}, gen) > 0.1).transpose(1, 2);
   ASSERT_FALSE(src.is_contiguous());
-  EXPECT_TRUE(torch::equal(ops::warp_bilinear(src, grid, valid),
-                           ops::warp_bilinear(src.contiguous(), grid.contiguous(), valid.contiguous())));
+  EXPECT_TRUE(
+      torch::equal(ops::warp_bilinear(src, grid, valid),
+                   ops::warp_bilinear(src.contiguous(), grid.contiguous(), valid.contiguous())));
 }
 
 }  // namespace

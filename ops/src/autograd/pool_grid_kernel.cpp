@@ -27,9 +27,9 @@ class PoolGridFunction : public torch::autograd::Function<PoolGridFunction> {
 
   static variable_list backward(AutogradContext* ctx, variable_list grad_outputs) {
     const auto saved = ctx->get_saved_variables();
-    auto grad = pool_grid_backward(grad_outputs[0], saved[0], ctx->saved_data["height"].toInt(),
-                                   ctx->saved_data["width"].toInt(),
-                                   ctx->saved_data["factor"].toInt());
+    auto grad =
+        pool_grid_backward(grad_outputs[0], saved[0], ctx->saved_data["height"].toInt(),
+                           ctx->saved_data["width"].toInt(), ctx->saved_data["factor"].toInt());
     return {grad, at::Tensor(), at::Tensor()};
   }
 };

@@ -61,8 +61,8 @@ Projection make_projection(const at::Tensor& T, const at::Tensor& K_key, const a
   auto Td = T.to(at::kDouble).contiguous();
   const double* tp = Td.data_ptr<double>();
   for (int i = 0; i < 16; ++i)
-    TORCH_CHECK(std::isfinite(tp[i]), kOp, ": argument 'T_src_key' has non-finite entries at batch ",
-                b);
+    TORCH_CHECK(std::isfinite(tp[i]), kOp,
+                ": argument 'T_src_key' has non-finite entries at batch ", b);
   TORCH_CHECK(tp[12] == 0 && tp[13] == 0 && tp[14] == 0 && tp[15] == 1, kOp,
               ": argument 'T_src_key' at batch ", b, " must have last row [0, 0, 0, 1], got [",
               tp[12], ", ", tp[13], ", ", tp[14], ", ", tp[15], "]");
@@ -83,14 +83,14 @@ Projection make_projection(const at::Tensor& T, const at::Tensor& K_key, const a
 
 inline bool depth_ok(double z) { return std::isfinite(z) && z > 0; }
 
-
 // Occluded when the source depth map has a measurement around x_w and none of the
 // (up to four) measured neighbours agrees with the point's depth. Missing source depth
 // cannot prove an occlusion, so it keeps the point valid.
 template <typename scalar_t>
 bool occluded(const scalar_t* dsrc, int64_t Hs, int64_t Ws, double us, double vs, double z,
               double tol) {
-  const int64_t x0 = static_cast<int64_t>(std::floor(us)), y0 = static_cast<int64_t>(std::floor(vs));
+  const int64_t x0 = static_cast<int64_t>(std::floor(us)),
+                y0 = static_cast<int64_t>(std::floor(vs));
   bool any = false;
   for (int64_t y = y0; y <= y0 + 1; ++y) {
     if (y < 0 || y >= Hs) continue;
@@ -156,13 +156,10 @@ void warp_grid_rows(const scalar_t* depth, const scalar_t* dsrc, const Projectio
   }
 }
 
-std::tuple<at::Tensor, at::Tensor> depth_warp_grid_cpu(const at::Tensor& depth_key,
-                                                       const at::Tensor& T_src_key,
-                                                       const at::Tensor& K_key,
-                                                       const at::Tensor& K_src, int64_t src_height,
-                                                       int64_t src_width,
-                                                       const c10::optional<at::Tensor>& depth_src,
-                                                       double occlusion_tol) {
+std::tuple<at::Tensor, at::Tensor> depth_warp_grid_cpu(
+    const at::Tensor& depth_key, const at::Tensor& T_src_key, const at::Tensor& K_key,
+    const at::Tensor& K_src, int64_t src_height, int64_t src_width,
+    const c10::optional<at::Tensor>& depth_src, double occlusion_tol) {
   check_depth_warp_grid_args(depth_key, T_src_key, K_key, K_src, src_height, src_width, depth_src,
                              occlusion_tol);
   check_backend(kOp, "depth_key", depth_key);
@@ -177,7 +174,8 @@ std::tuple<at::Tensor, at::Tensor> depth_warp_grid_cpu(const at::Tensor& depth_k
 
   std::vector<Projection> proj;
   proj.reserve(B);
-  for (int64_t b = 0; b < B; ++b) proj.push_back(make_projection(T_src_key[b], K_key[b], K_src[b], b));
+  for (int64_t b = 0; b < B; ++b)
+    proj.push_back(make_projection(T_src_key[b], K_key[b], K_src[b], b));
 
   AT_DISPATCH_FLOATING_TYPES(depth.scalar_type(), "depth_warp_grid_cpu", [&] {
     const scalar_t* dp = depth.data_ptr<scalar_t>();

@@ -19,7 +19,8 @@ MVCNET_AVX2 void view_max(const float* feats, int64_t view_stride, const bool* v
     auto arg = _mm256_set1_epi32(-1);
     for (int64_t v = 0; v < views; ++v) {
       const auto x = _mm256_loadu_ps(feats + v * view_stride + k);
-      const auto bytes = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(valid + v * mask_stride + k));
+      const auto bytes =
+          _mm_loadl_epi64(reinterpret_cast<const __m128i*>(valid + v * mask_stride + k));
       const auto m = _mm256_cmpgt_epi32(_mm256_cvtepu8_epi32(bytes), zero);
       const auto first = _mm256_cmpgt_epi32(zero, arg);  // no valid view yet
       const auto larger = _mm256_castps_si256(_mm256_cmp_ps(x, best, _CMP_GT_OQ));

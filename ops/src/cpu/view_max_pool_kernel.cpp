@@ -7,8 +7,8 @@
 #include "../backend.h"
 #include "../checks.h"
 #include "../view_max_pool.h"
-#include "mvcnet_ops/cpu_features.h"
 #include "huge_pages.h"
+#include "mvcnet_ops/cpu_features.h"
 #include "simd_avx2.h"
 
 namespace mvcnet::ops::detail {
@@ -21,7 +21,8 @@ template <typename scalar_t>
 void view_max_chunk(const scalar_t* fv, int64_t view_stride, const bool* mv, int64_t mask_stride,
                     int64_t V, int64_t n, scalar_t* best, int64_t* arg) {
   if constexpr (std::is_same_v<scalar_t, float>) {
-    if (cpu_simd_enabled()) return avx2::view_max(fv, view_stride, mv, mask_stride, V, n, best, arg);
+    if (cpu_simd_enabled())
+      return avx2::view_max(fv, view_stride, mv, mask_stride, V, n, best, arg);
   }
   for (int64_t k = 0; k < n; ++k) {
     scalar_t top = 0;
@@ -72,7 +73,7 @@ std::tuple<at::Tensor, at::Tensor> view_max_pool_cpu(const at::Tensor& feats_in,
         scalar_t* best = out + plane * HW + p0;
         int64_t* arg = idx + plane * HW + p0;
         const scalar_t* fv = f + plane * HW + p0;  // view v is v * B * C * HW further
-        const bool* mv = m + b * HW + p0;           // view v is v * B * HW further
+        const bool* mv = m + b * HW + p0;          // view v is v * B * HW further
         view_max_chunk(fv, B * C * HW, mv, B * HW, V, n, best, arg);
       }
     });

@@ -79,9 +79,8 @@ MVCNET_AVX2 void interleaved_to_planar(const float* src, int64_t n, int64_t C, i
 
 }  // namespace
 
-MVCNET_AVX2 void warp_forward_block(const float* src, int64_t C, int64_t c0, int64_t Hs,
-                                    int64_t Ws, const PaddedTap* taps, int64_t HW, float* out,
-                                    float* scratch) {
+MVCNET_AVX2 void warp_forward_block(const float* src, int64_t C, int64_t c0, int64_t Hs, int64_t Ws,
+                                    const PaddedTap* taps, int64_t HW, float* out, float* scratch) {
   const int64_t Wp = Ws + 2, Hp = Hs + 2;
   // Zero border, interior = the source block, channel-interleaved.
   std::memset(scratch, 0, sizeof(float) * Wp * B);
@@ -121,8 +120,8 @@ MVCNET_AVX2 void warp_forward_block(const float* src, int64_t C, int64_t c0, int
 }
 
 MVCNET_AVX2 void warp_backward_block(const float* grad_out, int64_t C, int64_t c0, int64_t Hs,
-                                     int64_t Ws, const PaddedTap* taps, int64_t HW,
-                                     float* grad_src, float* scratch) {
+                                     int64_t Ws, const PaddedTap* taps, int64_t HW, float* grad_src,
+                                     float* scratch) {
   const int64_t Wp = Ws + 2, Hp = Hs + 2;
   std::memset(scratch, 0, sizeof(float) * Hp * Wp * B);
   alignas(32) float tile[8 * B];
@@ -154,8 +153,8 @@ MVCNET_AVX2 void warp_backward_block(const float* grad_out, int64_t C, int64_t c
   for (int64_t y = 0; y < Hs; ++y) {
     const float* row = scratch + ((y + 1) * Wp + 1) * B;
     for (int64_t x = 0; x < Ws; x += 8)
-      interleaved_to_planar(row + x * B, std::min<int64_t>(8, Ws - x), C, c0, y * Ws + x,
-                            grad_src, Hs * Ws);
+      interleaved_to_planar(row + x * B, std::min<int64_t>(8, Ws - x), C, c0, y * Ws + x, grad_src,
+                            Hs * Ws);
   }
 }
 

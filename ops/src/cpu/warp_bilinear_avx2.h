@@ -20,7 +20,9 @@ struct PaddedTap {
 };
 
 // Floats of scratch space one channel block needs.
-inline int64_t scratch_floats(int64_t Hs, int64_t Ws) { return (Hs + 2) * (Ws + 2) * kChannelBlock; }
+inline int64_t scratch_floats(int64_t Hs, int64_t Ws) {
+  return (Hs + 2) * (Ws + 2) * kChannelBlock;
+}
 
 // out[c][p] for c in [c0, min(C, c0 + kChannelBlock)), all HW output pixels of one batch
 // element. src: [C][Hs*Ws] of that batch element, out: [C][HW].

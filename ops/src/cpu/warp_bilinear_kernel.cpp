@@ -113,8 +113,8 @@ void forward_impl(const Dims& d, const scalar_t* src, const scalar_t* grid, cons
 // Each task owns whole channel planes of grad_src, so the scatter needs no atomics and
 // the plane it writes stays in cache.
 template <typename scalar_t>
-void grad_src_impl(const Dims& d, const scalar_t* grad_out, const scalar_t* grid,
-                   const bool* valid, scalar_t* grad_src) {
+void grad_src_impl(const Dims& d, const scalar_t* grad_out, const scalar_t* grid, const bool* valid,
+                   scalar_t* grad_src) {
   if constexpr (std::is_same_v<scalar_t, float>) {
     if (use_simd(d)) return grad_src_avx2(d, grad_out, grid, valid, grad_src);
   }
