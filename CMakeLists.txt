@@ -27,6 +27,8 @@ add_library(mvcnet_warnings INTERFACE)
 target_compile_options(mvcnet_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-unused-parameter)
 
 add_subdirectory(ops)
+add_subdirectory(mvcnet)
+add_subdirectory(tools)
 
 if(MVCNET_BUILD_TESTS)
   enable_testing()

@@ -1,5 +1,6 @@
 find_package(Python3 COMPONENTS Interpreter)
 add_subdirectory(ops)
+add_subdirectory(model)
 if(MVCNET_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

@@ -1,0 +1,29 @@
+// TorchScript export of a FuseNet. The network graph is traced from the C++ modules
+// themselves (one source of truth for the architecture); the TorchScript methods
+// around it (input check, multi-view fusion) call the traced graph and the custom ops.
+#pragma once
+
+#include <torch/script.h>
+
+#include <string>
+
+#include "mvcnet/model/fusenet.h"
+#include "mvcnet/model/model_info.h"
+
+namespace mvcnet::model {
+
+// Methods of the returned module (inputs: RGB in [0, 1], depth in metres, at
+// info.height x info.width; the traced graph is specialised to that resolution):
+//   forward(rgb [B,3,H,W], depth [B,1,H,W]) -> finest-scale class scores [B,K,H,W]
+//   fuse(rgb [N,3,H,W], depth [N,1,H,W], T_frame_key [N,4,4], K [3,3]) -> [1,K,H,W]:
+//     view 0 is the keyframe; the other views' scores are warped into it and summed
+//     (Bayesian fusion, the same rule as fusion::bayesian_fuse)
+// Attributes: class_names, num_classes, height, width, input_rgb_mean, input_rgb_std,
+// depth_normalization, max_depth, occlusion_tol, variant.
+// Loading needs libmvcnet_ops (torch.ops.load_library in Python).
+torch::jit::Module export_torchscript(FuseNet& net, const ModelInfo& info);
+
+// export_torchscript + an atomic save.
+void save_torchscript(FuseNet& net, const ModelInfo& info, const std::string& path);
+
+}  // namespace mvcnet::model

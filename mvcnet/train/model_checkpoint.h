@@ -1,0 +1,26 @@
+// The model part of a checkpoint: weights, buffers and ModelInfo in one
+// torch::serialize archive. (The trainer adds optimiser and sampler state under other
+// keys of the same archive.)
+#pragma once
+
+#include <torch/torch.h>
+
+#include <string>
+
+#include "mvcnet/model/fusenet.h"
+#include "mvcnet/model/model_info.h"
+
+namespace mvcnet::train {
+
+void write_model(torch::serialize::OutputArchive& archive, model::FuseNet& net,
+                 const model::ModelInfo& info);
+// Builds the network from the archive's ModelInfo and loads its weights.
+std::pair<model::FuseNet, model::ModelInfo> read_model(torch::serialize::InputArchive& archive,
+                                                       const std::string& source);
+
+// Atomic file write / read of just the model. Errors name the file and the key.
+void save_model_checkpoint(const std::string& path, model::FuseNet& net,
+                           const model::ModelInfo& info);
+std::pair<model::FuseNet, model::ModelInfo> load_model_checkpoint(const std::string& path);
+
+}  // namespace mvcnet::train

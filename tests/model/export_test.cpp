@@ -1,0 +1,137 @@
+#include <gtest/gtest.h>
+#include <torch/script.h>
+#include <torch/torch.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "model_fixtures.h"
+#include "mvcnet/fusion/bayesian_fusion.h"
+#include "mvcnet/model/torchscript_export.h"
+#include "mvcnet/train/model_checkpoint.h"
+
+namespace mvcnet::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+model::ModelInfo info_for(int64_t classes, int64_t H, int64_t W) {
+  model::ModelInfo info;
+  info.options = tiny_options(classes, 0.5);
+  for (int64_t c = 0; c < classes; ++c) info.class_names.push_back("class" + std::to_string(c + 1));
+  info.height = H;
+  info.width = W;
+  return info;
+}
+
+// Views of one keyframe: small motions with consistent depth.
+struct Views {
+  torch::Tensor rgb, depth, T, K;
+};
+Views make_views(int64_t N, int64_t H, int64_t W) {
+  auto gen = at::detail::createCPUGenerator(4);
+  Views v;
+  v.rgb = torch::rand({N, 3, H, W}, gen);
+  v.depth = smooth_depth(N, H, W);
+  v.T = torch::eye(4).repeat({N, 1, 1});
+  for (int64_t i = 1; i < N; ++i) v.T[i][0][3] = 0.01 * i;
+  v.K = pinhole(H, W);
+  return v;
+}
+
+TEST(TorchScriptExport, ForwardAndFuseEqualTheCppModulesFor13And40Classes) {
+  for (int64_t classes : {13, 40}) {
+    const int64_t H = 40, W = 56;
+    torch::manual_seed(classes);
+    auto info = info_for(classes, H, W);
+    model::FuseNet net(info.options);
+    // Non-trivial BatchNorm statistics, then evaluation mode.
+    for (int i = 0; i < 2; ++i) net->forward(torch::rand({2, 3, H, W}), smooth_depth(2, H, W));
+    net->eval();
+    const auto path = fs::temp_directory_path() / ("mvcnet_export_" + std::to_string(classes) + ".pt");
+    model::save_torchscript(net, info, path.string());
+    auto loaded = torch::jit::load(path.string());
+
+    auto views = make_views(4, H, W);
+    torch::NoGradGuard no_grad;
+    auto expected = net->forward(views.rgb, views.depth).scores.back();
+    auto got = loaded.forward({views.rgb, views.depth}).toTensor();
+    EXPECT_EQ(got.sizes(), torch::IntArrayRef({4, classes, H, W}));
+    EXPECT_TRUE(torch::allclose(got, expected, 1e-5, 1e-5)) << (got - expected).abs().max();
+    // Eval-mode determinism.
+    EXPECT_TRUE(torch::equal(got, loaded.forward({views.rgb, views.depth}).toTensor()));
+
+    auto fused = loaded.run_method("fuse", views.rgb, views.depth, views.T, views.K).toTensor();
+    auto fused_cpp = fusion::bayesian_fuse(expected, views.depth, views.T, views.K, info.occlusion_tol);
+    EXPECT_EQ(fused.sizes(), torch::IntArrayRef({1, classes, H, W}));
+    EXPECT_TRUE(torch::allclose(fused, fused_cpp, 1e-5, 1e-4)) << (fused - fused_cpp).abs().max();
+    // A single view fuses to itself.
+    auto single = loaded.run_method("fuse", views.rgb.slice(0, 0, 1), views.depth.slice(0, 0, 1),
+                                    views.T.slice(0, 0, 1), views.K).toTensor();
+    EXPECT_TRUE(torch::allclose(single, expected.slice(0, 0, 1), 1e-5, 1e-5));
+
+    EXPECT_EQ(loaded.attr("num_classes").toInt(), classes);
+    EXPECT_EQ(loaded.attr("class_names").toList().size(), static_cast<size_t>(classes));
+    EXPECT_EQ(loaded.attr("height").toInt(), H);
+    EXPECT_EQ(loaded.attr("depth_normalization").toStringRef(), "scale");
+    // The wrong resolution is refused with a message that says which one is expected.
+    try {
+      loaded.forward({torch::rand({1, 3, H + 8, W}), smooth_depth(1, H + 8, W)});
+      ADD_FAILURE() << "accepted the wrong resolution";
+    } catch (const std::exception& e) {
+      EXPECT_NE(std::string(e.what()).find("40x56"), std::string::npos) << e.what();
+    }
+    fs::remove(path);
+  }
+}
+
+TEST(ModelCheckpoint, RoundTripAndExportTool) {
+  const int64_t H = 32, W = 48;
+  auto info = info_for(13, H, W);
+  info.variant = "maxpool";
+  torch::manual_seed(2);
+  model::FuseNet net(info.options);
+  net->forward(torch::rand({2, 3, H, W}), smooth_depth(2, H, W));  // move BN statistics
+  net->eval();
+  const auto dir = fs::temp_directory_path() / "mvcnet_checkpoint_test";
+  fs::create_directories(dir);
+  const auto ckpt = dir / "model.ckpt";
+  train::save_model_checkpoint(ckpt.string(), net, info);
+  auto [loaded, loaded_info] = train::load_model_checkpoint(ckpt.string());
+  loaded->eval();
+  EXPECT_EQ(loaded_info.class_names, info.class_names);
+  EXPECT_EQ(loaded_info.variant, "maxpool");
+  EXPECT_EQ(loaded_info.height, H);
+  torch::NoGradGuard no_grad;
+  auto x = torch::rand({1, 3, H, W});
+  auto d = smooth_depth(1, H, W);
+  EXPECT_TRUE(torch::equal(net->forward(x, d).scores.back(), loaded->forward(x, d).scores.back()));
+
+  // The command-line tool, on the same checkpoint.
+  const auto out = dir / "model.pt";
+  const std::string cmd = std::string(MVCNET_EXPORT_TOOL) + " --checkpoint " + ckpt.string() +
+                          " --out " + out.string() + " > " + (dir / "log.txt").string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  auto module = torch::jit::load(out.string());
+  EXPECT_TRUE(torch::allclose(module.forward({x, d}).toTensor(), net->forward(x, d).scores.back(),
+                              1e-5, 1e-5));
+  // Missing and corrupt checkpoints: errors name the file; nothing is written.
+  const auto bad = dir / "corrupt.ckpt";
+  std::ofstream(bad) << "garbage";
+  try {
+    train::load_model_checkpoint(bad.string());
+    ADD_FAILURE() << "accepted a corrupt checkpoint";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("corrupt.ckpt"), std::string::npos);
+  }
+  const auto none = dir / "none.pt";
+  const std::string bad_cmd = std::string(MVCNET_EXPORT_TOOL) + " --checkpoint " + bad.string() +
+                              " --out " + none.string() + " > /dev/null 2>&1";
+  EXPECT_NE(std::system(bad_cmd.c_str()), 0);
+  EXPECT_FALSE(fs::exists(none));
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace mvcnet::test

@@ -1,0 +1,130 @@
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "model_fixtures.h"
+#include "mvcnet/model/mvcnet.h"
+
+namespace mvcnet::test {
+namespace {
+
+using model::MVCNet;
+using model::Variant;
+
+const Variant kAll[] = {Variant::kMono, Variant::kAugment, Variant::kBayesian, Variant::kMaxPool};
+
+double grad_norm(const std::vector<torch::Tensor>& params) {
+  double s = 0;
+  for (const auto& p : params)
+    if (p.grad().defined()) s += p.grad().abs().sum().item<double>();
+  return s;
+}
+
+TEST(MVCNetVariants, LossIsFiniteAndGradientsReachBothEncodersAndTheDecoder) {
+  for (auto v : kAll) {
+    torch::manual_seed(0);
+    MVCNet m(model::FuseNet(tiny_options(5, 0.5)), v);
+    auto batch = make_batch(2, 2, 32, 48, 5, /*identical=*/false);
+    auto out = m->forward(batch);
+    ASSERT_TRUE(std::isfinite(out.loss.item<double>())) << to_string(v);
+    EXPECT_EQ(out.scale_losses.size(), 5u);
+    EXPECT_EQ(out.predictions.size(), 5u);
+    EXPECT_EQ(out.predictions.back().sizes(), torch::IntArrayRef({2, 5, 32, 48}));
+    out.loss.backward();
+    auto& net = m->net();
+    EXPECT_GT(grad_norm(net->rgb_encoder()[0]->parameters()), 0) << to_string(v);
+    EXPECT_GT(grad_norm(net->depth_encoder()[0]->parameters()), 0) << to_string(v);
+    EXPECT_GT(grad_norm(net->decoder()[0]->parameters()), 0) << to_string(v);
+    EXPECT_GT(grad_norm(net->decoder()[4]->parameters()), 0) << to_string(v);
+  }
+}
+
+TEST(MVCNetVariants, IdentityPosesAndIdenticalFramesGiveTheSingleViewAnswer) {
+  torch::NoGradGuard no_grad;
+  const int64_t F = 2;
+  auto batch = make_batch(2, F, 32, 48, 5, /*identical=*/true);
+  torch::manual_seed(3);
+  model::FuseNet net(tiny_options(5, 0.5));
+  net->eval();  // no dropout, BatchNorm running statistics: every view computes the same
+  auto run = [&](Variant v) {
+    MVCNet m(net, v, train::LossOptions{{1, 1, 1, 1, 1}, {}, /*label_seed=*/5});
+    m->eval();
+    return m->forward(batch);
+  };
+  auto mono = run(Variant::kMono);
+  auto bayes = run(Variant::kBayesian);
+  auto maxpool = run(Variant::kMaxPool);
+  for (int64_t s = 0; s < 5; ++s) {
+    const auto& key = mono.predictions[s];
+    const double scale = key.abs().max().item<double>();
+    EXPECT_TRUE(torch::allclose(bayes.predictions[s], key * double(1 + F), 1e-5, 1e-5 * scale))
+        << "scale " << s << " max error " << (bayes.predictions[s] - key * double(1 + F)).abs().max();
+    EXPECT_TRUE(torch::allclose(maxpool.predictions[s], key, 1e-5, 1e-5 * scale))
+        << "scale " << s << " max error " << (maxpool.predictions[s] - key).abs().max();
+  }
+  // Same labels at every scale, so the MaxPool loss equals Mono's.
+  EXPECT_NEAR(maxpool.loss.item<double>(), mono.loss.item<double>(), 1e-4);
+}
+
+TEST(MVCNetVariants, CoarseGridsOfTheIdentityPoseHitCoarsePixelCentres) {
+  auto batch = make_batch(1, 1, 48, 64, 3, true);
+  auto grids = model::keyframe_grids(batch, 0.05);
+  for (int64_t s = 0; s < 5; ++s) {
+    const int64_t f = model::scale_factor(s), h = 48 / f, w = 64 / f;
+    auto xs = w > 1 ? torch::linspace(-1, 1, w) : torch::zeros({1});
+    auto ys = h > 1 ? torch::linspace(-1, 1, h) : torch::zeros({1});
+    EXPECT_TRUE(grids.valid[s].all().item<bool>()) << s;
+    EXPECT_TRUE(torch::allclose(grids.grid[s][0].select(2, 0), xs.view({1, w}).expand({h, w}), 1e-5, 1e-5)) << s;
+    EXPECT_TRUE(torch::allclose(grids.grid[s][0].select(2, 1), ys.view({h, 1}).expand({h, w}), 1e-5, 1e-5)) << s;
+  }
+}
+
+TEST(MVCNetVariants, ATinyModelOverfitsOneSequence) {
+  const int64_t H = 32, W = 32, K = 4;
+  auto batch = make_batch(1, 2, H, W, K, /*identical=*/false, 7);
+  // Labels that the colours explain: four quadrants, each its own class and colour.
+  auto labels = torch::zeros({1, H, W}, torch::kLong);
+  labels.slice(1, 0, H / 2).slice(2, 0, W / 2).fill_(1);
+  labels.slice(1, 0, H / 2).slice(2, W / 2).fill_(2);
+  labels.slice(1, H / 2).slice(2, 0, W / 2).fill_(3);
+  labels.slice(1, H / 2).slice(2, W / 2).fill_(4);
+  labels[0][5][5] = 0;  // a void pixel
+  auto colours = torch::tensor({0.0f, 0.9f, 0.1f, 0.5f, 0.2f, 0.8f, 0.4f, 0.6f, 0.3f, 0.1f, 0.5f, 0.9f,
+                                0.7f, 0.3f, 0.6f}).view({5, 3});
+  batch.key_labels = labels;
+  batch.key_rgb = colours.index_select(0, labels.flatten()).view({H, W, 3}).permute({2, 0, 1}).unsqueeze(0).contiguous();
+  batch.frame_rgb = batch.key_rgb.unsqueeze(1).repeat({1, 2, 1, 1, 1});
+  for (auto v : kAll) {
+    torch::manual_seed(11);
+    MVCNet m(model::FuseNet(tiny_options(K, 0.0)), v, train::LossOptions{{1, 1, 1, 1, 1}, {}, 3});
+    torch::optim::Adam opt(m->parameters(), torch::optim::AdamOptions(1e-2));
+    double first = 0, last = 0;
+    for (int step = 0; step < 150; ++step) {
+      opt.zero_grad();
+      auto out = m->forward(batch);
+      out.loss.backward();
+      opt.step();
+      if (step == 0) first = out.loss.item<double>();
+      last = out.loss.item<double>();
+    }
+    EXPECT_LT(last, 0.1 * first) << to_string(v) << ": loss " << first << " -> " << last;
+  }
+}
+
+TEST(MVCNetVariants, MalformedBatchesNameTheField) {
+  MVCNet m(model::FuseNet(tiny_options()), Variant::kMaxPool);
+  auto batch = make_batch(1, 2, 16, 16, 5, true);
+  batch.T_frame_key = torch::eye(4).repeat({1, 3, 1, 1});
+  try {
+    m->forward(batch);
+    ADD_FAILURE() << "accepted";
+  } catch (const c10::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("T_frame_key"), std::string::npos) << e.what();
+  }
+  auto no_frames = make_batch(1, 1, 16, 16, 5, true);
+  no_frames.frame_rgb = torch::Tensor();
+  EXPECT_THROW(m->forward(no_frames), c10::Error);
+  EXPECT_THROW(model::variant_from_string("max-pool"), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace mvcnet::test

@@ -1,0 +1,30 @@
+"""Loads models exported from C++ (mvcnet_export_fixture) with torch.jit.load after
+torch.ops.load_library, and checks forward and fuse against the C++ modules' outputs.
+Arguments: the ops library, the fixture's folder."""
+import os
+import sys
+
+import torch
+
+
+def main(library, folder):
+    torch.ops.load_library(library)
+    expected = torch.jit.load(os.path.join(folder, "expected.pt"))
+    rgb, depth, T, K = expected.rgb, expected.depth, expected.T, expected.K
+    for classes in (13, 40):
+        model = torch.jit.load(os.path.join(folder, f"model{classes}.pt"))
+        assert model.num_classes == classes and len(model.class_names) == classes
+        assert (model.height, model.width) == tuple(rgb.shape[2:])
+        with torch.no_grad():
+            scores = model(rgb, depth)
+            fused = model.fuse(rgb, depth, T, K)
+        want = getattr(expected, f"forward{classes}")
+        assert torch.allclose(scores, want, atol=1e-5, rtol=1e-5), (scores - want).abs().max()
+        want = getattr(expected, f"fuse{classes}")
+        assert fused.shape == (1, classes) + tuple(rgb.shape[2:])
+        assert torch.allclose(fused, want, atol=1e-4, rtol=1e-5), (fused - want).abs().max()
+    print("python export test: forward and fuse match the C++ modules for 13 and 40 classes")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2])

@@ -1,0 +1,32 @@
+// mvcnet-export --checkpoint CKPT --out model.pt: TorchScript module for C++
+// (torch::jit::load) and Python (torch.jit.load after loading libmvcnet_ops).
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "mvcnet/model/torchscript_export.h"
+#include "mvcnet/train/model_checkpoint.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"Export a trained MVCNet/FuseNet checkpoint as a TorchScript module"};
+  std::string checkpoint, out;
+  app.add_option("--checkpoint", checkpoint, "checkpoint written by mvcnet-train")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--out", out, "TorchScript file to write (e.g. model.pt)")->required();
+  CLI11_PARSE(app, argc, argv);
+  try {
+    auto [net, info] = mvcnet::train::load_model_checkpoint(checkpoint);
+    spdlog::info("exporting {} ({} classes, width {}, SF{}) at {}x{}", checkpoint,
+                 info.options.num_classes, info.options.width, info.options.fused_blocks,
+                 info.width, info.height);
+    mvcnet::model::save_torchscript(net, info, out);
+    spdlog::info("wrote {}", out);
+  } catch (const c10::Error& e) {
+    spdlog::error("{}", e.what_without_backtrace());
+    return 1;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}
