@@ -20,3 +20,23 @@ echo
 echo "== ops, allocator reusing freed memory (MALLOC_MMAP_THRESHOLD_=4G) =="
 MALLOC_MMAP_THRESHOLD_=4294967296 MALLOC_TRIM_THRESHOLD_=17179869184 \
   "$build/bin/mvcnet_bench_ops" --threads "$threads" --reps 11 --json "$build/bench/ops_reuse_alloc.json"
+
+echo
+echo "== training step: 6 images per step (Mono: 6 single views; multi-view: 2 x (1 + 2)) =="
+cmake --build "$build" --target mvcnet_bench_train
+results="$build/bench/train.jsonl"
+: > "$results.tmp"
+run_case() {  # each case in its own process, so that its peak memory is its own
+  echo "$@" >&2
+  "$@" | tee -a "$results.tmp"
+}
+for size in "1.0 240 320 2" "0.25 120 160 3"; do
+  set -- $size
+  for variant in mono augment bayesian maxpool; do
+    run_case "$build/bin/mvcnet_bench_train" --case "$variant" --width "$1" --height "$2" \
+      --image-width "$3" --steps "$4" --threads "$threads"
+  done
+  run_case /usr/bin/python3 tests/bench/fusenet_pytorch.py "$1" "$2" "$3" "$4" "$threads"
+done
+mv "$results.tmp" "$results"
+/usr/bin/python3 tests/bench/summarize_train.py "$results"

@@ -2,3 +2,6 @@
 add_executable(mvcnet_bench_ops bench_ops.cpp)
 target_link_libraries(mvcnet_bench_ops PRIVATE mvcnet_ops_registered mvcnet_warnings)
 target_compile_options(mvcnet_bench_ops PRIVATE -O2)
+
+add_executable(mvcnet_bench_train bench_train.cpp)
+target_link_libraries(mvcnet_bench_train PRIVATE mvcnet mvcnet_warnings)

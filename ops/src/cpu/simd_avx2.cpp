@@ -3,13 +3,12 @@
 #include <immintrin.h>
 
 #include <algorithm>
-#include <cmath>
 
 #define MVCNET_AVX2 __attribute__((target("avx2,fma")))
 
 namespace mvcnet::ops::detail::avx2 {
 
-MVCNET_AVX2 void view_max(const float* feats, int64_t view_stride, const bool* valid,
+MVCNET_AVX2 int64_t view_max(const float* feats, int64_t view_stride, const bool* valid,
                           int64_t mask_stride, int64_t views, int64_t n, float* pooled,
                           int64_t* index) {
   int64_t k = 0;
@@ -35,19 +34,10 @@ MVCNET_AVX2 void view_max(const float* feats, int64_t view_stride, const bool* v
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(index + k + 4),
                         _mm256_cvtepi32_epi64(_mm256_extracti128_si256(arg, 1)));
   }
-  for (; k < n; ++k) {
-    float best = 0;
-    int64_t arg = -1;
-    for (int64_t v = 0; v < views; ++v) {
-      const float x = feats[v * view_stride + k];
-      if (valid[v * mask_stride + k] && (arg < 0 || x > best || std::isnan(x))) best = x, arg = v;
-    }
-    pooled[k] = best;
-    index[k] = arg;
-  }
+  return k;
 }
 
-MVCNET_AVX2 void view_max_backward(const float* grad, const int64_t* index, int64_t n,
+MVCNET_AVX2 int64_t view_max_backward(const float* grad, const int64_t* index, int64_t n,
                                    int64_t views, int64_t stride, float* grad_feats) {
   int64_t k = 0;
   const auto pick_low = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
@@ -71,8 +61,7 @@ MVCNET_AVX2 void view_max_backward(const float* grad, const int64_t* index, int6
     }
     k = block_end;
   }
-  for (; k < n; ++k)
-    for (int64_t v = 0; v < views; ++v) grad_feats[v * stride + k] = index[k] == v ? grad[k] : 0.0f;
+  return k;
 }
 
 }  // namespace mvcnet::ops::detail::avx2

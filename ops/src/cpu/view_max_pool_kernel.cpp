@@ -20,11 +20,11 @@ constexpr int64_t kChunk = 2048;  // pixels of one plane processed together
 template <typename scalar_t>
 void view_max_chunk(const scalar_t* fv, int64_t view_stride, const bool* mv, int64_t mask_stride,
                     int64_t V, int64_t n, scalar_t* best, int64_t* arg) {
+  int64_t k = 0;
   if constexpr (std::is_same_v<scalar_t, float>) {
-    if (cpu_simd_enabled())
-      return avx2::view_max(fv, view_stride, mv, mask_stride, V, n, best, arg);
+    if (cpu_simd_enabled()) k = avx2::view_max(fv, view_stride, mv, mask_stride, V, n, best, arg);
   }
-  for (int64_t k = 0; k < n; ++k) {
+  for (; k < n; ++k) {
     scalar_t top = 0;
     int64_t win = -1;
     for (int64_t v = 0; v < V; ++v) {
@@ -40,10 +40,11 @@ void view_max_chunk(const scalar_t* fv, int64_t view_stride, const bool* mv, int
 template <typename scalar_t>
 void view_max_backward_range(const scalar_t* g, const int64_t* idx, int64_t n, int64_t V,
                              int64_t stride, scalar_t* out) {
+  int64_t i = 0;
   if constexpr (std::is_same_v<scalar_t, float>) {
-    if (cpu_simd_enabled()) return avx2::view_max_backward(g, idx, n, V, stride, out);
+    if (cpu_simd_enabled()) i = avx2::view_max_backward(g, idx, n, V, stride, out);
   }
-  for (int64_t i = 0; i < n; ++i)
+  for (; i < n; ++i)
     for (int64_t v = 0; v < V; ++v) out[v * stride + i] = idx[i] == v ? g[i] : scalar_t(0);
 }
 
