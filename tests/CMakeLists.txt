@@ -1,6 +1,7 @@
 find_package(Python3 COMPONENTS Interpreter)
 add_subdirectory(ops)
 add_subdirectory(model)
+add_subdirectory(data)
 if(MVCNET_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

@@ -8,3 +8,4 @@ function(mvcnet_tool name)
 endfunction()
 
 mvcnet_tool(mvcnet-export)
+mvcnet_tool(mvcnet-synth)

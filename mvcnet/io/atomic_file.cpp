@@ -8,11 +8,13 @@
 
 namespace mvcnet::io {
 
-void write_atomically(const std::string& path, const std::function<void(const std::string&)>& write) {
+void write_atomically(const std::string& path,
+                      const std::function<void(const std::string&)>& write) {
   namespace fs = std::filesystem;
   const fs::path target(path);
   if (target.has_parent_path() && !fs::is_directory(target.parent_path()))
-    throw std::runtime_error(path + ": the folder " + target.parent_path().string() + " does not exist");
+    throw std::runtime_error(path + ": the folder " + target.parent_path().string() +
+                             " does not exist");
   const std::string temp = path + ".tmp." + std::to_string(::getpid());
   try {
     write(temp);

@@ -8,6 +8,7 @@ namespace mvcnet::io {
 // Calls write(temp_path) to produce the file next to `path`, then renames it over
 // `path`, so readers never see a half-written output. On any exception the temporary
 // file is removed and the exception propagates; `path` is untouched.
-void write_atomically(const std::string& path, const std::function<void(const std::string&)>& write);
+void write_atomically(const std::string& path,
+                      const std::function<void(const std::string&)>& write);
 
 }  // namespace mvcnet::io

@@ -63,11 +63,14 @@ FuseNetImpl::FuseNetImpl(const FuseNetOptions& options) : options_(options) {
     torch::nn::init::zeros_(head->bias);
     heads_.push_back(head);
   }
-  if (o.dropout > 0) encoder_dropout_ = register_module("encoder_dropout", torch::nn::Dropout(o.dropout));
-  rgb_mean_ = register_buffer("rgb_mean", torch::tensor({o.rgb_mean[0], o.rgb_mean[1], o.rgb_mean[2]},
-                                                        torch::kFloat).view({1, 3, 1, 1}));
-  rgb_std_ = register_buffer("rgb_std", torch::tensor({o.rgb_std[0], o.rgb_std[1], o.rgb_std[2]},
-                                                      torch::kFloat).view({1, 3, 1, 1}));
+  if (o.dropout > 0)
+    encoder_dropout_ = register_module("encoder_dropout", torch::nn::Dropout(o.dropout));
+  rgb_mean_ = register_buffer(
+      "rgb_mean", torch::tensor({o.rgb_mean[0], o.rgb_mean[1], o.rgb_mean[2]}, torch::kFloat)
+                      .view({1, 3, 1, 1}));
+  rgb_std_ = register_buffer(
+      "rgb_std",
+      torch::tensor({o.rgb_std[0], o.rgb_std[1], o.rgb_std[2]}, torch::kFloat).view({1, 3, 1, 1}));
 }
 
 torch::Tensor FuseNetImpl::normalize_rgb(const torch::Tensor& rgb) const {

@@ -17,7 +17,8 @@ void FuseNetOptions::validate() const {
   if (!(width > 0 && width <= 4)) fail("width", "must be in (0, 4], got " + std::to_string(width));
   if (fused_blocks < 1 || fused_blocks > 5)
     fail("fused_blocks", "must be in 1..5, got " + std::to_string(fused_blocks));
-  if (!(dropout >= 0 && dropout < 1)) fail("dropout", "must be in [0, 1), got " + std::to_string(dropout));
+  if (!(dropout >= 0 && dropout < 1))
+    fail("dropout", "must be in [0, 1), got " + std::to_string(dropout));
   for (double s : rgb_std)
     if (!(s > 0)) fail("rgb_std", "must be positive");
   if (!(max_depth > 0)) fail("max_depth", "must be positive, got " + std::to_string(max_depth));

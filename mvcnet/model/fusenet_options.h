@@ -40,8 +40,7 @@ inline const std::array<int64_t, 5> kEncoderConvs{2, 2, 3, 3, 3};
 // Decoder block b (0 = the one after the last pooling) output channels of each conv.
 inline const std::array<std::vector<int64_t>, 5> kDecoderChannels{
     std::vector<int64_t>{512, 512, 512}, std::vector<int64_t>{512, 512, 256},
-    std::vector<int64_t>{256, 256, 128}, std::vector<int64_t>{128, 64},
-    std::vector<int64_t>{64}};
+    std::vector<int64_t>{256, 256, 128}, std::vector<int64_t>{128, 64}, std::vector<int64_t>{64}};
 constexpr int64_t kNumScales = 5;
 
 // Downsampling factor of decoder scale s (0 = coarsest): 16, 8, 4, 2, 1.

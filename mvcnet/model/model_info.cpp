@@ -12,14 +12,13 @@ void ModelInfo::validate() const {
   if (height < 1 || width < 1)
     throw std::invalid_argument("ModelInfo.height/width must be positive, got " +
                                 std::to_string(height) + "x" + std::to_string(width));
-  if (!(occlusion_tol >= 0))
-    throw std::invalid_argument("ModelInfo.occlusion_tol must be >= 0");
+  if (!(occlusion_tol >= 0)) throw std::invalid_argument("ModelInfo.occlusion_tol must be >= 0");
 }
 
 const std::vector<std::string>& nyu13_class_names() {
-  static const std::vector<std::string> names{"bed",   "books", "ceiling", "chair", "floor",
-                                              "furniture", "objects", "picture", "sofa",
-                                              "table", "tv",    "wall",    "window"};
+  static const std::vector<std::string> names{"bed",       "books",   "ceiling", "chair", "floor",
+                                              "furniture", "objects", "picture", "sofa",  "table",
+                                              "tv",        "wall",    "window"};
   return names;
 }
 

@@ -8,10 +8,14 @@ namespace mvcnet::model {
 
 std::string to_string(Variant v) {
   switch (v) {
-    case Variant::kMono: return "mono";
-    case Variant::kAugment: return "augment";
-    case Variant::kBayesian: return "bayesian";
-    case Variant::kMaxPool: return "maxpool";
+    case Variant::kMono:
+      return "mono";
+    case Variant::kAugment:
+      return "augment";
+    case Variant::kBayesian:
+      return "bayesian";
+    case Variant::kMaxPool:
+      return "maxpool";
   }
   return "?";
 }
@@ -19,7 +23,8 @@ std::string to_string(Variant v) {
 Variant variant_from_string(const std::string& s) {
   for (auto v : {Variant::kMono, Variant::kAugment, Variant::kBayesian, Variant::kMaxPool})
     if (to_string(v) == s) return v;
-  throw std::invalid_argument("variant must be one of mono, augment, bayesian, maxpool; got '" + s + "'");
+  throw std::invalid_argument("variant must be one of mono, augment, bayesian, maxpool; got '" + s +
+                              "'");
 }
 
 // pool_grid averages the fine normalised coordinates, i.e. it gives the fine-resolution
@@ -33,7 +38,7 @@ torch::Tensor coarse_grid_coordinates(const torch::Tensor& pooled, const torch::
   auto axis = [&](const torch::Tensor& g, int64_t fine) {
     const int64_t coarse = (fine + f - 1) / f;
     if (coarse < 2) return torch::zeros_like(g);
-    auto u = (g + 1) * (0.5 * double(fine - 1));  // fine pixels
+    auto u = (g + 1) * (0.5 * double(fine - 1));      // fine pixels
     auto uc = (u - 0.5 * double(f - 1)) / double(f);  // coarse pixels
     return uc * (2.0 / double(coarse - 1)) - 1;
   };
@@ -122,10 +127,10 @@ VariantOutput MVCNetImpl::forward(const MultiViewBatch& batch) {
         const auto& feats = net_out.features[s];
         const int64_t C = feats.size(1);
         auto warped = ops::warp_bilinear(feats.slice(0, S), grid, valid);
-        auto views = torch::cat({feats.slice(0, 0, S).unsqueeze(0),
-                                 warped.view({S, F, C, h, w}).transpose(0, 1)});
-        auto masks = torch::cat({torch::ones({1, S, h, w}, valid.options()),
-                                 valid.view({S, F, h, w}).transpose(0, 1)});
+        auto views = torch::cat(
+            {feats.slice(0, 0, S).unsqueeze(0), warped.view({S, F, C, h, w}).transpose(0, 1)});
+        auto masks = torch::cat(
+            {torch::ones({1, S, h, w}, valid.options()), valid.view({S, F, h, w}).transpose(0, 1)});
         auto pooled = std::get<0>(ops::view_max_pool(views, masks));
         auto scores = net_->classify(s, pooled);
         supervised_scores.push_back(scores);
@@ -133,7 +138,8 @@ VariantOutput MVCNetImpl::forward(const MultiViewBatch& batch) {
         out.predictions.push_back(scores);
         break;
       }
-      case Variant::kMono: break;
+      case Variant::kMono:
+        break;
     }
   }
   auto losses = train::deep_supervision_loss(supervised_scores, supervised_labels, loss_);

@@ -15,9 +15,9 @@ namespace {
 // Lets the TorchScript source below say mvcnet.op(...) for torch.ops.mvcnet.op(...)
 // and raise RuntimeError.
 struct OpsResolver : torch::jit::Resolver {
-  std::shared_ptr<torch::jit::SugaredValue> resolveValue(const std::string& name,
-                                                         torch::jit::GraphFunction& m,
-                                                         const torch::jit::SourceRange& loc) override {
+  std::shared_ptr<torch::jit::SugaredValue> resolveValue(
+      const std::string& name, torch::jit::GraphFunction& m,
+      const torch::jit::SourceRange& loc) override {
     if (name == "mvcnet") return std::make_shared<torch::jit::BuiltinModule>("mvcnet");
     if (name == "RuntimeError") return std::make_shared<torch::jit::ExceptionValue>(name);
     return torch::jit::nativeResolver()->resolveValue(name, m, loc);
@@ -72,10 +72,12 @@ torch::jit::Module export_torchscript(FuseNet& net, const ModelInfo& info) {
   module.register_attribute("num_classes", c10::IntType::get(), o.num_classes);
   module.register_attribute("height", c10::IntType::get(), info.height);
   module.register_attribute("width", c10::IntType::get(), info.width);
-  module.register_attribute("input_rgb_mean", c10::ListType::ofFloats(),
-                            c10::List<double>(std::vector<double>(o.rgb_mean.begin(), o.rgb_mean.end())));
-  module.register_attribute("input_rgb_std", c10::ListType::ofFloats(),
-                            c10::List<double>(std::vector<double>(o.rgb_std.begin(), o.rgb_std.end())));
+  module.register_attribute(
+      "input_rgb_mean", c10::ListType::ofFloats(),
+      c10::List<double>(std::vector<double>(o.rgb_mean.begin(), o.rgb_mean.end())));
+  module.register_attribute(
+      "input_rgb_std", c10::ListType::ofFloats(),
+      c10::List<double>(std::vector<double>(o.rgb_std.begin(), o.rgb_std.end())));
   module.register_attribute("depth_normalization", c10::StringType::get(),
                             to_string(o.depth_normalization));
   module.register_attribute("max_depth", c10::FloatType::get(), o.max_depth);

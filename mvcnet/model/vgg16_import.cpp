@@ -43,7 +43,8 @@ void load_vgg16(FuseNet& net, const std::string& path) {
                              ": not a state dict written by torch.save (" + e.what() + ")");
   }
   if (!value.isGenericDict())
-    throw std::runtime_error("VGG16 weights " + path + ": expected a state dict (a dict of tensors)");
+    throw std::runtime_error("VGG16 weights " + path +
+                             ": expected a state dict (a dict of tensors)");
   const auto dict = value.toGenericDict();
 
   torch::NoGradGuard no_grad;

@@ -55,7 +55,8 @@ ScaleLosses deep_supervision_loss(const std::vector<torch::Tensor>& scores,
 torch::Tensor median_frequency_weights(const std::vector<double>& pixel_counts,
                                        const std::vector<double>& image_pixels) {
   if (pixel_counts.size() != image_pixels.size())
-    throw std::invalid_argument("median_frequency_weights: pixel_counts and image_pixels differ in length");
+    throw std::invalid_argument(
+        "median_frequency_weights: pixel_counts and image_pixels differ in length");
   std::vector<double> freq(pixel_counts.size(), 0.0), present;
   for (size_t c = 0; c < freq.size(); ++c)
     if (pixel_counts[c] > 0 && image_pixels[c] > 0) {

@@ -9,9 +9,10 @@
 namespace mvcnet::train {
 
 struct LossOptions {
-  std::vector<double> scale_weights{1, 1, 1, 1, 1};  // coarse to fine; the loss is their weighted sum
-  torch::Tensor class_weights;  // optional [K] (e.g. median frequency balancing)
-  int64_t label_seed = -1;      // -1: draw from the global generator (torch::manual_seed)
+  std::vector<double> scale_weights{1, 1, 1, 1,
+                                    1};  // coarse to fine; the loss is their weighted sum
+  torch::Tensor class_weights;           // optional [K] (e.g. median frequency balancing)
+  int64_t label_seed = -1;               // -1: draw from the global generator (torch::manual_seed)
 };
 
 // Labels [N,H,W] (0 = void, 1..K) pooled to every scale's size (factors 16, 8, 4, 2, 1).

@@ -13,8 +13,7 @@ constexpr int64_t kFormatVersion = 1;
 c10::IValue read_value(torch::serialize::InputArchive& a, const std::string& key,
                        const std::string& source) {
   c10::IValue v;
-  if (!a.try_read(key, v))
-    throw std::runtime_error(source + ": checkpoint has no '" + key + "'");
+  if (!a.try_read(key, v)) throw std::runtime_error(source + ": checkpoint has no '" + key + "'");
   return v;
 }
 
@@ -29,8 +28,10 @@ void write_model(torch::serialize::OutputArchive& archive, model::FuseNet& net,
   archive.write("info.width_multiplier", c10::IValue(o.width));
   archive.write("info.fused_blocks", c10::IValue(o.fused_blocks));
   archive.write("info.dropout", c10::IValue(o.dropout));
-  archive.write("info.rgb_mean", c10::IValue(std::vector<double>(o.rgb_mean.begin(), o.rgb_mean.end())));
-  archive.write("info.rgb_std", c10::IValue(std::vector<double>(o.rgb_std.begin(), o.rgb_std.end())));
+  archive.write("info.rgb_mean",
+                c10::IValue(std::vector<double>(o.rgb_mean.begin(), o.rgb_mean.end())));
+  archive.write("info.rgb_std",
+                c10::IValue(std::vector<double>(o.rgb_std.begin(), o.rgb_std.end())));
   archive.write("info.depth_normalization", c10::IValue(model::to_string(o.depth_normalization)));
   archive.write("info.max_depth", c10::IValue(o.max_depth));
   archive.write("info.class_names", c10::IValue(c10::List<std::string>(info.class_names)));
@@ -61,8 +62,8 @@ std::pair<model::FuseNet, model::ModelInfo> read_model(torch::serialize::InputAr
     throw std::runtime_error(source + ": 'info.rgb_mean' and 'info.rgb_std' need 3 values");
   std::copy(mean.begin(), mean.end(), o.rgb_mean.begin());
   std::copy(stdv.begin(), stdv.end(), o.rgb_std.begin());
-  o.depth_normalization =
-      model::depth_normalization_from_string(read_value(a, "info.depth_normalization", source).toStringRef());
+  o.depth_normalization = model::depth_normalization_from_string(
+      read_value(a, "info.depth_normalization", source).toStringRef());
   o.max_depth = read_value(a, "info.max_depth", source).toDouble();
   for (const auto& n : read_value(a, "info.class_names", source).toList())
     info.class_names.push_back(static_cast<c10::IValue>(n).toStringRef());
@@ -77,7 +78,8 @@ std::pair<model::FuseNet, model::ModelInfo> read_model(torch::serialize::InputAr
   }
   model::FuseNet net(info.options);
   torch::serialize::InputArchive weights;
-  if (!a.try_read("model", weights)) throw std::runtime_error(source + ": checkpoint has no 'model'");
+  if (!a.try_read("model", weights))
+    throw std::runtime_error(source + ": checkpoint has no 'model'");
   try {
     net->load(weights);
   } catch (const c10::Error& e) {

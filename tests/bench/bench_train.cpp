@@ -40,12 +40,18 @@ int main(int argc, char** argv) {
   int threads = 2;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
-    if (k == "--case") variant = v;
-    else if (k == "--width") width = std::stod(v);
-    else if (k == "--height") H = std::stol(v);
-    else if (k == "--image-width") W = std::stol(v);
-    else if (k == "--steps") steps = std::stol(v);
-    else if (k == "--threads") threads = std::stoi(v);
+    if (k == "--case")
+      variant = v;
+    else if (k == "--width")
+      width = std::stod(v);
+    else if (k == "--height")
+      H = std::stol(v);
+    else if (k == "--image-width")
+      W = std::stol(v);
+    else if (k == "--steps")
+      steps = std::stol(v);
+    else if (k == "--threads")
+      threads = std::stoi(v);
     else {
       std::fprintf(stderr, "unknown option %s\n", k.c_str());
       return 2;
@@ -59,11 +65,13 @@ int main(int argc, char** argv) {
   const auto v = model::variant_from_string(variant);
   model::MVCNet net(model::FuseNet(options), v);
   net->train();
-  torch::optim::SGD sgd(net->parameters(), torch::optim::SGDOptions(1e-3).momentum(0.9).weight_decay(5e-4));
+  torch::optim::SGD sgd(net->parameters(),
+                        torch::optim::SGDOptions(1e-3).momentum(0.9).weight_decay(5e-4));
 
   const int64_t S = v == model::Variant::kMono ? 6 : 2, F = v == model::Variant::kMono ? 0 : 2;
   auto K = torch::tensor({0.8 * W, 0.0, (W - 1) / 2.0, 0.0, 0.8 * W, (H - 1) / 2.0, 0.0, 0.0, 1.0},
-                         torch::kFloat).view({3, 3});
+                         torch::kFloat)
+               .view({3, 3});
   auto u = torch::arange(W, torch::kFloat).view({1, 1, 1, W});
   auto r = torch::arange(H, torch::kFloat).view({1, 1, H, 1});
   auto depth = (2.0 + 0.8 * r / H + 0.3 * torch::sin(u / 25.0)).expand({S, 1, H, W}).contiguous();

@@ -14,14 +14,16 @@ TEST(DeepSupervisionLoss, MaskedCrossEntropyIgnoresVoidAndAveragesValidPixels) {
   const double l1 = -std::log(std::exp(1.0) / (std::exp(0.0) + std::exp(1.0)));
   EXPECT_NEAR(train::masked_cross_entropy(scores, labels).item<double>(), (l0 + l1) / 2, 1e-6);
   auto w = torch::tensor({1.0f, 3.0f});
-  EXPECT_NEAR(train::masked_cross_entropy(scores, labels, w).item<double>(), (l0 + 3 * l1) / 4, 1e-6);
+  EXPECT_NEAR(train::masked_cross_entropy(scores, labels, w).item<double>(), (l0 + 3 * l1) / 4,
+              1e-6);
   auto all_void = torch::zeros({1, 1, 3}, torch::kLong);
   auto s = scores.clone().set_requires_grad(true);
   auto zero = train::masked_cross_entropy(s, all_void);
   EXPECT_EQ(zero.item<double>(), 0.0);
   zero.backward();  // still part of the graph
   EXPECT_TRUE(s.grad().defined());
-  EXPECT_THROW(train::masked_cross_entropy(scores, torch::full({1, 1, 3}, 3, torch::kLong)), c10::Error);
+  EXPECT_THROW(train::masked_cross_entropy(scores, torch::full({1, 1, 3}, 3, torch::kLong)),
+               c10::Error);
 }
 
 TEST(DeepSupervisionLoss, WeightedSumOverScalesWithPooledLabels) {
@@ -37,7 +39,8 @@ TEST(DeepSupervisionLoss, WeightedSumOverScalesWithPooledLabels) {
   auto loss = train::deep_supervision_loss(scores, per_scale, o);
   double expected = 0;
   for (int s = 0; s < 5; ++s)
-    expected += o.scale_weights[s] * train::masked_cross_entropy(scores[s], per_scale[s]).item<double>();
+    expected +=
+        o.scale_weights[s] * train::masked_cross_entropy(scores[s], per_scale[s]).item<double>();
   EXPECT_NEAR(loss.total.item<double>(), expected, 1e-5);
 }
 

@@ -43,10 +43,12 @@ int main(int argc, char** argv) {
     model::FuseNet net(info.options);
     net->forward(rgb, depth);  // move BatchNorm statistics
     net->eval();
-    model::save_torchscript(net, info, (dir / ("model" + std::to_string(classes) + ".pt")).string());
+    model::save_torchscript(net, info,
+                            (dir / ("model" + std::to_string(classes) + ".pt")).string());
     torch::NoGradGuard no_grad;
     auto scores = net->forward(rgb, depth).scores.back();
-    expected.register_attribute("forward" + std::to_string(classes), c10::TensorType::get(), scores);
+    expected.register_attribute("forward" + std::to_string(classes), c10::TensorType::get(),
+                                scores);
     expected.register_attribute("fuse" + std::to_string(classes), c10::TensorType::get(),
                                 fusion::bayesian_fuse(scores, depth, T, K, info.occlusion_tol));
   }

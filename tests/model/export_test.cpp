@@ -49,7 +49,8 @@ TEST(TorchScriptExport, ForwardAndFuseEqualTheCppModulesFor13And40Classes) {
     // Non-trivial BatchNorm statistics, then evaluation mode.
     for (int i = 0; i < 2; ++i) net->forward(torch::rand({2, 3, H, W}), smooth_depth(2, H, W));
     net->eval();
-    const auto path = fs::temp_directory_path() / ("mvcnet_export_" + std::to_string(classes) + ".pt");
+    const auto path =
+        fs::temp_directory_path() / ("mvcnet_export_" + std::to_string(classes) + ".pt");
     model::save_torchscript(net, info, path.string());
     auto loaded = torch::jit::load(path.string());
 
@@ -63,12 +64,15 @@ TEST(TorchScriptExport, ForwardAndFuseEqualTheCppModulesFor13And40Classes) {
     EXPECT_TRUE(torch::equal(got, loaded.forward({views.rgb, views.depth}).toTensor()));
 
     auto fused = loaded.run_method("fuse", views.rgb, views.depth, views.T, views.K).toTensor();
-    auto fused_cpp = fusion::bayesian_fuse(expected, views.depth, views.T, views.K, info.occlusion_tol);
+    auto fused_cpp =
+        fusion::bayesian_fuse(expected, views.depth, views.T, views.K, info.occlusion_tol);
     EXPECT_EQ(fused.sizes(), torch::IntArrayRef({1, classes, H, W}));
     EXPECT_TRUE(torch::allclose(fused, fused_cpp, 1e-5, 1e-4)) << (fused - fused_cpp).abs().max();
     // A single view fuses to itself.
-    auto single = loaded.run_method("fuse", views.rgb.slice(0, 0, 1), views.depth.slice(0, 0, 1),
-                                    views.T.slice(0, 0, 1), views.K).toTensor();
+    auto single = loaded
+                      .run_method("fuse", views.rgb.slice(0, 0, 1), views.depth.slice(0, 0, 1),
+                                  views.T.slice(0, 0, 1), views.K)
+                      .toTensor();
     EXPECT_TRUE(torch::allclose(single, expected.slice(0, 0, 1), 1e-5, 1e-5));
 
     EXPECT_EQ(loaded.attr("num_classes").toInt(), classes);

@@ -52,8 +52,8 @@ TEST(FuseNet, ParameterCountOfTheFullWidthSF3ModelMatchesTheLayerTable) {
   for (int b = 0; b < 3; ++b)
     for (auto [i, out] : depth[b]) expected += conv_bn(i, out);
   const std::vector<std::pair<int64_t, int64_t>> decoder = {
-      {512, 512}, {512, 512}, {512, 512}, {512, 512}, {512, 512}, {512, 256}, {256, 256},
-      {256, 256}, {256, 128}, {128, 128}, {128, 64},  {64, 64}};
+      {512, 512}, {512, 512}, {512, 512}, {512, 512}, {512, 512}, {512, 256},
+      {256, 256}, {256, 256}, {256, 128}, {128, 128}, {128, 64},  {64, 64}};
   for (auto [i, out] : decoder) expected += conv_bn(i, out);
   for (int64_t in : {512, 256, 128, 64, 64}) expected += in * 13 + 13;  // 1x1 heads
   std::printf("FuseNet-SF3, 13 classes, full width: %ld parameters\n", counted);
@@ -69,8 +69,8 @@ TEST(FuseNet, DepthNormalisationKeepsHolesAtZero) {
   o.depth_normalization = model::DepthNormalization::kMinMax;
   FuseNet minmax(o);
   auto b = minmax->normalize_depth(depth);
-  EXPECT_TRUE(torch::allclose(b, torch::tensor({0.0f, 0.0f, 1.0f / 6, 0.0f, 1.0f}).view({1, 1, 1, 5}),
-                              1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(
+      b, torch::tensor({0.0f, 0.0f, 1.0f / 6, 0.0f, 1.0f}).view({1, 1, 1, 5}), 1e-5, 1e-6));
 }
 
 TEST(FuseNet, BadOptionsAndInputsAreRefusedWithTheirName) {

@@ -18,8 +18,7 @@ inline model::FuseNetOptions tiny_options(int64_t classes = 5, double dropout = 
 
 inline torch::Tensor pinhole(int64_t H, int64_t W) {
   const double f = 0.9 * W;
-  return torch::tensor({f, 0.0, (W - 1) / 2.0, 0.0, f, (H - 1) / 2.0, 0.0, 0.0, 1.0},
-                       torch::kFloat)
+  return torch::tensor({f, 0.0, (W - 1) / 2.0, 0.0, f, (H - 1) / 2.0, 0.0, 0.0, 1.0}, torch::kFloat)
       .view({3, 3});
 }
 
@@ -33,8 +32,8 @@ inline torch::Tensor smooth_depth(int64_t N, int64_t H, int64_t W) {
 // S sequences of F frames. identical = true: every frame is its keyframe with the
 // identity pose; otherwise frames are the keyframe's images under a small motion
 // (the images are not re-rendered: geometry is only approximately consistent).
-inline model::MultiViewBatch make_batch(int64_t S, int64_t F, int64_t H, int64_t W,
-                                        int64_t classes, bool identical, uint64_t seed = 1) {
+inline model::MultiViewBatch make_batch(int64_t S, int64_t F, int64_t H, int64_t W, int64_t classes,
+                                        bool identical, uint64_t seed = 1) {
   auto gen = at::detail::createCPUGenerator(seed);
   model::MultiViewBatch b;
   b.key_rgb = torch::rand({S, 3, H, W}, gen);

@@ -57,7 +57,8 @@ TEST(MVCNetVariants, IdentityPosesAndIdenticalFramesGiveTheSingleViewAnswer) {
     const auto& key = mono.predictions[s];
     const double scale = key.abs().max().item<double>();
     EXPECT_TRUE(torch::allclose(bayes.predictions[s], key * double(1 + F), 1e-5, 1e-5 * scale))
-        << "scale " << s << " max error " << (bayes.predictions[s] - key * double(1 + F)).abs().max();
+        << "scale " << s << " max error "
+        << (bayes.predictions[s] - key * double(1 + F)).abs().max();
     EXPECT_TRUE(torch::allclose(maxpool.predictions[s], key, 1e-5, 1e-5 * scale))
         << "scale " << s << " max error " << (maxpool.predictions[s] - key).abs().max();
   }
@@ -73,8 +74,12 @@ TEST(MVCNetVariants, CoarseGridsOfTheIdentityPoseHitCoarsePixelCentres) {
     auto xs = w > 1 ? torch::linspace(-1, 1, w) : torch::zeros({1});
     auto ys = h > 1 ? torch::linspace(-1, 1, h) : torch::zeros({1});
     EXPECT_TRUE(grids.valid[s].all().item<bool>()) << s;
-    EXPECT_TRUE(torch::allclose(grids.grid[s][0].select(2, 0), xs.view({1, w}).expand({h, w}), 1e-5, 1e-5)) << s;
-    EXPECT_TRUE(torch::allclose(grids.grid[s][0].select(2, 1), ys.view({h, 1}).expand({h, w}), 1e-5, 1e-5)) << s;
+    EXPECT_TRUE(
+        torch::allclose(grids.grid[s][0].select(2, 0), xs.view({1, w}).expand({h, w}), 1e-5, 1e-5))
+        << s;
+    EXPECT_TRUE(
+        torch::allclose(grids.grid[s][0].select(2, 1), ys.view({h, 1}).expand({h, w}), 1e-5, 1e-5))
+        << s;
   }
 }
 
@@ -88,10 +93,15 @@ TEST(MVCNetVariants, ATinyModelOverfitsOneSequence) {
   labels.slice(1, H / 2).slice(2, 0, W / 2).fill_(3);
   labels.slice(1, H / 2).slice(2, W / 2).fill_(4);
   labels[0][5][5] = 0;  // a void pixel
-  auto colours = torch::tensor({0.0f, 0.9f, 0.1f, 0.5f, 0.2f, 0.8f, 0.4f, 0.6f, 0.3f, 0.1f, 0.5f, 0.9f,
-                                0.7f, 0.3f, 0.6f}).view({5, 3});
+  auto colours = torch::tensor({0.0f, 0.9f, 0.1f, 0.5f, 0.2f, 0.8f, 0.4f, 0.6f, 0.3f, 0.1f, 0.5f,
+                                0.9f, 0.7f, 0.3f, 0.6f})
+                     .view({5, 3});
   batch.key_labels = labels;
-  batch.key_rgb = colours.index_select(0, labels.flatten()).view({H, W, 3}).permute({2, 0, 1}).unsqueeze(0).contiguous();
+  batch.key_rgb = colours.index_select(0, labels.flatten())
+                      .view({H, W, 3})
+                      .permute({2, 0, 1})
+                      .unsqueeze(0)
+                      .contiguous();
   batch.frame_rgb = batch.key_rgb.unsqueeze(1).repeat({1, 2, 1, 1, 1});
   for (auto v : kAll) {
     torch::manual_seed(11);

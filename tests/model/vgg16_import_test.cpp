@@ -20,22 +20,24 @@ fs::path write_vgg16(const std::string& name, const std::string& drop = "",
   const fs::path dir = fs::temp_directory_path() / "mvcnet_vgg16_test";
   fs::create_directories(dir);
   const fs::path out = dir / name, script = dir / (name + ".py");
-  std::ofstream(script) << "import torch\n"
-                           "torch.manual_seed(0)\n"
-                           "cfg = [(0,3,64),(2,64,64),(5,64,128),(7,128,128),(10,128,256),(12,256,256),"
-                           "(14,256,256),(17,256,512),(19,512,512),(21,512,512),(24,512,512),(26,512,512),(28,512,512)]\n"
-                           "sd = {}\n"
-                           "for i, cin, cout in cfg:\n"
-                           "    sd[f'features.{i}.weight'] = torch.randn(cout, cin, 3, 3)\n"
-                           "    sd[f'features.{i}.bias'] = torch.randn(cout)\n"
-                           "sd['classifier.0.weight'] = torch.randn(8, 8)\n"
-                           "drop, reshape = '"
-                        << drop << "', '" << reshape
-                        << "'\n"
-                           "if drop: del sd[drop]\n"
-                           "if reshape: sd[reshape] = torch.randn(7)\n"
-                           "torch.save(sd, '"
-                        << out.string() << "')\n";
+  std::ofstream(script)
+      << "import torch\n"
+         "torch.manual_seed(0)\n"
+         "cfg = [(0,3,64),(2,64,64),(5,64,128),(7,128,128),(10,128,256),(12,256,256),"
+         "(14,256,256),(17,256,512),(19,512,512),(21,512,512),(24,512,512),(26,512,512),(28,512,"
+         "512)]\n"
+         "sd = {}\n"
+         "for i, cin, cout in cfg:\n"
+         "    sd[f'features.{i}.weight'] = torch.randn(cout, cin, 3, 3)\n"
+         "    sd[f'features.{i}.bias'] = torch.randn(cout)\n"
+         "sd['classifier.0.weight'] = torch.randn(8, 8)\n"
+         "drop, reshape = '"
+      << drop << "', '" << reshape
+      << "'\n"
+         "if drop: del sd[drop]\n"
+         "if reshape: sd[reshape] = torch.randn(7)\n"
+         "torch.save(sd, '"
+      << out.string() << "')\n";
   const std::string cmd = "/usr/bin/python3 " + script.string();
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   return out;

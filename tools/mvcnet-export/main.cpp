@@ -1,7 +1,7 @@
 // mvcnet-export --checkpoint CKPT --out model.pt: TorchScript module for C++
 // (torch::jit::load) and Python (torch.jit.load after loading libmvcnet_ops).
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include "mvcnet/model/torchscript_export.h"
 #include "mvcnet/train/model_checkpoint.h"

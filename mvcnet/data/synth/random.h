@@ -15,11 +15,17 @@ inline uint64_t mix64(uint64_t z) {
 }
 
 // Uniform in [0, 1) from a 64-bit key: for per-pixel noise without shared state.
-inline double hash_uniform(uint64_t key) { return double(mix64(key) >> 11) * (1.0 / 9007199254740992.0); }
+inline double hash_uniform(uint64_t key) {
+  return double(mix64(key) >> 11) * (1.0 / 9007199254740992.0);
+}
 
-inline double hash_normal(uint64_t key) {  // Box-Muller from two hashed uniforms
-  const double u1 = hash_uniform(key) + 1e-12, u2 = hash_uniform(key ^ 0x5851f42d4c957f2dULL);
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+// Approximately standard normal (Irwin-Hall: four 16-bit uniforms of one hash), cheap
+// enough for per-pixel sensor noise.
+inline double hash_normal(uint64_t key) {
+  const uint64_t h = mix64(key);
+  const double sum = double(h & 0xffff) + double((h >> 16) & 0xffff) + double((h >> 32) & 0xffff) +
+                     double(h >> 48);
+  return (sum / 65535.0 - 2.0) * 1.7320508075688772;  // mean 2, variance 4/12
 }
 
 class Rng {
@@ -27,8 +33,9 @@ class Rng {
   explicit Rng(uint64_t seed) : state_(seed) {}
   double uniform() { return hash_uniform(state_++); }
   double uniform(double a, double b) { return a + (b - a) * uniform(); }
-  int integer(int lo, int hi) { return lo + int(uniform() * (hi - lo + 1)) % (hi - lo + 1); }  // [lo, hi]
-  double normal() { return hash_normal(state_++ * 0x2545F4914F6CDD1DULL); }
+  int integer(int lo, int hi) {
+    return lo + int(uniform() * (hi - lo + 1)) % (hi - lo + 1);
+  }  // [lo, hi]
   bool chance(double p) { return uniform() < p; }
 
  private:

@@ -1,5 +1,6 @@
 #include "mvcnet/data/synth/scene.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "mvcnet/data/synth/random.h"
@@ -24,20 +25,34 @@ struct Look {
 };
 Look look_of(Label l) {
   switch (l) {
-    case kBed: return {0.60, 0.35, 0.1, 0.5, 0.5, 0.95};
-    case kBooks: return {0.00, 0.50, 0.3, 0.9, 0.3, 0.9};
-    case kChair: return {0.08, 0.30, 0.2, 0.7, 0.2, 0.7};
-    case kFurniture: return {0.08, 0.20, 0.2, 0.6, 0.25, 0.75};
-    case kObjects: return {0.50, 0.50, 0.2, 0.9, 0.3, 0.95};
-    case kPicture: return {0.30, 0.50, 0.2, 0.8, 0.3, 0.9};
-    case kSofa: return {0.95, 0.40, 0.2, 0.7, 0.25, 0.8};
-    case kTable: return {0.07, 0.15, 0.3, 0.7, 0.25, 0.7};
-    case kTv: return {0.60, 0.10, 0.0, 0.2, 0.03, 0.2};
-    case kWall: return {0.10, 0.25, 0.0, 0.25, 0.6, 0.95};
-    case kCeiling: return {0.10, 0.10, 0.0, 0.1, 0.8, 1.0};
-    case kFloor: return {0.07, 0.10, 0.2, 0.6, 0.25, 0.7};
-    case kWindow: return {0.57, 0.05, 0.05, 0.3, 0.85, 1.0};
-    default: return {0.0, 0.5, 0.0, 0.5, 0.2, 0.8};
+    case kBed:
+      return {0.60, 0.35, 0.1, 0.5, 0.5, 0.95};
+    case kBooks:
+      return {0.00, 0.50, 0.3, 0.9, 0.3, 0.9};
+    case kChair:
+      return {0.08, 0.30, 0.2, 0.7, 0.2, 0.7};
+    case kFurniture:
+      return {0.08, 0.20, 0.2, 0.6, 0.25, 0.75};
+    case kObjects:
+      return {0.50, 0.50, 0.2, 0.9, 0.3, 0.95};
+    case kPicture:
+      return {0.30, 0.50, 0.2, 0.8, 0.3, 0.9};
+    case kSofa:
+      return {0.95, 0.40, 0.2, 0.7, 0.25, 0.8};
+    case kTable:
+      return {0.07, 0.15, 0.3, 0.7, 0.25, 0.7};
+    case kTv:
+      return {0.60, 0.10, 0.0, 0.2, 0.03, 0.2};
+    case kWall:
+      return {0.10, 0.25, 0.0, 0.25, 0.6, 0.95};
+    case kCeiling:
+      return {0.10, 0.10, 0.0, 0.1, 0.8, 1.0};
+    case kFloor:
+      return {0.07, 0.10, 0.2, 0.6, 0.25, 0.7};
+    case kWindow:
+      return {0.57, 0.05, 0.05, 0.3, 0.85, 1.0};
+    default:
+      return {0.0, 0.5, 0.0, 0.5, 0.2, 0.8};
   }
 }
 
@@ -47,7 +62,8 @@ Material material_for(Label l, Rng& rng) {
   const double h = k.hue + rng.uniform(-k.hue_spread, k.hue_spread);
   const double s = rng.uniform(k.sat_lo, k.sat_hi), v = rng.uniform(k.val_lo, k.val_hi);
   m.albedo = hsv(h, s, v);
-  m.albedo2 = hsv(h + rng.uniform(-0.08, 0.08), s * rng.uniform(0.6, 1.0), v * rng.uniform(0.55, 0.9));
+  m.albedo2 =
+      hsv(h + rng.uniform(-0.08, 0.08), s * rng.uniform(0.6, 1.0), v * rng.uniform(0.55, 0.9));
   const int p = rng.integer(0, 4);
   m.pattern = static_cast<Pattern>(p);
   m.scale = float(rng.uniform(0.03, 0.3));
@@ -71,7 +87,8 @@ class Builder {
   uint32_t instances() const { return instance_; }
 
   // A point in the object's frame (x along its width, y along its depth) to world.
-  static Eigen::Vector3d place(const Eigen::Vector3d& origin, double yaw, double x, double y, double z) {
+  static Eigen::Vector3d place(const Eigen::Vector3d& origin, double yaw, double x, double y,
+                               double z) {
     const double c = std::cos(yaw), s = std::sin(yaw);
     return origin + Eigen::Vector3d(c * x - s * y, s * x + c * y, z);
   }
@@ -110,10 +127,18 @@ Scene generate_scene(uint64_t seed) {
   auto on_wall = [&](int wall_index, double along, double z, double w, double h, double thick) {
     Eigen::Vector3d c, half;
     switch (wall_index) {
-      case 0: c = {thick, along, z}, half = {thick, w / 2, h / 2}; break;
-      case 1: c = {X - thick, along, z}, half = {thick, w / 2, h / 2}; break;
-      case 2: c = {along, thick, z}, half = {w / 2, thick, h / 2}; break;
-      default: c = {along, Y - thick, z}, half = {w / 2, thick, h / 2}; break;
+      case 0:
+        c = {thick, along, z}, half = {thick, w / 2, h / 2};
+        break;
+      case 1:
+        c = {X - thick, along, z}, half = {thick, w / 2, h / 2};
+        break;
+      case 2:
+        c = {along, thick, z}, half = {w / 2, thick, h / 2};
+        break;
+      default:
+        c = {along, Y - thick, z}, half = {w / 2, thick, h / 2};
+        break;
     }
     return std::make_pair(c, half);
   };
@@ -122,24 +147,28 @@ Scene generate_scene(uint64_t seed) {
     const int w = rng.integer(0, 3);
     const double len = w < 2 ? Y : X;
     const double width = rng.uniform(0.8, 1.6);
-    auto [c, h] = on_wall(w, rng.uniform(width / 2 + 0.3, len - width / 2 - 0.3), rng.uniform(1.3, 1.7),
-                          width, rng.uniform(0.9, 1.3), 0.01);
+    auto [c, h] = on_wall(w, rng.uniform(width / 2 + 0.3, len - width / 2 - 0.3),
+                          rng.uniform(1.3, 1.7), width, rng.uniform(0.9, 1.3), 0.01);
     b.box(kWindow, c, h, 0, b.material(kWindow));
+    s.points_of_interest.push_back(
+        c + Eigen::Vector3d(0, 0, 0.4));  // looking up at it shows the ceiling
   }
   const int pictures = rng.integer(1, 4);
   for (int i = 0; i < pictures; ++i) {
     const int w = rng.integer(0, 3);
     const double len = w < 2 ? Y : X;
     const double width = rng.uniform(0.3, 1.0);
-    auto [c, h] = on_wall(w, rng.uniform(width / 2 + 0.2, len - width / 2 - 0.2), rng.uniform(1.4, 1.9),
-                          width, width * rng.uniform(0.6, 1.2), 0.02);
+    auto [c, h] = on_wall(w, rng.uniform(width / 2 + 0.2, len - width / 2 - 0.2),
+                          rng.uniform(1.4, 1.9), width, width * rng.uniform(0.6, 1.2), 0.02);
     b.box(kPicture, c, h, 0, b.material(kPicture));
+    s.points_of_interest.push_back(c);
   }
 
   std::vector<Footprint> used;
   // Tries to put a w x d footprint with yaw 0 / 90 deg somewhere free; against a wall
   // when `against_wall`.
-  auto find_spot = [&](double w, double d, bool against_wall, Eigen::Vector3d& origin, double& yaw) {
+  auto find_spot = [&](double w, double d, bool against_wall, Eigen::Vector3d& origin,
+                       double& yaw) {
     for (int attempt = 0; attempt < 60; ++attempt) {
       yaw = rng.integer(0, 3) * kPi / 2;
       const bool swap = std::fmod(yaw / (kPi / 2), 2.0) > 0.5;
@@ -154,8 +183,12 @@ Scene generate_scene(uint64_t seed) {
         if (wall_index == 3) cy = Y - ey - 0.02, yaw = kPi;
         const bool sw = wall_index < 2;
         const double ex2 = (sw ? d : w) / 2, ey2 = (sw ? w : d) / 2;
-        if (wall_index < 2) cy = rng.uniform(ey2 + 0.05, Y - ey2 - 0.05), cx = wall_index == 0 ? ex2 + 0.02 : X - ex2 - 0.02;
-        else cx = rng.uniform(ex2 + 0.05, X - ex2 - 0.05), cy = wall_index == 2 ? ey2 + 0.02 : Y - ey2 - 0.02;
+        if (wall_index < 2)
+          cy = rng.uniform(ey2 + 0.05, Y - ey2 - 0.05),
+          cx = wall_index == 0 ? ex2 + 0.02 : X - ex2 - 0.02;
+        else
+          cx = rng.uniform(ex2 + 0.05, X - ex2 - 0.05),
+          cy = wall_index == 2 ? ey2 + 0.02 : Y - ey2 - 0.02;
         Footprint f{cx - ex2, cy - ey2, cx + ex2, cy + ey2};
         bool free = true;
         for (const auto& u : used) free = free && !f.overlaps(u, 0.15);
@@ -174,22 +207,25 @@ Scene generate_scene(uint64_t seed) {
     }
     return false;
   };
-  auto part = [&](Label l, const Material& m, const Eigen::Vector3d& o, double yaw, double x, double y,
-                  double z, double hx, double hy, double hz) {
+  auto part = [&](Label l, const Material& m, const Eigen::Vector3d& o, double yaw, double x,
+                  double y, double z, double hx, double hy, double hz) {
     b.box(l, Builder::place(o, yaw, x, y, z), {hx, hy, hz}, yaw, m);
   };
-  auto small_items = [&](const Eigen::Vector3d& o, double yaw, double top, double w, double d, int n) {
+  auto small_items = [&](const Eigen::Vector3d& o, double yaw, double top, double w, double d,
+                         int n) {
     for (int i = 0; i < n; ++i) {
       const bool book = rng.chance(0.5);
       const Label l = book ? kBooks : kObjects;
       const double hx = book ? rng.uniform(0.015, 0.03) : rng.uniform(0.03, 0.1);
       const double hy = book ? rng.uniform(0.08, 0.12) : rng.uniform(0.03, 0.1);
       const double hz = book ? rng.uniform(0.09, 0.14) : rng.uniform(0.03, 0.15);
-      const double x = rng.uniform(-w / 2 + 0.1, w / 2 - 0.1), y = rng.uniform(-d / 2 + 0.1, d / 2 - 0.1);
+      const double x = rng.uniform(-w / 2 + 0.1, w / 2 - 0.1),
+                   y = rng.uniform(-d / 2 + 0.1, d / 2 - 0.1);
       if (book) {  // a row of books
         const Material m = b.material(kBooks);
         for (int k = 0; k < rng.integer(2, 6); ++k)
-          part(kBooks, b.material(kBooks), o, yaw, x + k * 2.1 * hx, y, top + hz, hx, hy, hz * rng.uniform(0.8, 1.1));
+          part(kBooks, b.material(kBooks), o, yaw, x + k * 2.1 * hx, y, top + hz, hx, hy,
+               hz * rng.uniform(0.8, 1.1));
         (void)m;
       } else {
         part(l, b.material(l), o, yaw, x, y, top + hz, hx, hy, hz);
@@ -203,7 +239,7 @@ Scene generate_scene(uint64_t seed) {
     const Material m = b.material(kBed);
     part(kBed, m, o, yaw, 0, 0, 0.25, 0.8, 1.0, 0.25);
     part(kBed, b.material(kBed), o, yaw, 0, 0.05, 0.55, 0.75, 0.92, 0.06);  // mattress/cover
-    part(kBed, m, o, yaw, 0, -1.0, 0.55, 0.8, 0.04, 0.55);                // headboard
+    part(kBed, m, o, yaw, 0, -1.0, 0.55, 0.8, 0.04, 0.55);                  // headboard
     s.points_of_interest.push_back(o + Eigen::Vector3d(0, 0, 0.5));
   }
   if (find_spot(2.0, 0.9, true, o, yaw)) {  // sofa
@@ -228,12 +264,23 @@ Scene generate_scene(uint64_t seed) {
     }
     s.points_of_interest.push_back(o + Eigen::Vector3d(0, 0, h / 2));
   }
+  const bool has_tv =
+      std::any_of(s.boxes.begin(), s.boxes.end(), [](const Box& x) { return x.label == kTv; });
+  if (!has_tv) {  // a wall-mounted TV
+    const int w = rng.integer(0, 3);
+    const double len = w < 2 ? Y : X, tw = rng.uniform(0.7, 1.2);
+    auto [c, h] = on_wall(w, rng.uniform(tw / 2 + 0.3, len - tw / 2 - 0.3), rng.uniform(1.1, 1.4),
+                          tw, tw * 0.58, 0.04);
+    b.box(kTv, c, h, 0, b.material(kTv));
+  }
   if (find_spot(1.4, 0.9, false, o, yaw)) {  // table and chairs
     const Material m = b.material(kTable);
     const double top = rng.uniform(0.7, 0.78);
     part(kTable, m, o, yaw, 0, 0, top - 0.025, 0.7, 0.45, 0.025);
     for (int sx : {-1, 1})
-      for (int sy : {-1, 1}) part(kTable, m, o, yaw, sx * 0.63, sy * 0.38, (top - 0.05) / 2, 0.03, 0.03, (top - 0.05) / 2);
+      for (int sy : {-1, 1})
+        part(kTable, m, o, yaw, sx * 0.63, sy * 0.38, (top - 0.05) / 2, 0.03, 0.03,
+             (top - 0.05) / 2);
     small_items(o, yaw, top, 1.4, 0.9, rng.integer(1, 4));
     const int chairs = rng.integer(1, 4);
     const Material cm = b.material(kChair);
@@ -244,7 +291,8 @@ Scene generate_scene(uint64_t seed) {
       part(kChair, cm, co, cyaw, 0, 0, 0.45, 0.22, 0.22, 0.025);
       part(kChair, cm, co, cyaw, 0, -0.2, 0.75, 0.22, 0.02, 0.28);
       for (int sx : {-1, 1})
-        for (int sy : {-1, 1}) part(kChair, cm, co, cyaw, sx * 0.19, sy * 0.19, 0.21, 0.02, 0.02, 0.21);
+        for (int sy : {-1, 1})
+          part(kChair, cm, co, cyaw, sx * 0.19, sy * 0.19, 0.21, 0.02, 0.02, 0.21);
     }
     s.points_of_interest.push_back(o + Eigen::Vector3d(0, 0, top));
   }
@@ -252,20 +300,29 @@ Scene generate_scene(uint64_t seed) {
   for (int i = 0; i < rng.integer(1, 4); ++i) {
     const double w = rng.uniform(0.2, 0.5), h = rng.uniform(0.2, 0.7);
     if (!find_spot(w, w, rng.chance(0.5), o, yaw)) continue;
-    part(kObjects, b.material(kObjects), o, yaw + rng.uniform(-0.5, 0.5), 0, 0, h / 2, w / 2, w / 2, h / 2);
+    part(kObjects, b.material(kObjects), o, yaw + rng.uniform(-0.5, 0.5), 0, 0, h / 2, w / 2, w / 2,
+         h / 2);
   }
   // Thin clutter an annotator would leave unlabelled: cables, rods, stacked junk.
   for (int i = 0; i < rng.integer(4, 10); ++i) {
     const bool vertical = rng.chance(0.5);
     const Eigen::Vector3d c(rng.uniform(0.3, X - 0.3), rng.uniform(0.3, Y - 0.3),
                             vertical ? rng.uniform(0.3, 0.8) : rng.uniform(0.005, 0.02));
-    const Eigen::Vector3d h = vertical ? Eigen::Vector3d(0.01, 0.01, c.z())
+    const Eigen::Vector3d h = vertical ? Eigen::Vector3d(0.015, 0.015, c.z())
                                        : Eigen::Vector3d(rng.uniform(0.3, 1.0), 0.008, 0.006);
     b.box(kVoid, c, h, rng.uniform(0, kPi), material_for(kVoid, rng));
   }
-  s.lights.push_back({{X * rng.uniform(0.3, 0.7), Y * rng.uniform(0.3, 0.7), Z - 0.1}, float(rng.uniform(0.8, 1.1))});
+  // Unidentifiable junk piles and bags by the walls: also left unlabelled.
+  for (int i = 0; i < rng.integer(2, 5); ++i) {
+    const double w = rng.uniform(0.25, 0.6), h = rng.uniform(0.15, 0.5);
+    if (!find_spot(w, w * rng.uniform(0.6, 1.0), true, o, yaw)) continue;
+    part(kVoid, material_for(kVoid, rng), o, yaw, 0, 0, h / 2, w / 2, w * 0.4, h / 2);
+  }
+  s.lights.push_back({{X * rng.uniform(0.3, 0.7), Y * rng.uniform(0.3, 0.7), Z - 0.1},
+                      float(rng.uniform(0.8, 1.1))});
   if (rng.chance(0.6))
-    s.lights.push_back({{X * rng.uniform(0.1, 0.9), Y * rng.uniform(0.1, 0.9), Z - 0.3}, float(rng.uniform(0.3, 0.6))});
+    s.lights.push_back({{X * rng.uniform(0.1, 0.9), Y * rng.uniform(0.1, 0.9), Z - 0.3},
+                        float(rng.uniform(0.3, 0.6))});
   s.ambient = float(rng.uniform(0.3, 0.45));
   if (s.points_of_interest.empty()) s.points_of_interest.push_back({X / 2, Y / 2, 0.8});
   return s;

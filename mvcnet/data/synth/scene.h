@@ -34,7 +34,7 @@ constexpr int kNumClasses = 13;
 enum class Pattern : uint8_t { kFlat, kStripes, kChecker, kNoise, kGrain };
 
 struct Material {
-  Eigen::Vector3f albedo{0.5f, 0.5f, 0.5f};  // linear RGB in [0, 1]
+  Eigen::Vector3f albedo{0.5f, 0.5f, 0.5f};   // linear RGB in [0, 1]
   Eigen::Vector3f albedo2{0.4f, 0.4f, 0.4f};  // second colour of the pattern
   Pattern pattern = Pattern::kFlat;
   float scale = 0.1f;      // pattern period in metres

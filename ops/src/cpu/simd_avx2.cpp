@@ -9,8 +9,8 @@
 namespace mvcnet::ops::detail::avx2 {
 
 MVCNET_AVX2 int64_t view_max(const float* feats, int64_t view_stride, const bool* valid,
-                          int64_t mask_stride, int64_t views, int64_t n, float* pooled,
-                          int64_t* index) {
+                             int64_t mask_stride, int64_t views, int64_t n, float* pooled,
+                             int64_t* index) {
   int64_t k = 0;
   const auto zero = _mm256_setzero_si256();
   for (; k + 8 <= n; k += 8) {
@@ -38,7 +38,7 @@ MVCNET_AVX2 int64_t view_max(const float* feats, int64_t view_stride, const bool
 }
 
 MVCNET_AVX2 int64_t view_max_backward(const float* grad, const int64_t* index, int64_t n,
-                                   int64_t views, int64_t stride, float* grad_feats) {
+                                      int64_t views, int64_t stride, float* grad_feats) {
   int64_t k = 0;
   const auto pick_low = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
   // Blocks small enough for L1, written one view at a time: the views' gradient planes

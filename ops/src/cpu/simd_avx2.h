@@ -13,10 +13,10 @@ namespace mvcnet::ops::detail::avx2 {
 // Each returns how many leading elements it handled (a multiple of 8); the caller's
 // portable loop does the rest.
 int64_t view_max(const float* feats, int64_t view_stride, const bool* valid, int64_t mask_stride,
-              int64_t views, int64_t n, float* pooled, int64_t* index);
+                 int64_t views, int64_t n, float* pooled, int64_t* index);
 
 // grad_feats[v * stride + i] = index[i] == v ? grad[i] : 0 for i in [0, n).
 int64_t view_max_backward(const float* grad, const int64_t* index, int64_t n, int64_t views,
-                       int64_t stride, float* grad_feats);
+                          int64_t stride, float* grad_feats);
 
 }  // namespace mvcnet::ops::detail::avx2

@@ -1,0 +1,181 @@
+#include "mvcnet/data/synth/dataset_writer.h"
+
+#include <spdlog/spdlog.h>
+#include <opencv2/imgproc.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "mvcnet/data/synth/random.h"
+#include "mvcnet/data/synth/trajectory.h"
+#include "mvcnet/io/atomic_file.h"
+#include "mvcnet/io/image_io.h"
+#include "mvcnet/io/palette.h"
+#include "mvcnet/io/progress.h"
+#include "mvcnet/io/sequence_file.h"
+
+namespace mvcnet::data::synth {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr double kDepthScale = 5000;  // TUM: metres = value / 5000
+
+std::string stamp(double t) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6f", t);
+  return buf;
+}
+
+void write_text(const fs::path& p, const std::string& text) {
+  io::write_atomically(p.string(), [&](const std::string& tmp) {
+    std::ofstream f(tmp);
+    f << text;
+    if (!f) throw std::runtime_error(p.string() + ": cannot write");
+  });
+}
+
+double exposure_at(double t, uint64_t seed) {
+  const double phase = hash_uniform(seed) * 6.283;
+  return 1.0 + 0.06 * std::sin(0.7 * t + phase) + 0.03 * std::sin(2.3 * t + 2 * phase);
+}
+
+}  // namespace
+
+geometry::Pinhole synthetic_camera(int width, int height) {
+  const double f = 0.82 * width;  // 525 px at 640 x 480
+  return {f, f, (width - 1) / 2.0, (height - 1) / 2.0, width, height};
+}
+
+DatasetSummary write_dataset(const DatasetOptions& o) {
+  if (o.scenes < 1 || o.frames < 1 || o.width < 8 || o.height < 8 || o.keyframe_every < 1 ||
+      o.radius < 0)
+    throw std::invalid_argument(
+        "mvcnet-synth: scenes and frames must be >= 1, the image at least 8x8, "
+        "keyframe_every >= 1 and radius >= 0");
+  const auto t0 = std::chrono::steady_clock::now();
+  fs::create_directories(o.out);
+  const auto camera = synthetic_camera(o.width, o.height);
+  DatasetSummary summary;
+  const int test_scenes =
+      o.scenes > 1 ? std::max(1, int(std::lround(o.scenes * o.test_fraction))) : 0;
+  io::Progress progress("mvcnet-synth", int64_t(o.scenes) * o.frames, "frames");
+  for (int s = 0; s < o.scenes; ++s) {
+    const uint64_t scene_seed = mix64(o.seed * 1000003ULL + uint64_t(s));
+    char name[32];
+    std::snprintf(name, sizeof name, "scene_%03d", s);
+    const fs::path dir = fs::path(o.out) / name;
+    for (const char* sub : {"rgb", "depth", "label", "sequences"})
+      fs::create_directories(dir / sub);
+    (s >= o.scenes - test_scenes ? summary.test : summary.train).push_back(name);
+
+    const Scene scene = generate_scene(scene_seed);
+    const RayCaster caster(scene);
+    const auto poses = make_trajectory(scene, o.frames, o.fps, scene_seed);
+    std::ostringstream rgb_txt, depth_txt, assoc_txt, gt_txt;
+    const std::string header =
+        std::string("# mvcnet-synth ") + name + " (seed " + std::to_string(o.seed) + ")\n";
+    rgb_txt << header << "# timestamp filename\n";
+    depth_txt << header << "# timestamp filename\n";
+    assoc_txt << header << "# rgb_timestamp rgb_file depth_timestamp depth_file\n";
+    gt_txt << header << "# timestamp tx ty tz qx qy qz qw (camera to world)\n";
+    std::vector<double> times;
+    for (int i = 0; i < o.frames; ++i) {
+      const double t = 1000.0 * (s + 1) + i / o.fps;
+      times.push_back(t);
+      SensorOptions sensor = o.sensor;
+      sensor.exposure *= exposure_at(i / o.fps, scene_seed);
+      const auto frame =
+          render(scene, caster, poses[i], camera, sensor, scene_seed ^ mix64(uint64_t(i) + 17));
+      const std::string ts = stamp(t);
+      io::write_png((dir / "rgb" / (ts + ".png")).string(), frame.rgb);
+      io::write_depth_png((dir / "depth" / (ts + ".png")).string(), frame.depth, kDepthScale);
+      io::write_png((dir / "label" / (ts + ".png")).string(), frame.labels);
+      rgb_txt << ts << " rgb/" << ts << ".png\n";
+      depth_txt << ts << " depth/" << ts << ".png\n";
+      assoc_txt << ts << " rgb/" << ts << ".png " << ts << " depth/" << ts << ".png\n";
+      const auto q = geometry::pose_to_tum(poses[i]);
+      gt_txt << ts;
+      for (double v : q) gt_txt << " " << stamp(v);
+      gt_txt << "\n";
+      ++summary.frames;
+      if (o.progress) progress.advance(1, name);
+    }
+    write_text(dir / "rgb.txt", rgb_txt.str());
+    write_text(dir / "depth.txt", depth_txt.str());
+    write_text(dir / "associations.txt", assoc_txt.str());
+    write_text(dir / "groundtruth.txt", gt_txt.str());
+    std::ostringstream cam;
+    cam << "# Intrinsics of every image of this scene (pinhole, no distortion)\n"
+        << "fx: " << camera.fx << "\nfy: " << camera.fy << "\ncx: " << camera.cx
+        << "\ncy: " << camera.cy << "\nwidth: " << camera.width << "\nheight: " << camera.height
+        << "\ndepth_scale: " << kDepthScale << "\n";
+    write_text(dir / "camera.yaml", cam.str());
+
+    // Sequence files with the true poses: T_key_frame = T_world_key^-1 T_world_frame.
+    for (int k = o.keyframe_every / 2; k < o.frames; k += o.keyframe_every) {
+      io::Sequence seq;
+      seq.dataset = "..";
+      seq.camera = camera;
+      seq.depth_scale = kDepthScale;
+      seq.keyframe_timestamp = times[k];
+      const std::string kts = stamp(times[k]);
+      seq.keyframe_rgb = "rgb/" + kts + ".png";
+      seq.keyframe_depth = "depth/" + kts + ".png";
+      seq.keyframe_labels = "label/" + kts + ".png";
+      const auto T_key_world = poses[k].inverse();
+      for (int j = std::max(0, k - o.radius); j <= std::min(o.frames - 1, k + o.radius); ++j) {
+        if (j == k) continue;
+        io::SequenceFrame f;
+        f.timestamp = times[j];
+        f.offset = j - k;
+        const std::string ts = stamp(times[j]);
+        f.rgb = "rgb/" + ts + ".png";
+        f.depth = "depth/" + ts + ".png";
+        f.T_key_frame = (T_key_world * poses[j]).matrix();
+        seq.frames.push_back(f);
+      }
+      io::write_sequence((dir / "sequences" / (kts + ".yaml")).string(), seq);
+      ++summary.sequences;
+    }
+  }
+  std::ostringstream splits;
+  splits << "# mvcnet-synth splits by scene (seed " << o.seed << ")\ntrain: [";
+  for (size_t i = 0; i < summary.train.size(); ++i) splits << (i ? ", " : "") << summary.train[i];
+  splits << "]\ntest: [";
+  for (size_t i = 0; i < summary.test.size(); ++i) splits << (i ? ", " : "") << summary.test[i];
+  splits << "]\n";
+  write_text(fs::path(o.out) / "splits.yaml", splits.str());
+  if (o.progress) progress.finish();
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return summary;
+}
+
+void write_preview(const DatasetOptions& o, int scene_index, int rows, const std::string& path) {
+  const uint64_t scene_seed = mix64(o.seed * 1000003ULL + uint64_t(scene_index));
+  const Scene scene = generate_scene(scene_seed);
+  const RayCaster caster(scene);
+  const auto poses = make_trajectory(scene, o.frames, o.fps, scene_seed);
+  const auto camera = synthetic_camera(o.width, o.height);
+  std::vector<cv::Mat> lines;
+  for (int r = 0; r < rows; ++r) {
+    const int i = rows > 1 ? r * (o.frames - 1) / (rows - 1) : 0;
+    SensorOptions sensor = o.sensor;
+    sensor.exposure *= exposure_at(i / o.fps, scene_seed);
+    const auto f =
+        render(scene, caster, poses[i], camera, sensor, scene_seed ^ mix64(uint64_t(i) + 17));
+    cv::Mat line;
+    const std::vector<cv::Mat> parts{f.rgb, io::colorize_depth(f.depth, 5.0),
+                                     io::colorize_labels(f.labels)};
+    cv::hconcat(parts, line);
+    lines.push_back(line);
+  }
+  cv::Mat mosaic;
+  cv::vconcat(lines, mosaic);
+  io::write_png(path, mosaic);
+}
+
+}  // namespace mvcnet::data::synth

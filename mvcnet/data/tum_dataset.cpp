@@ -1,0 +1,158 @@
+#include "mvcnet/data/tum_dataset.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+#include <stdexcept>
+
+#include "mvcnet/io/atomic_file.h"
+
+namespace mvcnet::data {
+namespace fs = std::filesystem;
+
+namespace {
+template <typename Fn>
+void for_each_line(const std::string& path, Fn&& fn) {
+  std::ifstream f(path);
+  if (!f) throw std::runtime_error(path + ": cannot open");
+  std::string line;
+  int number = 0;
+  while (std::getline(f, line)) {
+    ++number;
+    const auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    std::istringstream s(line);
+    if (!fn(s))
+      throw std::runtime_error(path + ":" + std::to_string(number) + ": cannot parse '" + line +
+                               "'");
+  }
+}
+
+template <typename T>
+const T* nearest(const std::vector<std::pair<double, T>>& sorted, double t, double max_dt) {
+  auto it = std::lower_bound(sorted.begin(), sorted.end(), t,
+                             [](const std::pair<double, T>& a, double v) { return a.first < v; });
+  const std::pair<double, T>* best = nullptr;
+  if (it != sorted.end()) best = &*it;
+  if (it != sorted.begin() && (!best || t - std::prev(it)->first < best->first - t))
+    best = &*std::prev(it);
+  return best && std::abs(best->first - t) <= max_dt ? &best->second : nullptr;
+}
+}  // namespace
+
+std::vector<std::pair<double, std::string>> read_tum_list(const std::string& path) {
+  std::vector<std::pair<double, std::string>> out;
+  for_each_line(path, [&](std::istringstream& s) {
+    double t;
+    std::string file;
+    if (!(s >> t >> file)) return false;
+    out.emplace_back(t, file);
+    return true;
+  });
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::vector<std::pair<double, geometry::Pose>> read_tum_trajectory(const std::string& path) {
+  std::vector<std::pair<double, geometry::Pose>> out;
+  for_each_line(path, [&](std::istringstream& s) {
+    double t;
+    std::array<double, 7> v;
+    if (!(s >> t)) return false;
+    for (double& x : v)
+      if (!(s >> x)) return false;
+    for (double x : v)
+      if (!std::isfinite(x)) return false;
+    const double qn = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
+    if (std::abs(qn - 1) > 1e-2) return false;  // not a unit quaternion
+    out.emplace_back(t, geometry::pose_from_tum(v));
+    return true;
+  });
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  return out;
+}
+
+void write_tum_trajectory(const std::string& path,
+                          const std::vector<std::pair<double, geometry::Pose>>& poses) {
+  io::write_atomically(path, [&](const std::string& tmp) {
+    std::ofstream f(tmp);
+    f << "# timestamp tx ty tz qx qy qz qw (camera to world)\n"
+      << std::fixed << std::setprecision(6);
+    for (const auto& [t, T] : poses) {
+      f << t;
+      f << std::setprecision(9);
+      for (double v : geometry::pose_to_tum(T)) f << " " << v;
+      f << std::setprecision(6) << "\n";
+    }
+    if (!f) throw std::runtime_error(path + ": cannot write");
+  });
+}
+
+geometry::Pinhole tum_intrinsics(const std::string& name, std::string* source) {
+  auto has = [&](const char* a, const char* b) {
+    return name.find(a) != std::string::npos || name.find(b) != std::string::npos;
+  };
+  auto set = [&](const char* s, geometry::Pinhole p) {
+    if (source) *source = s;
+    return p;
+  };
+  // The TUM RGB-D benchmark's published (ROS default) intrinsics per sensor.
+  if (has("freiburg1", "fr1")) return set("fr1", {517.3, 516.5, 318.6, 255.3, 640, 480});
+  if (has("freiburg2", "fr2")) return set("fr2", {520.9, 521.0, 325.1, 249.7, 640, 480});
+  if (has("freiburg3", "fr3")) return set("fr3", {535.4, 539.2, 320.1, 247.6, 640, 480});
+  return set("default", {525.0, 525.0, 319.5, 239.5, 640, 480});
+}
+
+TumDataset read_tum_dataset(const std::string& dir, double max_dt) {
+  TumDataset d;
+  d.dir = dir;
+  if (!fs::is_directory(dir)) throw std::runtime_error(dir + ": dataset folder does not exist");
+  const fs::path cam = fs::path(dir) / "camera.yaml";
+  if (fs::is_regular_file(cam)) {
+    try {
+      const auto y = YAML::LoadFile(cam.string());
+      for (const auto& kv : y) {
+        const auto k = kv.first.as<std::string>();
+        if (k != "fx" && k != "fy" && k != "cx" && k != "cy" && k != "width" && k != "height" &&
+            k != "depth_scale")
+          throw std::runtime_error(cam.string() + ": unknown key '" + k + "'");
+      }
+      d.camera = {y["fx"].as<double>(), y["fy"].as<double>(),     y["cx"].as<double>(),
+                  y["cy"].as<double>(), y["width"].as<int64_t>(), y["height"].as<int64_t>()};
+      d.depth_scale = y["depth_scale"] ? y["depth_scale"].as<double>() : 5000.0;
+    } catch (const YAML::Exception& e) {
+      throw std::runtime_error(cam.string() + ": needs fx, fy, cx, cy, width, height (" + e.what() +
+                               ")");
+    }
+    d.camera.validate(cam.string());
+    d.intrinsics_source = "camera.yaml";
+  } else {
+    d.camera = tum_intrinsics(fs::absolute(dir).lexically_normal().string(), &d.intrinsics_source);
+  }
+  const auto rgb = read_tum_list((fs::path(dir) / "rgb.txt").string());
+  const auto depth = read_tum_list((fs::path(dir) / "depth.txt").string());
+  std::vector<std::pair<double, geometry::Pose>> gt;
+  const fs::path gt_path = fs::path(dir) / "groundtruth.txt";
+  if (fs::is_regular_file(gt_path)) gt = read_tum_trajectory(gt_path.string());
+  std::vector<std::pair<double, std::string>> depth_by_time = depth;
+  for (const auto& [t, file] : rgb) {
+    auto it = std::lower_bound(depth_by_time.begin(), depth_by_time.end(),
+                               std::make_pair(t, std::string()));
+    const std::pair<double, std::string>* best = nullptr;
+    if (it != depth_by_time.end()) best = &*it;
+    if (it != depth_by_time.begin() && (!best || t - std::prev(it)->first < best->first - t))
+      best = &*std::prev(it);
+    if (!best || std::abs(best->first - t) > max_dt) continue;
+    TumFrame f{t, best->first, file, best->second, std::nullopt};
+    if (const auto* pose = nearest(gt, t, max_dt)) f.T_world_cam = *pose;
+    d.frames.push_back(f);
+  }
+  return d;
+}
+
+}  // namespace mvcnet::data

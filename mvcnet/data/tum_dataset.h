@@ -1,0 +1,45 @@
+// TUM RGB-D folders (and mvcnet-synth's, which use the same layout): rgb.txt,
+// depth.txt and groundtruth.txt, colour and depth associated by nearest timestamp.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mvcnet/geometry/pinhole.h"
+#include "mvcnet/geometry/se3.h"
+
+namespace mvcnet::data {
+
+struct TumFrame {
+  double rgb_time = 0, depth_time = 0;
+  std::string rgb, depth;                     // paths relative to the dataset folder
+  std::optional<geometry::Pose> T_world_cam;  // ground truth interpolated at rgb_time, when known
+};
+
+struct TumDataset {
+  std::string dir;
+  geometry::Pinhole camera;
+  double depth_scale = 5000;
+  std::string intrinsics_source;  // "camera.yaml", "fr1", "fr2", "fr3" or "default"
+  std::vector<TumFrame> frames;   // in time order
+};
+
+// "timestamp filename" lines ('#' comments); errors name the file and the line.
+std::vector<std::pair<double, std::string>> read_tum_list(const std::string& path);
+// "timestamp tx ty tz qx qy qz qw" lines (camera to world).
+std::vector<std::pair<double, geometry::Pose>> read_tum_trajectory(const std::string& path);
+// Writes the same format, atomically.
+void write_tum_trajectory(const std::string& path,
+                          const std::vector<std::pair<double, geometry::Pose>>& poses);
+
+// Intrinsics for a TUM sequence from its folder name (freiburg1/fr1, 2, 3; the
+// benchmark's published values), else the default 525 / 319.5 / 239.5 (640x480).
+geometry::Pinhole tum_intrinsics(const std::string& sequence_name, std::string* source = nullptr);
+
+// Reads a folder: camera.yaml beside the lists wins over the name rule; pairs each rgb
+// frame with the nearest depth frame within max_dt seconds (others are dropped); adds
+// ground truth (nearest pose within max_dt) where groundtruth.txt exists.
+TumDataset read_tum_dataset(const std::string& dir, double max_dt = 0.02);
+
+}  // namespace mvcnet::data

@@ -1,0 +1,227 @@
+#include "mvcnet/io/sequence_file.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "mvcnet/geometry/se3.h"
+#include "mvcnet/io/atomic_file.h"
+#include "mvcnet/io/image_io.h"
+
+namespace mvcnet::io {
+namespace fs = std::filesystem;
+namespace {
+
+struct Context {
+  std::string file;
+  [[noreturn]] void fail(const std::string& field, const std::string& what) const {
+    throw std::runtime_error(file + ": field '" + field + "': " + what);
+  }
+  void only_keys(const YAML::Node& node, const std::string& field,
+                 std::set<std::string> allowed) const {
+    if (!node.IsMap()) fail(field, "must be a mapping");
+    for (const auto& kv : node) {
+      const auto key = kv.first.as<std::string>();
+      if (!allowed.count(key)) fail(field.empty() ? key : field + "." + key, "unknown key");
+    }
+  }
+  template <typename T>
+  T get(const YAML::Node& node, const std::string& key, const std::string& field) const {
+    const auto child = node[key];
+    const std::string name = field.empty() ? key : field + "." + key;
+    if (!child) fail(name, "missing");
+    try {
+      return child.as<T>();
+    } catch (const YAML::Exception&) {
+      fail(name, "has the wrong type");
+    }
+  }
+};
+
+Eigen::Matrix4d read_pose(const YAML::Node& node, const std::string& field, const Context& c) {
+  if (!node || !node.IsSequence() || node.size() != 16)
+    c.fail(field, "must be a list of 16 numbers (4x4 row-major)");
+  Eigen::Matrix4d m;
+  for (int i = 0; i < 16; ++i) {
+    try {
+      m(i / 4, i % 4) = node[i].as<double>();
+    } catch (const YAML::Exception&) {
+      c.fail(field, "entry " + std::to_string(i) + " is not a number");
+    }
+  }
+  const std::string problem = geometry::rigid_transform_problem(m);
+  if (!problem.empty()) c.fail(field, "is not a rigid transform: " + problem);
+  return m;
+}
+
+std::string number(double v) {
+  std::ostringstream s;
+  s << std::setprecision(17) << v;
+  return s.str();
+}
+
+}  // namespace
+
+std::string Sequence::path(const std::string& relative) const {
+  return (fs::path(dataset_dir) / relative).string();
+}
+
+Sequence read_sequence(const std::string& path, bool check_files) {
+  Context c{path};
+  if (!fs::is_regular_file(path)) throw std::runtime_error(path + ": sequence file does not exist");
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(path + ": not valid YAML: " + e.what());
+  }
+  c.only_keys(root, "", {"format", "version", "dataset", "camera", "keyframe", "frames"});
+  if (c.get<std::string>(root, "format", "") != "mvcnet-sequence")
+    c.fail("format", "must be 'mvcnet-sequence'");
+  const int version = c.get<int>(root, "version", "");
+  if (version != Sequence::kVersion)
+    c.fail("version", "is " + std::to_string(version) + "; this build reads version " +
+                          std::to_string(Sequence::kVersion));
+  Sequence s;
+  s.dataset = c.get<std::string>(root, "dataset", "");
+  s.dataset_dir = (fs::path(path).parent_path() / s.dataset).lexically_normal().string();
+  const auto cam = root["camera"];
+  if (!cam) c.fail("camera", "missing");
+  c.only_keys(cam, "camera", {"fx", "fy", "cx", "cy", "width", "height", "depth_scale"});
+  s.camera = {c.get<double>(cam, "fx", "camera"),     c.get<double>(cam, "fy", "camera"),
+              c.get<double>(cam, "cx", "camera"),     c.get<double>(cam, "cy", "camera"),
+              c.get<int64_t>(cam, "width", "camera"), c.get<int64_t>(cam, "height", "camera")};
+  try {
+    s.camera.validate(path + ": field 'camera'");
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(e.what());
+  }
+  s.depth_scale = c.get<double>(cam, "depth_scale", "camera");
+  if (!(s.depth_scale > 0)) c.fail("camera.depth_scale", "must be positive");
+  const auto key = root["keyframe"];
+  if (!key) c.fail("keyframe", "missing");
+  c.only_keys(key, "keyframe", {"timestamp", "rgb", "depth", "labels"});
+  s.keyframe_timestamp = c.get<double>(key, "timestamp", "keyframe");
+  s.keyframe_rgb = c.get<std::string>(key, "rgb", "keyframe");
+  s.keyframe_depth = c.get<std::string>(key, "depth", "keyframe");
+  s.keyframe_labels = c.get<std::string>(key, "labels", "keyframe");
+  const auto frames = root["frames"];
+  if (!frames || !frames.IsSequence()) c.fail("frames", "must be a list (possibly empty)");
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const std::string f = "frames[" + std::to_string(i) + "]";
+    const auto node = frames[i];
+    c.only_keys(node, f, {"timestamp", "offset", "rgb", "depth", "T_key_frame", "quality"});
+    SequenceFrame fr;
+    fr.timestamp = c.get<double>(node, "timestamp", f);
+    fr.offset = c.get<int>(node, "offset", f);
+    fr.rgb = c.get<std::string>(node, "rgb", f);
+    fr.depth = c.get<std::string>(node, "depth", f);
+    fr.T_key_frame = read_pose(node["T_key_frame"], f + ".T_key_frame", c);
+    const auto q = node["quality"];
+    if (!q) c.fail(f + ".quality", "missing");
+    c.only_keys(q, f + ".quality", {"source", "valid_ratio", "residual", "iterations"});
+    fr.quality.source = c.get<std::string>(q, "source", f + ".quality");
+    if (fr.quality.source != "groundtruth" && fr.quality.source != "odometry")
+      c.fail(f + ".quality.source", "must be 'groundtruth' or 'odometry'");
+    fr.quality.valid_ratio = c.get<double>(q, "valid_ratio", f + ".quality");
+    fr.quality.residual = c.get<double>(q, "residual", f + ".quality");
+    fr.quality.iterations = c.get<int>(q, "iterations", f + ".quality");
+    s.frames.push_back(fr);
+  }
+  if (check_files) {
+    auto exists = [&](const std::string& rel, const std::string& field) {
+      if (!fs::is_regular_file(s.path(rel)))
+        c.fail(field, "file " + s.path(rel) + " does not exist");
+    };
+    exists(s.keyframe_rgb, "keyframe.rgb");
+    exists(s.keyframe_depth, "keyframe.depth");
+    exists(s.keyframe_labels, "keyframe.labels");
+    for (size_t i = 0; i < s.frames.size(); ++i) {
+      exists(s.frames[i].rgb, "frames[" + std::to_string(i) + "].rgb");
+      exists(s.frames[i].depth, "frames[" + std::to_string(i) + "].depth");
+    }
+  }
+  return s;
+}
+
+void write_sequence(const std::string& path, const Sequence& s) {
+  for (size_t i = 0; i < s.frames.size(); ++i) {
+    const std::string problem = geometry::rigid_transform_problem(s.frames[i].T_key_frame);
+    if (!problem.empty())
+      throw std::runtime_error(path + ": field 'frames[" + std::to_string(i) +
+                               "].T_key_frame' is not a rigid transform: " + problem +
+                               "; nothing written");
+  }
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  out << YAML::Key << "format" << YAML::Value << "mvcnet-sequence";
+  out << YAML::Key << "version" << YAML::Value << Sequence::kVersion;
+  out << YAML::Key << "dataset" << YAML::Value << s.dataset;
+  out << YAML::Key << "camera" << YAML::Value << YAML::Flow << YAML::BeginMap;
+  out << YAML::Key << "fx" << YAML::Value << number(s.camera.fx) << YAML::Key << "fy" << YAML::Value
+      << number(s.camera.fy);
+  out << YAML::Key << "cx" << YAML::Value << number(s.camera.cx) << YAML::Key << "cy" << YAML::Value
+      << number(s.camera.cy);
+  out << YAML::Key << "width" << YAML::Value << s.camera.width << YAML::Key << "height"
+      << YAML::Value << s.camera.height;
+  out << YAML::Key << "depth_scale" << YAML::Value << number(s.depth_scale) << YAML::EndMap;
+  out << YAML::Key << "keyframe" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "timestamp" << YAML::Value << number(s.keyframe_timestamp);
+  out << YAML::Key << "rgb" << YAML::Value << s.keyframe_rgb << YAML::Key << "depth" << YAML::Value
+      << s.keyframe_depth;
+  out << YAML::Key << "labels" << YAML::Value << s.keyframe_labels << YAML::EndMap;
+  out << YAML::Key << "frames" << YAML::Value << YAML::BeginSeq;
+  for (const auto& f : s.frames) {
+    out << YAML::BeginMap;
+    out << YAML::Key << "timestamp" << YAML::Value << number(f.timestamp);
+    out << YAML::Key << "offset" << YAML::Value << f.offset;
+    out << YAML::Key << "rgb" << YAML::Value << f.rgb << YAML::Key << "depth" << YAML::Value
+        << f.depth;
+    out << YAML::Key << "T_key_frame" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    for (int i = 0; i < 16; ++i) out << number(f.T_key_frame(i / 4, i % 4));
+    out << YAML::EndSeq;
+    out << YAML::Key << "quality" << YAML::Value << YAML::Flow << YAML::BeginMap;
+    out << YAML::Key << "source" << YAML::Value << f.quality.source;
+    out << YAML::Key << "valid_ratio" << YAML::Value << number(f.quality.valid_ratio);
+    out << YAML::Key << "residual" << YAML::Value << number(f.quality.residual);
+    out << YAML::Key << "iterations" << YAML::Value << f.quality.iterations << YAML::EndMap;
+    out << YAML::EndMap;
+  }
+  out << YAML::EndSeq << YAML::EndMap;
+  write_atomically(path, [&](const std::string& tmp) {
+    std::ofstream f(tmp);
+    f << "# mvcnet sequence file: a labelled keyframe and the frames tracked to it (README: "
+         "Sequence files)\n"
+      << out.c_str() << "\n";
+    if (!f) throw std::runtime_error(path + ": cannot write");
+  });
+}
+
+void check_sequence_images(const Sequence& s) {
+  const int W = int(s.camera.width), H = int(s.camera.height);
+  auto check = [&](const std::string& rel, const std::string& field, int kind) {
+    const std::string p = s.path(rel);
+    try {
+      const cv::Mat m = kind == 0   ? read_color(p)
+                        : kind == 1 ? read_depth(p, s.depth_scale)
+                                    : read_labels(p);
+      expect_size(m, W, H, p);
+    } catch (const std::runtime_error& e) {
+      throw std::runtime_error("sequence field '" + field + "': " + e.what());
+    }
+  };
+  check(s.keyframe_rgb, "keyframe.rgb", 0);
+  check(s.keyframe_depth, "keyframe.depth", 1);
+  check(s.keyframe_labels, "keyframe.labels", 2);
+  for (size_t i = 0; i < s.frames.size(); ++i) {
+    check(s.frames[i].rgb, "frames[" + std::to_string(i) + "].rgb", 0);
+    check(s.frames[i].depth, "frames[" + std::to_string(i) + "].depth", 1);
+  }
+}
+
+}  // namespace mvcnet::io

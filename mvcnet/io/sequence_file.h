@@ -1,0 +1,54 @@
+// Sequence files: one labelled keyframe and the frames tracked to it, with their poses
+// T_key_frame and a tracking-quality record. YAML, versioned; every field is
+// documented in the README ("Sequence files").
+#pragma once
+
+#include <Eigen/Core>
+
+#include <string>
+#include <vector>
+
+#include "mvcnet/geometry/pinhole.h"
+
+namespace mvcnet::io {
+
+struct TrackingQuality {
+  std::string source = "groundtruth";  // "groundtruth" (true poses) or "odometry"
+  double valid_ratio = 1.0;            // share of the keyframe's pixels with a residual
+  double residual = 0.0;               // final weighted error of the alignment
+  int iterations = 0;
+};
+
+struct SequenceFrame {
+  double timestamp = 0;
+  int offset = 0;          // frame index relative to the keyframe (negative = before)
+  std::string rgb, depth;  // paths relative to the dataset folder
+  Eigen::Matrix4d T_key_frame = Eigen::Matrix4d::Identity();
+  TrackingQuality quality;
+};
+
+struct Sequence {
+  static constexpr int kVersion = 1;
+  std::string dataset;  // folder the image paths are relative to (as written, relative to the file)
+  geometry::Pinhole camera;
+  double depth_scale = 5000;  // depth PNG value per metre
+  double keyframe_timestamp = 0;
+  std::string keyframe_rgb, keyframe_depth, keyframe_labels;
+  std::vector<SequenceFrame> frames;
+
+  // Where `dataset` points, resolved against the folder of the file it was read from.
+  std::string dataset_dir;
+  std::string path(const std::string& relative) const;
+};
+
+// Reads and validates: unknown keys, missing fields, wrong types, a version this build
+// does not read, non-finite or non-rigid poses, and (check_files) missing image files
+// are errors naming the file and the field.
+Sequence read_sequence(const std::string& path, bool check_files = true);
+void write_sequence(const std::string& path, const Sequence& sequence);  // atomic
+
+// Reads every image of the sequence and checks it has the camera's size (and the depth
+// is 16-bit, the labels 8-bit): errors name the file and the field.
+void check_sequence_images(const Sequence& sequence);
+
+}  // namespace mvcnet::io

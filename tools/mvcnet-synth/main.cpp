@@ -1,0 +1,54 @@
+// mvcnet-synth --out DIR --scenes N --frames M --width W --height H --seed S [--preview]
+#include <ATen/Parallel.h>
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <thread>
+
+#include "mvcnet/data/synth/dataset_writer.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"Procedural indoor RGB-D dataset with labels and true poses (TUM layout)"};
+  mvcnet::data::synth::DatasetOptions o;
+  bool preview = false, clean = false;
+  int threads = 0;
+  app.add_option("--out", o.out, "output folder")->required();
+  app.add_option("--scenes", o.scenes, "number of scenes (rooms)")->check(CLI::PositiveNumber);
+  app.add_option("--frames", o.frames, "frames per scene (30 Hz)")->check(CLI::PositiveNumber);
+  app.add_option("--width", o.width, "image width")->check(CLI::Range(8, 4096));
+  app.add_option("--height", o.height, "image height")->check(CLI::Range(8, 4096));
+  app.add_option("--seed", o.seed, "random seed: the same seed gives the same bytes");
+  app.add_option("--keyframe-every", o.keyframe_every, "sequence files: a keyframe every K frames")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--radius", o.radius, "sequence files: frames up to N away from the keyframe")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--test-fraction", o.test_fraction, "share of scenes in the test split")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_flag("--clean-depth", clean, "exact depth: no sensor noise, quantisation or holes");
+  app.add_option("--rgb-noise", o.sensor.rgb_noise, "colour noise (8-bit levels)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--blur", o.sensor.blur, "blur the colour images slightly");
+  app.add_flag("--preview", preview, "also write DIR/preview.png: RGB | depth | labels of scene 0");
+  app.add_option("--threads", threads, "CPU threads (default: all)");
+  CLI11_PARSE(app, argc, argv);
+  // ATen's default may count physical cores only; use every hardware thread.
+  at::set_num_threads(threads > 0 ? threads
+                                  : int(std::max(1u, std::thread::hardware_concurrency())));
+  if (clean) o.sensor.depth_noise = o.sensor.depth_holes = false;
+  try {
+    const auto s = mvcnet::data::synth::write_dataset(o);
+    spdlog::info(
+        "wrote {} frames and {} sequence files of {} scenes to {} in {:.1f} s ({:.1f} frames/s)",
+        s.frames, s.sequences, o.scenes, o.out, s.seconds, s.frames / s.seconds);
+    if (preview) {
+      const std::string p = o.out + "/preview.png";
+      mvcnet::data::synth::write_preview(o, 0, 4, p);
+      spdlog::info("wrote {}", p);
+    }
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}
