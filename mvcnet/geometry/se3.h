@@ -28,6 +28,15 @@ inline std::array<double, 7> pose_to_tum(const Pose& T) {
   return {t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()};
 }
 
+// Inverse of a rigid transform: [R^T, -R^T t].
+inline Eigen::Matrix4d rigid_inverse(const Eigen::Matrix4d& m) {
+  Eigen::Matrix4d inv = Eigen::Matrix4d::Identity();
+  const Eigen::Matrix3d Rt = m.topLeftCorner<3, 3>().transpose();
+  inv.topLeftCorner<3, 3>() = Rt;
+  inv.topRightCorner<3, 1>() = -Rt * m.topRightCorner<3, 1>();
+  return inv;
+}
+
 // Empty string when m is a finite rigid transform (orthonormal rotation with det +1
 // within tol, last row 0 0 0 1); otherwise what is wrong with it.
 inline std::string rigid_transform_problem(const Eigen::Matrix4d& m, double tol = 1e-4) {
