@@ -22,6 +22,11 @@ MALLOC_MMAP_THRESHOLD_=4294967296 MALLOC_TRIM_THRESHOLD_=17179869184 \
   "$build/bin/mvcnet_bench_ops" --threads "$threads" --reps 11 --json "$build/bench/ops_reuse_alloc.json"
 
 echo
+echo "== data: synthetic world and loader =="
+cmake --build "$build" --target mvcnet_bench_data
+"$build/bin/mvcnet_bench_data" --threads "$threads" --json "$build/bench/data.json"
+
+echo
 echo "== training step: 6 images per step (Mono: 6 single views; multi-view: 2 x (1 + 2)) =="
 cmake --build "$build" --target mvcnet_bench_train
 results="$build/bench/train.jsonl"

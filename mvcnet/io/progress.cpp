@@ -39,6 +39,7 @@ void Progress::finish() {
 }
 
 void Progress::draw(bool final_line) {
+  if (!enabled_) return;
   const double r = rate();
   const double eta = r > 0 ? (total_ - done_) / r : 0;
   const int width = 24, filled = total_ > 0 ? int(width * double(done_) / double(total_)) : width;

@@ -10,7 +10,7 @@ namespace mvcnet::io {
 
 class Progress {
  public:
-  Progress(std::string what, int64_t total, std::string unit);
+  Progress(std::string what, int64_t total, std::string unit, bool enabled = true);
   void advance(int64_t n = 1, const std::string& note = "");
   void finish();
   double rate() const;  // units per second so far
@@ -21,7 +21,7 @@ class Progress {
   std::string what_, unit_, note_;
   int64_t total_, done_ = 0;
   std::chrono::steady_clock::time_point start_, last_draw_;
-  bool tty_, finished_ = false;
+  bool tty_, enabled_, finished_ = false;
 };
 
 }  // namespace mvcnet::io

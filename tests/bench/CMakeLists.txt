@@ -5,3 +5,6 @@ target_compile_options(mvcnet_bench_ops PRIVATE -O2)
 
 add_executable(mvcnet_bench_train bench_train.cpp)
 target_link_libraries(mvcnet_bench_train PRIVATE mvcnet mvcnet_warnings)
+
+add_executable(mvcnet_bench_data bench_data.cpp)
+target_link_libraries(mvcnet_bench_data PRIVATE mvcnet mvcnet_warnings)

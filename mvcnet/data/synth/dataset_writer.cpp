@@ -62,7 +62,7 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
   DatasetSummary summary;
   const int test_scenes =
       o.scenes > 1 ? std::max(1, int(std::lround(o.scenes * o.test_fraction))) : 0;
-  io::Progress progress("mvcnet-synth", int64_t(o.scenes) * o.frames, "frames");
+  io::Progress progress("mvcnet-synth", int64_t(o.scenes) * o.frames, "frames", o.progress);
   for (int s = 0; s < o.scenes; ++s) {
     const uint64_t scene_seed = mix64(o.seed * 1000003ULL + uint64_t(s));
     char name[32];
@@ -102,7 +102,7 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
       for (double v : q) gt_txt << " " << stamp(v);
       gt_txt << "\n";
       ++summary.frames;
-      if (o.progress) progress.advance(1, name);
+      progress.advance(1, name);
     }
     write_text(dir / "rgb.txt", rgb_txt.str());
     write_text(dir / "depth.txt", depth_txt.str());
@@ -149,7 +149,7 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
   for (size_t i = 0; i < summary.test.size(); ++i) splits << (i ? ", " : "") << summary.test[i];
   splits << "]\n";
   write_text(fs::path(o.out) / "splits.yaml", splits.str());
-  if (o.progress) progress.finish();
+  progress.finish();
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
 }
