@@ -6,13 +6,14 @@
 
 namespace mvcnet::io {
 
-Progress::Progress(std::string what, int64_t total, std::string unit)
+Progress::Progress(std::string what, int64_t total, std::string unit, bool enabled)
     : what_(std::move(what)),
       unit_(std::move(unit)),
       total_(total),
       start_(std::chrono::steady_clock::now()),
       last_draw_(start_),
-      tty_(isatty(2)) {}
+      tty_(isatty(2)),
+      enabled_(enabled) {}
 
 Progress::~Progress() { finish(); }
 
