@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(mvcnet LANGUAGES CXX)
+project(mvcnet LANGUAGES C CXX)  # C: FindHDF5 probes its C library
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
