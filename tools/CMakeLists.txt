@@ -9,3 +9,4 @@ endfunction()
 
 mvcnet_tool(mvcnet-export)
 mvcnet_tool(mvcnet-synth)
+mvcnet_tool(mvcnet-prepare-nyu)

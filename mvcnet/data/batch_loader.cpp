@@ -11,12 +11,14 @@ namespace mvcnet::data {
 
 model::MultiViewBatch assemble_batch(const SequenceDataset& dataset, const BatchPlan& plan,
                                      const LoaderOptions& options, uint64_t augment_seed) {
-  std::vector<torch::Tensor> key_rgb, key_depth, key_labels, key_K, frame_rgb, frame_depth, T, frame_K;
+  std::vector<torch::Tensor> key_rgb, key_depth, key_labels, key_K, frame_rgb, frame_depth, T,
+      frame_K;
   const bool multi_view = !plan.items.empty() && !plan.items[0].frames.empty();
   for (size_t k = 0; k < plan.items.size(); ++k) {
     const auto& item = plan.items[k];
     View key = dataset.keyframe(item.sequence);
-    if (options.augment && !multi_view) key = augment(key, options.augment_options, augment_seed * 131 + k);
+    if (options.augment && !multi_view)
+      key = augment(key, options.augment_options, augment_seed * 131 + k);
     key_rgb.push_back(key.rgb);
     key_depth.push_back(key.depth);
     key_labels.push_back(key.labels);
@@ -28,9 +30,11 @@ model::MultiViewBatch assemble_batch(const SequenceDataset& dataset, const Batch
       rgb.push_back(f.rgb);
       depth.push_back(f.depth);
       Ks.push_back(f.K);
-      const Eigen::Matrix4d T_frame_key = geometry::rigid_inverse(dataset.sequence(item.sequence).frames[j].T_key_frame);
+      const Eigen::Matrix4d T_frame_key =
+          geometry::rigid_inverse(dataset.sequence(item.sequence).frames[j].T_key_frame);
       const Eigen::Matrix<float, 4, 4, Eigen::RowMajor> m = T_frame_key.cast<float>();
-      poses.push_back(torch::from_blob(const_cast<float*>(m.data()), {4, 4}, torch::kFloat).clone());
+      poses.push_back(
+          torch::from_blob(const_cast<float*>(m.data()), {4, 4}, torch::kFloat).clone());
     }
     frame_rgb.push_back(torch::stack(rgb));
     frame_depth.push_back(torch::stack(depth));
@@ -51,11 +55,13 @@ model::MultiViewBatch assemble_batch(const SequenceDataset& dataset, const Batch
   return b;
 }
 
-BatchLoader::BatchLoader(const SequenceDataset& dataset, const FrameSampler& sampler, LoaderOptions options,
-                         int64_t epoch, int64_t batch)
+BatchLoader::BatchLoader(const SequenceDataset& dataset, const FrameSampler& sampler,
+                         LoaderOptions options, int64_t epoch, int64_t batch)
     : dataset_(dataset), sampler_(sampler), options_(options) {
-  if (options.workers < 1 || options.prefetch < 1) throw std::invalid_argument("loader: workers and prefetch must be >= 1");
-  if (sampler.batches_per_epoch() < 1) throw std::invalid_argument("loader: the sampler plans no batch");
+  if (options.workers < 1 || options.prefetch < 1)
+    throw std::invalid_argument("loader: workers and prefetch must be >= 1");
+  if (sampler.batches_per_epoch() < 1)
+    throw std::invalid_argument("loader: the sampler plans no batch");
   first_index_ = epoch * sampler.batches_per_epoch() + batch;
   for (int i = 0; i < options.workers; ++i) threads_.emplace_back([this] { work(); });
 }

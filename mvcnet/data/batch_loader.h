@@ -19,8 +19,8 @@ namespace mvcnet::data {
 
 struct LoaderOptions {
   int workers = 2;
-  int prefetch = 4;          // batches decoded ahead at most
-  bool augment = false;      // single-view batches only (frames_per_sequence == 0)
+  int prefetch = 4;      // batches decoded ahead at most
+  bool augment = false;  // single-view batches only (frames_per_sequence == 0)
   AugmentOptions augment_options;
   uint64_t seed = 0;
 };

@@ -40,7 +40,8 @@ cv::Mat resize_color(const cv::Mat& bgr, int width, int height) {
 cv::Mat resize_nearest(const cv::Mat& image, int width, int height) {
   if (image.cols == width && image.rows == height) return image;
   cv::Mat out;
-  cv::resize(image, out, cv::Size(width, height), 0, 0, cv::INTER_NEAREST_EXACT);  // pixel-centre aligned, unlike INTER_NEAREST
+  cv::resize(image, out, cv::Size(width, height), 0, 0,
+             cv::INTER_NEAREST_EXACT);  // pixel-centre aligned, unlike INTER_NEAREST
   return out;
 }
 

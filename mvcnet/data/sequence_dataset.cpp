@@ -10,16 +10,19 @@
 namespace mvcnet::data {
 namespace fs = std::filesystem;
 
-std::vector<std::string> SequenceDataset::find_sequence_files(const std::vector<std::string>& inputs) {
+std::vector<std::string> SequenceDataset::find_sequence_files(
+    const std::vector<std::string>& inputs) {
   std::vector<std::string> files;
   for (const auto& in : inputs) {
     if (fs::is_regular_file(in)) {
       files.push_back(in);
       continue;
     }
-    if (!fs::is_directory(in)) throw std::runtime_error(in + ": neither a sequence file nor a folder");
+    if (!fs::is_directory(in))
+      throw std::runtime_error(in + ": neither a sequence file nor a folder");
     for (const auto& e : fs::recursive_directory_iterator(in))
-      if (e.is_regular_file() && e.path().extension() == ".yaml" && e.path().parent_path().filename() == "sequences")
+      if (e.is_regular_file() && e.path().extension() == ".yaml" &&
+          e.path().parent_path().filename() == "sequences")
         files.push_back(e.path().string());
   }
   std::sort(files.begin(), files.end());
@@ -28,17 +31,21 @@ std::vector<std::string> SequenceDataset::find_sequence_files(const std::vector<
 
 SequenceDataset::SequenceDataset(std::vector<std::string> files, int64_t width, int64_t height)
     : files_(std::move(files)), width_(width), height_(height) {
-  if (width < 1 || height < 1) throw std::invalid_argument("SequenceDataset: the resolution must be positive");
+  if (width < 1 || height < 1)
+    throw std::invalid_argument("SequenceDataset: the resolution must be positive");
   for (const auto& f : files_) sequences_.push_back(io::read_sequence(f));
 }
 
-View SequenceDataset::load(const io::Sequence& s, const std::string& rgb_path, const std::string& depth_path,
-                           const std::string* labels_path, const std::string& field) const {
+View SequenceDataset::load(const io::Sequence& s, const std::string& rgb_path,
+                           const std::string& depth_path, const std::string* labels_path,
+                           const std::string& field) const {
   const int W = int(s.camera.width), H = int(s.camera.height);
   auto read = [&](const std::string& rel, const std::string& what, int kind) {
     const std::string p = s.path(rel);
     try {
-      cv::Mat m = kind == 0 ? io::read_color(p) : kind == 1 ? io::read_depth(p, s.depth_scale) : io::read_labels(p);
+      cv::Mat m = kind == 0   ? io::read_color(p)
+                  : kind == 1 ? io::read_depth(p, s.depth_scale)
+                              : io::read_labels(p);
       io::expect_size(m, W, H, p);
       return m;
     } catch (const std::runtime_error& e) {
@@ -48,9 +55,12 @@ View SequenceDataset::load(const io::Sequence& s, const std::string& rgb_path, c
   View v;
   v.rgb = rgb_tensor(resize_color(read(rgb_path, "rgb", 0), int(width_), int(height_)));
   v.depth = depth_tensor(resize_nearest(read(depth_path, "depth", 1), int(width_), int(height_)));
-  if (labels_path) v.labels = label_tensor(resize_nearest(read(*labels_path, "labels", 2), int(width_), int(height_)));
+  if (labels_path)
+    v.labels =
+        label_tensor(resize_nearest(read(*labels_path, "labels", 2), int(width_), int(height_)));
   const auto c = s.camera.resized(width_, height_);
-  v.K = torch::tensor({c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0}, torch::kFloat).view({3, 3});
+  v.K =
+      torch::tensor({c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0}, torch::kFloat).view({3, 3});
   return v;
 }
 

@@ -23,7 +23,8 @@ class SequenceDataset {
  public:
   // Every *.yaml under each folder's sequences/ subfolders (or the folder itself), or
   // explicit sequence files; sorted, so the order does not depend on the file system.
-  static std::vector<std::string> find_sequence_files(const std::vector<std::string>& folders_or_files);
+  static std::vector<std::string> find_sequence_files(
+      const std::vector<std::string>& folders_or_files);
 
   SequenceDataset(std::vector<std::string> sequence_files, int64_t width, int64_t height);
 

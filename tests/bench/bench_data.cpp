@@ -18,9 +18,12 @@ int main(int argc, char** argv) {
   double step_seconds = 16.0;  // measured full-width multi-view step (README, training benchmark)
   std::string json;
   for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--step-seconds")) step_seconds = std::atof(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--json")) json = argv[i + 1];
+    if (!std::strcmp(argv[i], "--threads"))
+      threads = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--step-seconds"))
+      step_seconds = std::atof(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--json"))
+      json = argv[i + 1];
   }
   at::set_num_threads(threads);
   namespace fs = std::filesystem;
@@ -39,25 +42,30 @@ int main(int argc, char** argv) {
     return s.frames / s.seconds;
   };
   const double fps320 = synth(320, 240, 90), fps640 = synth(640, 480, 30);
-  std::printf("mvcnet-synth (render + PNG write), %d threads: %.1f frames/s at 320x240, %.1f at 640x480\n",
-              threads, fps320, fps640);
+  std::printf(
+      "mvcnet-synth (render + PNG write), %d threads: %.1f frames/s at 320x240, %.1f at 640x480\n",
+      threads, fps320, fps640);
 
-  data::SequenceDataset ds(data::SequenceDataset::find_sequence_files({(base / "320x240").string()}), 320, 240);
+  data::SequenceDataset ds(
+      data::SequenceDataset::find_sequence_files({(base / "320x240").string()}), 320, 240);
   data::FrameSampler sampler(ds, {2, 2, 10, 10, 5, 0});
   data::BatchLoader loader(ds, sampler, {threads, 8, false, {}, 0});
   loader.next();  // warm-up
   const int n = 20;
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < n; ++i) loader.next();
-  const double bps = n / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double bps =
+      n / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double needed = 1.0 / step_seconds;
-  std::printf("loader, %d workers: %.1f multi-view batches/s (2 x (1 + 2) views at 320x240); a full-width "
-              "training step consumes %.3f/s: %.0fx (target >= 5x)\n",
-              threads, bps, needed, bps / needed);
+  std::printf(
+      "loader, %d workers: %.1f multi-view batches/s (2 x (1 + 2) views at 320x240); a full-width "
+      "training step consumes %.3f/s: %.0fx (target >= 5x)\n",
+      threads, bps, needed, bps / needed);
   if (!json.empty()) {
     std::ofstream f(json);
     f << "{\"synth_fps_320x240\": " << fps320 << ", \"synth_fps_640x480\": " << fps640
-      << ", \"loader_batches_per_s\": " << bps << ", \"training_batches_per_s\": " << needed << "}\n";
+      << ", \"loader_batches_per_s\": " << bps << ", \"training_batches_per_s\": " << needed
+      << "}\n";
   }
   fs::remove_all(base);
   return 0;

@@ -41,7 +41,8 @@ const fs::path& dataset_dir() {
 }
 
 data::SequenceDataset make_dataset(int64_t W, int64_t H) {
-  return data::SequenceDataset(data::SequenceDataset::find_sequence_files({dataset_dir().string()}), W, H);
+  return data::SequenceDataset(data::SequenceDataset::find_sequence_files({dataset_dir().string()}),
+                               W, H);
 }
 
 TEST(DataPipeline, ResizedMultiViewBatchesKeepTheGeometry) {
@@ -64,7 +65,8 @@ TEST(DataPipeline, ResizedMultiViewBatchesKeepTheGeometry) {
       const auto& seq = ds.sequence(plan.items[s].sequence);
       const auto& fr = seq.frames[plan.items[s].frames[f]];
       auto label_path = seq.path("label/" + fs::path(fr.rgb).filename().string());
-      auto labels = data::label_tensor(data::resize_nearest(io::read_labels(label_path), int(W), int(H)));
+      auto labels =
+          data::label_tensor(data::resize_nearest(io::read_labels(label_path), int(W), int(H)));
       auto onehot = torch::one_hot(labels, 14).permute({2, 0, 1}).unsqueeze(0).to(torch::kFloat);
       auto g = grids.grid.back()[s * F + f].unsqueeze(0);
       auto vm = grids.valid.back()[s * F + f].unsqueeze(0);
@@ -89,7 +91,8 @@ TEST(DataPipeline, SamplerShufflesAndGrowsTheFramePool) {
     int worst = 0;
     for (int64_t b = 0; b < sampler.batches_per_epoch(); ++b)
       for (const auto& item : sampler.plan(epoch, b).items)
-        for (int64_t j : item.frames) worst = std::max(worst, std::abs(ds.sequence(item.sequence).frames[j].offset));
+        for (int64_t j : item.frames)
+          worst = std::max(worst, std::abs(ds.sequence(item.sequence).frames[j].offset));
     return worst;
   };
   EXPECT_LE(max_offset(0), 2);   // the 4 nearest frames are offsets -2..2
@@ -104,7 +107,9 @@ TEST(DataPipeline, SamplerShufflesAndGrowsTheFramePool) {
     EXPECT_EQ(seen.size(), 8u);
   }
   std::vector<int64_t> e0, e1;
-  for (int64_t b = 0; b < 4; ++b) e0.push_back(sampler.plan(0, b).items[0].sequence), e1.push_back(sampler.plan(1, b).items[0].sequence);
+  for (int64_t b = 0; b < 4; ++b)
+    e0.push_back(sampler.plan(0, b).items[0].sequence),
+        e1.push_back(sampler.plan(1, b).items[0].sequence);
   EXPECT_NE(e0, e1);  // reshuffled every epoch
   data::FrameSampler again(ds, o);
   EXPECT_EQ(again.plan(3, 2).items[1].frames, sampler.plan(3, 2).items[1].frames);
@@ -148,7 +153,8 @@ TEST(DataPipeline, LoaderErrorsNameTheFile) {
     loader.next();
     ADD_FAILURE() << "a corrupt image was accepted";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find(fs::path(bad).filename().string()), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(fs::path(bad).filename().string()), std::string::npos)
+        << e.what();
     EXPECT_NE(std::string(e.what()).find("keyframe.rgb"), std::string::npos) << e.what();
   }
   fs::remove_all(copy);
@@ -157,10 +163,13 @@ TEST(DataPipeline, LoaderErrorsNameTheFile) {
 TEST(DataPipeline, AugmentationTransformsColourDepthAndLabelsAlike) {
   const int64_t H = 48, W = 64;
   data::View v;
-  v.labels = torch::randint(1, 14, {H / 8, W / 8}, torch::kLong).repeat_interleave(8, 0).repeat_interleave(8, 1);
+  v.labels = torch::randint(1, 14, {H / 8, W / 8}, torch::kLong)
+                 .repeat_interleave(8, 0)
+                 .repeat_interleave(8, 1);
   v.depth = v.labels.to(torch::kFloat).unsqueeze(0);  // depth = label: both nearest-resampled
   v.rgb = (v.labels.to(torch::kFloat) / 13.0).unsqueeze(0).repeat({3, 1, 1});
-  v.K = torch::tensor({50.0, 0.0, 31.5, 0.0, 50.0, 23.5, 0.0, 0.0, 1.0}, torch::kFloat).view({3, 3});
+  v.K =
+      torch::tensor({50.0, 0.0, 31.5, 0.0, 50.0, 23.5, 0.0, 0.0, 1.0}, torch::kFloat).view({3, 3});
   int mirrored = 0, padded = 0;
   for (uint64_t seed = 0; seed < 20; ++seed) {
     auto a = data::augment(v, {}, seed);
@@ -180,7 +189,8 @@ TEST(DataPipeline, AugmentationTransformsColourDepthAndLabelsAlike) {
       EXPECT_NEAR(a.K[0][2].item<double>(), W - 1 - plain.K[0][2].item<double>(), 1e-4);
     }
     mirrored += flipped;
-    const double fx = a.K[0][0].item<double>();  // scaled by the rounded size: 0.8 .. 1.2 within a pixel
+    const double fx =
+        a.K[0][0].item<double>();  // scaled by the rounded size: 0.8 .. 1.2 within a pixel
     EXPECT_GE(fx, 0.79 * 50);
     EXPECT_LE(fx, 1.21 * 50);
   }

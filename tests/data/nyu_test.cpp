@@ -11,6 +11,7 @@
 #include "mvcnet/data/nyu/nyu_labeled.h"
 #include "mvcnet/data/nyu/nyu_raw.h"
 #include "mvcnet/io/image_io.h"
+#include "nyu_fixtures.h"
 
 namespace mvcnet::test {
 namespace {
@@ -22,9 +23,10 @@ fs::path shared_data() {
   const fs::path p = fs::path(MVCNET_SOURCE_DIR) / ".." / "shared" / "data";
   return fs::is_directory(p) ? fs::canonical(p) : fs::path();
 }
-#define REQUIRE_SHARED_DATA(dir)                                                             \
-  const fs::path dir = shared_data();                                                        \
-  if (dir.empty()) GTEST_SKIP() << "../shared/data is not beside this clone: real-data test skipped"
+#define REQUIRE_SHARED_DATA(dir)                                                              \
+  const fs::path dir = shared_data();                                                         \
+  if (dir.empty()) GTEST_SKIP() << "../shared/data is not beside this clone: real-data test " \
+                                   "skipped"
 
 TEST(NyuRaw, TheRealDepthDumpIsLittleEndianAndConvertsToMetres) {
   REQUIRE_SHARED_DATA(data);
@@ -44,7 +46,8 @@ TEST(NyuRaw, TheRealDepthDumpIsLittleEndianAndConvertsToMetres) {
   EXPECT_NEAR(valid[valid.size() / 2], 3.2, 0.3);
   EXPECT_GE(*std::min_element(valid.begin(), valid.end()), 0.7);
   EXPECT_LE(*std::max_element(valid.begin(), valid.end()), 7.0);
-  EXPECT_EQ(io::read_color((data / "single_frames/NYU_color.ppm").string()).size(), cv::Size(640, 480));
+  EXPECT_EQ(io::read_color((data / "single_frames/NYU_color.ppm").string()).size(),
+            cv::Size(640, 480));
   // Registered into the colour camera, most of the image keeps a depth.
   const cv::Mat reg = nyu::register_depth_to_rgb(m);
   EXPECT_GT(cv::countNonZero(reg), 0.6 * 640 * 480);
@@ -59,7 +62,8 @@ TEST(NyuRaw, RegistrationMovesPointsByTheCalibratedBaseline) {
   double u_depth = 319.5, v_depth = 239.5;
   const double X = (u_depth - c.depth.cx) / c.depth.fx, Y = (v_depth - c.depth.cy) / c.depth.fy;
   const double* R = c.R_rgb_depth;
-  const double xr = R[0] * X + R[1] * Y + R[2] + c.t_rgb_depth[0], yr = R[3] * X + R[4] * Y + R[5] + c.t_rgb_depth[1],
+  const double xr = R[0] * X + R[1] * Y + R[2] + c.t_rgb_depth[0],
+               yr = R[3] * X + R[4] * Y + R[5] + c.t_rgb_depth[1],
                zr = R[6] * X + R[7] * Y + R[8] + c.t_rgb_depth[2];
   const double u = c.rgb.fx * xr / zr + c.rgb.cx, v = c.rgb.fy * yr / zr + c.rgb.cy;
   cv::Mat near = (reg > 0.5f) & (reg < 1.5f);
@@ -69,7 +73,8 @@ TEST(NyuRaw, RegistrationMovesPointsByTheCalibratedBaseline) {
   EXPECT_NEAR(mo.m01 / mo.m00, v, 3.0);
   // The colour camera sits 2.5 cm to the +x side: at 1 m points land 2.5 cm * fx (13 px)
   // left of where a camera without the baseline would see them.
-  const double u_no_baseline = c.rgb.fx * (R[0] * X + R[1] * Y + R[2]) / (R[6] * X + R[7] * Y + R[8]) + c.rgb.cx;
+  const double u_no_baseline =
+      c.rgb.fx * (R[0] * X + R[1] * Y + R[2]) / (R[6] * X + R[7] * Y + R[8]) + c.rgb.cx;
   EXPECT_NEAR(u_no_baseline - u, 0.025 * c.rgb.fx, 1.0);
   // The far plane stays at 2 m (the rotation is a fraction of a degree).
   cv::Mat far = reg > 1.5f;
@@ -97,8 +102,8 @@ TEST(NyuClassMaps, TablesLookupTablesAndSplits) {
   EXPECT_EQ(names[11], "wall");
   EXPECT_EQ(nyu::class_names(nyu::ClassSet::k40).size(), 40u);
   cv::Mat raw(1, 5, CV_16U);
-  raw.at<uint16_t>(0, 0) = 0, raw.at<uint16_t>(0, 1) = 1, raw.at<uint16_t>(0, 2) = 3, raw.at<uint16_t>(0, 3) = 894,
-  raw.at<uint16_t>(0, 4) = 7;
+  raw.at<uint16_t>(0, 0) = 0, raw.at<uint16_t>(0, 1) = 1, raw.at<uint16_t>(0, 2) = 3,
+                      raw.at<uint16_t>(0, 3) = 894, raw.at<uint16_t>(0, 4) = 7;
   const cv::Mat m = nyu::remap_labels(raw, nyu::ClassSet::k13);
   EXPECT_EQ(m.at<uint8_t>(0, 0), 0);
   EXPECT_EQ(m.at<uint8_t>(0, 1), 7);
@@ -131,47 +136,11 @@ TEST(NyuLabeled, Frame1407CropConventionAndClasses) {
   EXPECT_EQ(rgb.size(), crop.size());
 }
 
-// A labeled file in the official layout, small: N frames of W x H.
-void write_labeled_file(const std::string& path, int N, int W, int H) {
-  hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
-  auto write = [&](const char* name, hid_t type, std::vector<hsize_t> dims, const void* data) {
-    hid_t space = H5Screate_simple(int(dims.size()), dims.data(), nullptr);
-    hid_t ds = H5Dcreate2(f, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-    H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
-    H5Dclose(ds);
-    H5Sclose(space);
-  };
-  std::vector<uint8_t> images(size_t(N) * 3 * W * H);
-  std::vector<float> depths(size_t(N) * W * H);
-  std::vector<uint16_t> labels(size_t(N) * W * H);
-  for (int n = 0; n < N; ++n)
-    for (int x = 0; x < W; ++x)
-      for (int y = 0; y < H; ++y) {
-        for (int c = 0; c < 3; ++c) images[((size_t(n) * 3 + c) * W + x) * H + y] = uint8_t(10 * n + 3 * x + y + 50 * c);
-        depths[(size_t(n) * W + x) * H + y] = 1.0f + 0.1f * x + 0.01f * y + n;
-        labels[(size_t(n) * W + x) * H + y] = uint16_t((x * H + y + n) % 895);
-      }
-  write("images", H5T_NATIVE_UINT8, {hsize_t(N), 3, hsize_t(W), hsize_t(H)}, images.data());
-  write("depths", H5T_NATIVE_FLOAT, {hsize_t(N), hsize_t(W), hsize_t(H)}, depths.data());
-  write("labels", H5T_NATIVE_UINT16, {hsize_t(N), hsize_t(W), hsize_t(H)}, labels.data());
-  H5Gclose(H5Gcreate2(f, "#refs#", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-  for (const char* cell : {"rawRgbFilenames", "rawDepthFilenames", "scenes"}) {
-    std::vector<hobj_ref_t> refs(N);
-    for (int n = 0; n < N; ++n) {
-      const std::string text = std::string(cell) + "_" + std::to_string(n);
-      std::vector<uint16_t> chars(text.begin(), text.end());
-      const std::string name = std::string("#refs#/") + cell + std::to_string(n);
-      write(name.c_str(), H5T_NATIVE_UINT16, {hsize_t(chars.size()), 1}, chars.data());
-      H5Rcreate(&refs[n], f, name.c_str(), H5R_OBJECT, -1);
-    }
-    write(cell, H5T_STD_REF_OBJ, {1, hsize_t(N)}, refs.data());
-  }
-  H5Fclose(f);
-}
-
 TEST(NyuLabeled, ReadsTheOfficialHdf5Layout) {
   const auto path = (fs::temp_directory_path() / "mvcnet_nyu_labeled_test.mat").string();
-  write_labeled_file(path, 3, 7, 5);
+  write_labeled_file(path, 3, 7, 5, [](const char* cell, int n) {
+    return std::string(cell) + "_" + std::to_string(n);
+  });
   nyu::LabeledFile file(path);
   EXPECT_EQ(file.size(), 3);
   EXPECT_EQ(file.width(), 7);

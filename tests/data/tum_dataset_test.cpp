@@ -18,10 +18,11 @@ fs::path shared_data() {
   return {};
 }
 
-#define REQUIRE_SHARED_DATA(dir)                                                              \
-  const fs::path dir = shared_data();                                                         \
-  if (dir.empty()) GTEST_SKIP() << "../shared/data is not beside this clone: real-data test " \
-                                   "skipped"
+#define REQUIRE_SHARED_DATA(dir)                                             \
+  const fs::path dir = shared_data();                                        \
+  if (dir.empty())                                                           \
+  GTEST_SKIP() << "../shared/data is not beside this clone: real-data test " \
+                  "skipped"
 
 TEST(TumDataset, Freiburg1DeskNineFramesWithGroundTruth) {
   REQUIRE_SHARED_DATA(data);

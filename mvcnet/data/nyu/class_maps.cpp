@@ -63,20 +63,25 @@ std::vector<int> read_indices(const char* text) {
 
 }  // namespace
 
-const std::vector<uint8_t>& label_map(ClassSet set) { return set == ClassSet::k13 ? maps().to13 : maps().to40; }
+const std::vector<uint8_t>& label_map(ClassSet set) {
+  return set == ClassSet::k13 ? maps().to13 : maps().to40;
+}
 const std::vector<std::string>& class_names(ClassSet set) {
   return set == ClassSet::k13 ? maps().names13 : maps().names40;
 }
 
 cv::Mat remap_labels(const cv::Mat& raw, ClassSet set) {
   if (raw.channels() != 1 || (raw.depth() != CV_16U && raw.depth() != CV_8U))
-    throw std::invalid_argument("remap_labels: raw labels must be a single-channel 8- or 16-bit image");
+    throw std::invalid_argument(
+        "remap_labels: raw labels must be a single-channel 8- or 16-bit image");
   const auto& lut = label_map(set);
   cv::Mat out(raw.size(), CV_8U);
   for (int v = 0; v < raw.rows; ++v)
     for (int u = 0; u < raw.cols; ++u) {
       const int l = raw.depth() == CV_16U ? raw.at<uint16_t>(v, u) : raw.at<uint8_t>(v, u);
-      if (l > 894) throw std::invalid_argument("remap_labels: raw label " + std::to_string(l) + " is not an NYU class (0..894)");
+      if (l > 894)
+        throw std::invalid_argument("remap_labels: raw label " + std::to_string(l) +
+                                    " is not an NYU class (0..894)");
       out.at<uint8_t>(v, u) = lut[l];
     }
   return out;

@@ -16,7 +16,7 @@ enum class ClassSet { k13, k40 };
 // through the table in one pass, never class by class in place (a known bug of the
 // latter maps some classes twice).
 const std::vector<uint8_t>& label_map(ClassSet set);
-const std::vector<std::string>& class_names(ClassSet set);  // K names for labels 1..K
+const std::vector<std::string>& class_names(ClassSet set);      // K names for labels 1..K
 cv::Mat remap_labels(const cv::Mat& raw_labels, ClassSet set);  // CV_16U/CV_8U -> CV_8U
 
 // 0-based indices of the 795 training and 654 test frames of the labeled set.

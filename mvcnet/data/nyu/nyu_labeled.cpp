@@ -10,8 +10,10 @@ namespace {
 
 struct Dataset {
   hid_t id;
-  Dataset(hid_t file, const char* name, const std::string& path) : id(H5Dopen2(file, name, H5P_DEFAULT)) {
-    if (id < 0) throw std::runtime_error(path + ": no dataset '" + name + "' (not the NYU labeled .mat?)");
+  Dataset(hid_t file, const char* name, const std::string& path)
+      : id(H5Dopen2(file, name, H5P_DEFAULT)) {
+    if (id < 0)
+      throw std::runtime_error(path + ": no dataset '" + name + "' (not the NYU labeled .mat?)");
   }
   ~Dataset() { H5Dclose(id); }
   std::vector<hsize_t> dims() const {
@@ -25,7 +27,8 @@ struct Dataset {
 
 // Reads the hyperslab [i, :, ...] of a dataset whose first dimension is the frame.
 template <typename T>
-std::vector<T> read_frame(const Dataset& ds, hid_t type, int64_t i, const std::string& path, const char* name) {
+std::vector<T> read_frame(const Dataset& ds, hid_t type, int64_t i, const std::string& path,
+                          const char* name) {
   auto d = ds.dims();
   std::vector<hsize_t> start(d.size(), 0), count = d;
   start[0] = hsize_t(i);
@@ -39,7 +42,9 @@ std::vector<T> read_frame(const Dataset& ds, hid_t type, int64_t i, const std::s
   const herr_t status = H5Dread(ds.id, type, mem_space, file_space, H5P_DEFAULT, out.data());
   H5Sclose(mem_space);
   H5Sclose(file_space);
-  if (status < 0) throw std::runtime_error(path + ": cannot read frame " + std::to_string(i) + " of '" + name + "'");
+  if (status < 0)
+    throw std::runtime_error(path + ": cannot read frame " + std::to_string(i) + " of '" + name +
+                             "'");
   return out;
 }
 
@@ -53,7 +58,8 @@ LabeledFile::LabeledFile(const std::string& path) : path_(path) {
   if (file_ < 0) throw std::runtime_error(path + ": cannot open");
   const Dataset images(file_, "images", path);
   const auto d = images.dims();
-  if (d.size() != 4 || d[1] != 3) throw std::runtime_error(path + ": 'images' must be [N][3][W][H]");
+  if (d.size() != 4 || d[1] != 3)
+    throw std::runtime_error(path + ": 'images' must be [N][3][W][H]");
   count_ = int64_t(d[0]);
   width_ = int(d[2]);
   height_ = int(d[3]);
@@ -78,14 +84,19 @@ std::string LabeledFile::read_string_cell(const char* name, int64_t i) const {
   if (H5Dread(cells.id, H5T_STD_REF_OBJ, H5S_ALL, H5S_ALL, H5P_DEFAULT, refs.data()) < 0)
     throw std::runtime_error(path_ + ": '" + name + "' is not a cell array of references");
   hid_t target = H5Rdereference2(cells.id, H5P_DEFAULT, H5R_OBJECT, &refs[i]);
-  if (target < 0) throw std::runtime_error(path_ + ": '" + name + "' entry " + std::to_string(i) + " is a dangling reference");
+  if (target < 0)
+    throw std::runtime_error(path_ + ": '" + name + "' entry " + std::to_string(i) +
+                             " is a dangling reference");
   hid_t space = H5Dget_space(target);
   const hssize_t n = H5Sget_simple_extent_npoints(space);
   std::vector<uint16_t> chars(size_t(std::max<hssize_t>(n, 0)));
-  const herr_t status = H5Dread(target, H5T_NATIVE_UINT16, H5S_ALL, H5S_ALL, H5P_DEFAULT, chars.data());
+  const herr_t status =
+      H5Dread(target, H5T_NATIVE_UINT16, H5S_ALL, H5S_ALL, H5P_DEFAULT, chars.data());
   H5Sclose(space);
   H5Dclose(target);
-  if (status < 0) throw std::runtime_error(path_ + ": '" + name + "' entry " + std::to_string(i) + " is not a string");
+  if (status < 0)
+    throw std::runtime_error(path_ + ": '" + name + "' entry " + std::to_string(i) +
+                             " is not a string");
   std::string s;
   for (uint16_t c : chars) s.push_back(char(c));
   return s;
@@ -93,7 +104,8 @@ std::string LabeledFile::read_string_cell(const char* name, int64_t i) const {
 
 LabeledFrame LabeledFile::frame(int64_t i) const {
   if (i < 0 || i >= count_)
-    throw std::out_of_range(path_ + ": frame " + std::to_string(i) + " of " + std::to_string(count_));
+    throw std::out_of_range(path_ + ": frame " + std::to_string(i) + " of " +
+                            std::to_string(count_));
   const int W = width_, H = height_;
   LabeledFrame f;
   {
@@ -102,7 +114,8 @@ LabeledFrame LabeledFile::frame(int64_t i) const {
     f.rgb.create(H, W, CV_8UC3);
     for (int x = 0; x < W; ++x)
       for (int y = 0; y < H; ++y)
-        for (int c = 0; c < 3; ++c) f.rgb.at<cv::Vec3b>(y, x)[2 - c] = v[(size_t(c) * W + x) * H + y];
+        for (int c = 0; c < 3; ++c)
+          f.rgb.at<cv::Vec3b>(y, x)[2 - c] = v[(size_t(c) * W + x) * H + y];
   }
   {
     const Dataset ds(file_, "depths", path_);
@@ -117,6 +130,13 @@ LabeledFrame LabeledFile::frame(int64_t i) const {
     f.labels.create(H, W, CV_16U);
     for (int x = 0; x < W; ++x)
       for (int y = 0; y < H; ++y) f.labels.at<uint16_t>(y, x) = v[size_t(x) * H + y];
+  }
+  if (H5Lexists(file_, "rawDepths", H5P_DEFAULT) > 0) {
+    const Dataset ds(file_, "rawDepths", path_);
+    const auto v = read_frame<float>(ds, H5T_NATIVE_FLOAT, i, path_, "rawDepths");
+    f.depth_with_holes.create(H, W, CV_32F);
+    for (int x = 0; x < W; ++x)
+      for (int y = 0; y < H; ++y) f.depth_with_holes.at<float>(y, x) = v[size_t(x) * H + y];
   }
   f.raw_rgb = read_string_cell("rawRgbFilenames", i);
   f.raw_depth = read_string_cell("rawDepthFilenames", i);

@@ -13,9 +13,10 @@
 namespace mvcnet::data::nyu {
 
 struct LabeledFrame {
-  cv::Mat rgb;     // CV_8UC3 BGR, H x W
-  cv::Mat depth;   // CV_32F metres (the dataset's in-painted depth)
-  cv::Mat labels;  // CV_16U, raw class ids 0..894
+  cv::Mat rgb;               // CV_8UC3 BGR, H x W
+  cv::Mat depth;             // CV_32F metres (the dataset's in-painted "depths")
+  cv::Mat depth_with_holes;  // CV_32F metres with the sensor's holes ("rawDepths"), empty if absent
+  cv::Mat labels;            // CV_16U, raw class ids 0..894
   std::string raw_rgb, raw_depth, scene;  // e.g. "bedroom_0001", "bedroom_0001/r-...ppm"
 };
 

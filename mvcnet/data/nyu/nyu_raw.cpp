@@ -36,7 +36,8 @@ cv::Mat read_raw_depth(const std::string& path) {
   f.get();  // the single whitespace after the header
   std::vector<unsigned char> bytes(size_t(w) * h * 2);
   if (!f.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(bytes.size())))
-    throw std::runtime_error(path + ": truncated (expected " + std::to_string(w) + "x" + std::to_string(h) + " samples)");
+    throw std::runtime_error(path + ": truncated (expected " + std::to_string(w) + "x" +
+                             std::to_string(h) + " samples)");
   cv::Mat raw(h, w, CV_16U);
   for (size_t i = 0; i < size_t(w) * h; ++i)
     raw.at<uint16_t>(int(i / w), int(i % w)) = uint16_t(bytes[2 * i] | (bytes[2 * i + 1] << 8));
@@ -65,7 +66,8 @@ cv::Mat register_depth_to_rgb(const cv::Mat& depth, const Calibration& c) {
     for (int u = 0; u < W; ++u) pix.emplace_back(float(u), float(v));
   const cv::Matx33d Kd(c.depth.fx, 0, c.depth.cx, 0, c.depth.fy, c.depth.cy, 0, 0, 1);
   const cv::Matx33d Kc(c.rgb.fx, 0, c.rgb.cx, 0, c.rgb.fy, c.rgb.cy, 0, 0, 1);
-  cv::undistortPoints(pix, rays, Kd, cv::Mat(1, 5, CV_64F, const_cast<double*>(c.depth_distortion)));
+  cv::undistortPoints(pix, rays, Kd,
+                      cv::Mat(1, 5, CV_64F, const_cast<double*>(c.depth_distortion)));
   std::vector<cv::Point3f> points;
   std::vector<int> source;
   for (size_t i = 0; i < rays.size(); ++i) {
@@ -107,8 +109,10 @@ std::vector<RawFrame> list_raw_frames(const std::string& dir, double max_dt) {
   std::vector<std::pair<double, std::string>> rgb, depth;
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string n = e.path().filename().string();
-    if (n.rfind("r-", 0) == 0 && e.path().extension() == ".ppm") rgb.emplace_back(raw_timestamp(n), n);
-    if (n.rfind("d-", 0) == 0 && e.path().extension() == ".pgm") depth.emplace_back(raw_timestamp(n), n);
+    if (n.rfind("r-", 0) == 0 && e.path().extension() == ".ppm")
+      rgb.emplace_back(raw_timestamp(n), n);
+    if (n.rfind("d-", 0) == 0 && e.path().extension() == ".pgm")
+      depth.emplace_back(raw_timestamp(n), n);
   }
   std::sort(rgb.begin(), rgb.end());
   std::sort(depth.begin(), depth.end());
@@ -117,7 +121,8 @@ std::vector<RawFrame> list_raw_frames(const std::string& dir, double max_dt) {
     auto it = std::lower_bound(depth.begin(), depth.end(), std::make_pair(t, std::string()));
     const std::pair<double, std::string>* best = nullptr;
     if (it != depth.end()) best = &*it;
-    if (it != depth.begin() && (!best || t - std::prev(it)->first < best->first - t)) best = &*std::prev(it);
+    if (it != depth.begin() && (!best || t - std::prev(it)->first < best->first - t))
+      best = &*std::prev(it);
     if (best && std::abs(best->first - t) <= max_dt) out.push_back({t, n, best->second});
   }
   return out;
