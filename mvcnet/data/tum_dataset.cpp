@@ -43,6 +43,34 @@ const T* nearest(const std::vector<std::pair<double, T>>& sorted, double t, doub
     best = &*std::prev(it);
   return best && std::abs(best->first - t) <= max_dt ? &best->second : nullptr;
 }
+// Ground truth at time t: interpolated (linear translation, slerp rotation) between the
+// poses around t when both lie within max_dt of it, like the TUM benchmark tools; else
+// the nearest pose within max_dt.
+std::optional<geometry::Pose> interpolate_pose(
+    const std::vector<std::pair<double, geometry::Pose>>& gt, double t, double max_dt) {
+  auto it = std::lower_bound(
+      gt.begin(), gt.end(), t,
+      [](const std::pair<double, geometry::Pose>& a, double v) { return a.first < v; });
+  if (it != gt.end() && it->first == t) return it->second;
+  if (it == gt.begin() || it == gt.end()) {
+    if (const auto* p = nearest(gt, t, max_dt)) return *p;
+    return std::nullopt;
+  }
+  const auto& [t1, T1] = *it;
+  const auto& [t0, T0] = *std::prev(it);
+  if (t - t0 > max_dt || t1 - t > max_dt) {  // not bracketed closely: the nearest pose, if close
+    if (const auto* p = nearest(gt, t, max_dt)) return *p;
+    return std::nullopt;
+  }
+  const double a = (t - t0) / (t1 - t0);
+  geometry::Pose T = geometry::Pose::Identity();
+  T.translation() = (1 - a) * T0.translation() + a * T1.translation();
+  T.linear() = Eigen::Quaterniond(T0.rotation())
+                   .slerp(a, Eigen::Quaterniond(T1.rotation()))
+                   .toRotationMatrix();
+  return T;
+}
+
 }  // namespace
 
 std::vector<std::pair<double, std::string>> read_tum_list(const std::string& path) {
@@ -149,7 +177,7 @@ TumDataset read_tum_dataset(const std::string& dir, double max_dt) {
       best = &*std::prev(it);
     if (!best || std::abs(best->first - t) > max_dt) continue;
     TumFrame f{t, best->first, file, best->second, std::nullopt};
-    if (const auto* pose = nearest(gt, t, max_dt)) f.T_world_cam = *pose;
+    f.T_world_cam = interpolate_pose(gt, t, max_dt);
     d.frames.push_back(f);
   }
   return d;

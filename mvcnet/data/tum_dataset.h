@@ -39,7 +39,8 @@ geometry::Pinhole tum_intrinsics(const std::string& sequence_name, std::string* 
 
 // Reads a folder: camera.yaml beside the lists wins over the name rule; pairs each rgb
 // frame with the nearest depth frame within max_dt seconds (others are dropped); adds
-// ground truth (nearest pose within max_dt) where groundtruth.txt exists.
+// ground truth (interpolated between the poses around the colour timestamp, each
+// within max_dt; else the nearest within max_dt) where groundtruth.txt exists.
 TumDataset read_tum_dataset(const std::string& dir, double max_dt = 0.02);
 
 }  // namespace mvcnet::data

@@ -23,10 +23,11 @@ fs::path shared_data() {
   const fs::path p = fs::path(MVCNET_SOURCE_DIR) / ".." / "shared" / "data";
   return fs::is_directory(p) ? fs::canonical(p) : fs::path();
 }
-#define REQUIRE_SHARED_DATA(dir)                                                              \
-  const fs::path dir = shared_data();                                                         \
-  if (dir.empty()) GTEST_SKIP() << "../shared/data is not beside this clone: real-data test " \
-                                   "skipped"
+#define REQUIRE_SHARED_DATA(dir)                                             \
+  const fs::path dir = shared_data();                                        \
+  if (dir.empty())                                                           \
+  GTEST_SKIP() << "../shared/data is not beside this clone: real-data test " \
+                  "skipped"
 
 TEST(NyuRaw, TheRealDepthDumpIsLittleEndianAndConvertsToMetres) {
   REQUIRE_SHARED_DATA(data);

@@ -27,7 +27,7 @@ TEST(Palette, PaperColoursErrorMapsAndDepthMaps) {
   cv::Mat pred = labels.clone();
   pred.at<uint8_t>(0, 2) = 5;
   const cv::Mat e = io::error_map(pred, labels);
-  EXPECT_EQ(e.at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 0));  // void: black
+  EXPECT_EQ(e.at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 0));     // void: black
   EXPECT_NE(e.at<cv::Vec3b>(0, 1), e.at<cv::Vec3b>(0, 2));  // right vs wrong
   EXPECT_GT(e.at<cv::Vec3b>(0, 2)[2], 200);                 // wrong: red
 

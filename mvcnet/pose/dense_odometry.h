@@ -1,0 +1,80 @@
+// Dense RGB-D visual odometry after Kerl, Sturm and Cremers (IROS 2013): photometric
+// and geometric residuals between a reference and a current RGB-D frame, robust
+// bivariate t-distribution weights, Gauss-Newton on SE(3) over an image pyramid.
+//
+// Formulation: inverse compositional. Residual and Jacobian structures are computed
+// once per reference frame and level (reference image and depth gradients), so
+// iterations, and every frame tracked against the same reference, reuse them; each
+// step solves for an increment xi of the reference-side warp and updates
+// T_cur_ref <- T_cur_ref * exp(xi)^-1, kept only if the weighted error decreases.
+#pragma once
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mvcnet/geometry/pinhole.h"
+#include "mvcnet/geometry/se3.h"
+
+namespace mvcnet::pose {
+
+struct OdometryOptions {
+  int levels = 4;                                   // pyramid levels (level 0 = input resolution)
+  std::vector<int> max_iterations{10, 20, 20, 20};  // per level, finest first
+  double precision = 5e-7;  // stop a level when the increment's norm falls below this
+  double nu = 5.0;          // degrees of freedom of the t-distribution
+  double min_depth = 0.2, max_depth = 6.0;  // metres: reference points used
+  double occlusion_ratio = 0.1;  // drop a residual when the current depth is this much nearer
+  bool use_depth = true;         // geometric residual on (photometric only when false)
+  int min_residuals = 200;       // fewer valid residuals at the finest level: failure
+  double max_translation = 0.5,
+         max_rotation_deg = 30;  // a larger motion estimate: failure ("jump")
+  int min_level_size = 20;       // coarser levels are skipped when smaller than this (pixels)
+};
+
+// One RGB-D frame: intensity CV_32F in [0, 1], depth CV_32F metres (0 = missing).
+struct RgbdFrame {
+  cv::Mat intensity, depth;
+  geometry::Pinhole camera;
+  // From an 8-bit BGR image and metric depth; validates sizes and values (errors name
+  // the argument: mismatched sizes, no valid depth, non-finite values).
+  static RgbdFrame from_bgr(const cv::Mat& bgr, const cv::Mat& depth,
+                            const geometry::Pinhole& camera);
+};
+
+struct OdometryResult {
+  bool success = false;
+  std::string reason;  // why it failed, empty on success
+  geometry::Pose T_cur_ref =
+      geometry::Pose::Identity();  // maps reference points into the current camera
+  Eigen::Matrix<double, 6, 6> information =
+      Eigen::Matrix<double, 6, 6>::Zero();  // of the twist (v, w)
+  int residuals = 0;                        // valid residuals at the finest level
+  double valid_ratio = 0;                   // ... over the reference's points with depth
+  double error = 0;                         // final mean weighted error
+  int iterations = 0;                       // over all levels
+};
+
+class ReferenceFrame;  // precomputed pyramid and Jacobians
+
+class DenseOdometry {
+ public:
+  explicit DenseOdometry(OdometryOptions options = {});
+  ~DenseOdometry();
+  // Precomputes the reference's pyramid, points and Jacobians; later track() calls
+  // align against it.
+  void set_reference(const RgbdFrame& reference);
+  // T_cur_ref starting from `initial` (e.g. the neighbour's estimate).
+  OdometryResult track(const RgbdFrame& current,
+                       const geometry::Pose& initial = geometry::Pose::Identity());
+  const OdometryOptions& options() const { return options_; }
+
+ private:
+  OdometryOptions options_;
+  std::unique_ptr<ReferenceFrame> reference_;
+};
+
+}  // namespace mvcnet::pose

@@ -1,0 +1,115 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <filesystem>
+
+#include "mvcnet/data/synth/dataset_writer.h"
+#include "mvcnet/data/synth/trajectory.h"
+#include "mvcnet/data/tum_dataset.h"
+#include "mvcnet/io/image_io.h"
+#include "mvcnet/pose/dense_odometry.h"
+
+namespace mvcnet::test {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace mvcnet::data::synth;
+
+struct Errors {
+  double t_mm, r_deg;
+};
+Errors errors(const geometry::Pose& estimate, const geometry::Pose& truth) {
+  const geometry::Pose d = truth.inverse() * estimate;
+  return {1e3 * d.translation().norm(), Eigen::AngleAxisd(d.rotation()).angle() * 180 / M_PI};
+}
+
+struct SynthPair {
+  pose::RgbdFrame ref, cur;
+  geometry::Pose T_cur_ref;
+};
+
+SynthPair synth_pair(uint64_t seed, int i, int j, int W = 320, int H = 240, bool noise = false) {
+  const Scene scene = generate_scene(seed);
+  const RayCaster caster(scene);
+  const auto poses = make_trajectory(scene, std::max(i, j) + 1, 30, seed);
+  const auto cam = synthetic_camera(W, H);
+  SensorOptions o;
+  o.depth_noise = o.depth_holes = noise;
+  o.rgb_noise = noise ? 2.0 : 0.0;
+  const auto a = render(scene, caster, poses[i], cam, o, 1),
+             b = render(scene, caster, poses[j], cam, o, 2);
+  return {pose::RgbdFrame::from_bgr(a.rgb, noise ? a.depth : a.depth_true, cam),
+          pose::RgbdFrame::from_bgr(b.rgb, noise ? b.depth : b.depth_true, cam),
+          poses[j].inverse() * poses[i]};
+}
+
+TEST(DenseOdometry, RecoversKnownSyntheticMotions) {
+  pose::DenseOdometry dvo;
+  for (auto [seed, i, j] : {std::tuple<uint64_t, int, int>{1, 10, 11}, {2, 20, 22}, {3, 5, 8}}) {
+    const auto p = synth_pair(seed, i, j);
+    dvo.set_reference(p.ref);
+    const auto r = dvo.track(p.cur);
+    ASSERT_TRUE(r.success) << r.reason;
+    const auto e = errors(r.T_cur_ref, p.T_cur_ref);
+    std::printf(
+        "synthetic pair seed %lu (%d -> %d): %.3f mm, %.4f deg, %d iterations, %d residuals\n",
+        (unsigned long)seed, i, j, e.t_mm, e.r_deg, r.iterations, r.residuals);
+    EXPECT_LT(e.t_mm, 1.0);
+    EXPECT_LT(e.r_deg, 0.05);
+    EXPECT_GT(r.information.determinant(), 0);
+  }
+}
+
+TEST(DenseOdometry, IdentityForIdenticalFramesAndConvergenceFromAPerturbedStart) {
+  const auto p = synth_pair(4, 12, 13);
+  pose::DenseOdometry dvo;
+  dvo.set_reference(p.ref);
+  const auto same = dvo.track(p.ref);
+  ASSERT_TRUE(same.success) << same.reason;
+  const auto e0 = errors(same.T_cur_ref, geometry::Pose::Identity());
+  EXPECT_LT(e0.t_mm, 0.05);
+  EXPECT_LT(e0.r_deg, 0.005);
+  // Start 3 cm and 2 degrees away from the truth.
+  geometry::Pose start = p.T_cur_ref;
+  start.translation() += Eigen::Vector3d(0.02, -0.015, 0.015);
+  start.linear() =
+      Eigen::AngleAxisd(2 * M_PI / 180, Eigen::Vector3d(0.3, 1, 0.2).normalized()) * start.linear();
+  const auto r = dvo.track(p.cur, start);
+  ASSERT_TRUE(r.success) << r.reason;
+  const auto e = errors(r.T_cur_ref, p.T_cur_ref);
+  EXPECT_LT(e.t_mm, 1.0);
+  EXPECT_LT(e.r_deg, 0.05);
+}
+
+TEST(DenseOdometry, UnrelatedImagesFailWithAReasonAndBadInputIsRefused) {
+  const auto a = synth_pair(5, 3, 4), b = synth_pair(9, 40, 41);
+  pose::DenseOdometry dvo;
+  dvo.set_reference(a.ref);
+  const auto r = dvo.track(b.cur);
+  // Either detected as a failure, or at least not reported as a confident small motion.
+  if (r.success) {
+    EXPECT_GT(r.error, 2 * dvo.track(a.cur).error)
+        << "an unrelated frame looked like a good alignment";
+  } else {
+    EXPECT_FALSE(r.reason.empty());
+  }
+  const auto cam = synthetic_camera(320, 240);
+  cv::Mat bgr(240, 320, CV_8UC3, cv::Scalar(50, 50, 50));
+  EXPECT_THROW(pose::RgbdFrame::from_bgr(bgr, cv::Mat(240, 320, CV_32F, cv::Scalar(0)), cam),
+               std::invalid_argument);
+  EXPECT_THROW(pose::RgbdFrame::from_bgr(bgr, cv::Mat(200, 320, CV_32F, cv::Scalar(1)), cam),
+               std::invalid_argument);
+  cv::Mat nan_depth(240, 320, CV_32F, cv::Scalar(std::nanf("")));
+  nan_depth.at<float>(5, 5) = 1.0f;
+  const auto f = pose::RgbdFrame::from_bgr(bgr, nan_depth, cam);  // NaN becomes missing
+  EXPECT_EQ(f.depth.at<float>(0, 0), 0.0f);
+  pose::DenseOdometry fresh;
+  EXPECT_THROW(fresh.track(f), std::logic_error);
+  fresh.set_reference(f);
+  const auto few = fresh.track(f);
+  EXPECT_FALSE(few.success);
+  EXPECT_NE(few.reason.find("too few"), std::string::npos) << few.reason;
+}
+
+}  // namespace
+}  // namespace mvcnet::test

@@ -1,0 +1,82 @@
+// Frame-to-frame odometry on the real TUM sequences in ../shared/data, against their
+// ground truth: relative pose error per frame (RMSE), a regression guard with bounds
+// slightly above the measured values (fr1_desk_9: 3.0 mm, 0.29 deg; fr1_rpy_400:
+// 7.3 mm, 0.93 deg at 640x480).
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <filesystem>
+
+#include "mvcnet/data/tum_dataset.h"
+#include "mvcnet/io/image_io.h"
+#include "mvcnet/pose/dense_odometry.h"
+
+namespace mvcnet::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path shared_data() {
+  const fs::path p = fs::path(MVCNET_SOURCE_DIR) / ".." / "shared" / "data";
+  return fs::is_directory(p) ? fs::canonical(p) : fs::path();
+}
+
+struct Rpe {
+  double t_rmse_m, r_rmse_deg;
+  int pairs, failures;
+};
+
+Rpe frame_to_frame(const std::string& dir) {
+  const auto d = data::read_tum_dataset(dir);
+  pose::DenseOdometry dvo;
+  double t2 = 0, r2 = 0;
+  int pairs = 0, failures = 0;
+  pose::RgbdFrame prev;
+  geometry::Pose motion = geometry::Pose::Identity();
+  for (size_t i = 0; i < d.frames.size(); ++i) {
+    const auto& f = d.frames[i];
+    auto frame = pose::RgbdFrame::from_bgr(
+        io::read_color((fs::path(dir) / f.rgb).string()),
+        io::read_depth((fs::path(dir) / f.depth).string(), d.depth_scale), d.camera);
+    if (i > 0) {
+      dvo.set_reference(prev);
+      const auto r = dvo.track(frame, motion);  // constant-velocity start
+      if (!r.success) {
+        ++failures;
+      } else if (!f.T_world_cam || !d.frames[i - 1].T_world_cam) {
+        motion = r.T_cur_ref;  // no ground truth within 0.02 s for this pair
+      } else {
+        motion = r.T_cur_ref;
+        const geometry::Pose truth =
+            f.T_world_cam->inverse() * *d.frames[i - 1].T_world_cam;  // T_cur_prev
+        const geometry::Pose e = truth.inverse() * r.T_cur_ref;
+        t2 += e.translation().squaredNorm();
+        const double a = Eigen::AngleAxisd(e.rotation()).angle() * 180 / M_PI;
+        r2 += a * a;
+        ++pairs;
+      }
+    }
+    prev = frame;
+  }
+  return {std::sqrt(t2 / std::max(1, pairs)), std::sqrt(r2 / std::max(1, pairs)), pairs, failures};
+}
+
+TEST(TumOdometry, RelativePoseErrorOnRealSequences) {
+  const fs::path data = shared_data();
+  if (data.empty())
+    GTEST_SKIP() << "../shared/data is not beside this clone: real-data test skipped";
+  for (auto [name, t_bound, r_bound] :
+       {std::tuple<const char*, double, double>{"tum_fr1_desk_9", 0.0040, 0.40},
+        {"tum_fr1_rpy_400", 0.0085, 1.10}}) {
+    const auto e = frame_to_frame((data / name).string());
+    std::printf("%s: RPE per frame %.2f mm, %.3f deg over %d pairs, %d failed\n", name,
+                1e3 * e.t_rmse_m, e.r_rmse_deg, e.pairs, e.failures);
+    EXPECT_EQ(e.failures, 0) << name;
+    EXPECT_LT(e.t_rmse_m, t_bound) << name;
+    EXPECT_LT(e.r_rmse_deg, r_bound) << name;
+  }
+}
+
+}  // namespace
+}  // namespace mvcnet::test
