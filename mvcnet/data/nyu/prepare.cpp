@@ -108,7 +108,7 @@ PrepareSummary prepare_nyu(const PrepareOptions& o) {
     progress.advance(1, f.scene);
   }
   progress.finish();
-  std::ostringstream train, test_list;
+  std::vector<std::string> train_scenes, test_scenes;
   for (const auto& [name, lists] : scenes) {
     const fs::path d = fs::path(o.out) / name;
     std::ostringstream rgb, depth, assoc, cam, keys;
@@ -128,9 +128,7 @@ PrepareSummary prepare_nyu(const PrepareOptions& o) {
       keys << k << "\n";
       any_test = any_test || k.find(" test") != std::string::npos;
     }
-    (any_test ? test_list : train)
-        << (any_test && test_list.tellp() > 0 ? ", " : (!any_test && train.tellp() > 0 ? ", " : ""))
-        << name;
+    (any_test ? test_scenes : train_scenes).push_back(name);
     cam << "# NYU Depth v2 colour camera (toolbox camera_params.m); depth registered into it\n"
         << "fx: " << calib.rgb.fx << "\nfy: " << calib.rgb.fy << "\ncx: " << calib.rgb.cx
         << "\ncy: " << calib.rgb.cy << "\nwidth: 640\nheight: 480\ndepth_scale: " << kDepthScale
@@ -141,10 +139,14 @@ PrepareSummary prepare_nyu(const PrepareOptions& o) {
     write_text(d / "camera.yaml", cam.str());
     write_text(d / "keyframes.txt", keys.str());
   }
+  auto join = [](const std::vector<std::string>& v) {
+    std::string s;
+    for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+    return s;
+  };
   write_text(fs::path(o.out) / "splits.yaml",
-             "# scenes by the official split of their labelled frames (a scene is test if any "
-             "is)\ntrain: [" +
-                 train.str() + "]\ntest: [" + test_list.str() + "]\n");
+             "# scenes by the official split of their labelled frames (a scene is test if any is)\n"
+             "train: [" + join(train_scenes) + "]\ntest: [" + join(test_scenes) + "]\n");
   return summary;
 }
 

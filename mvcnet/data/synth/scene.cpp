@@ -222,11 +222,9 @@ Scene generate_scene(uint64_t seed) {
       const double x = rng.uniform(-w / 2 + 0.1, w / 2 - 0.1),
                    y = rng.uniform(-d / 2 + 0.1, d / 2 - 0.1);
       if (book) {  // a row of books
-        const Material m = b.material(kBooks);
         for (int k = 0; k < rng.integer(2, 6); ++k)
           part(kBooks, b.material(kBooks), o, yaw, x + k * 2.1 * hx, y, top + hz, hx, hy,
                hz * rng.uniform(0.8, 1.1));
-        (void)m;
       } else {
         part(l, b.material(l), o, yaw, x, y, top + hz, hx, hy, hz);
       }
