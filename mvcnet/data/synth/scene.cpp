@@ -311,8 +311,8 @@ Scene generate_scene(uint64_t seed) {
     b.box(kVoid, c, h, rng.uniform(0, kPi), material_for(kVoid, rng));
   }
   // Unidentifiable junk piles and bags by the walls: also left unlabelled.
-  for (int i = 0; i < rng.integer(2, 5); ++i) {
-    const double w = rng.uniform(0.25, 0.6), h = rng.uniform(0.15, 0.5);
+  for (int i = 0; i < rng.integer(4, 7); ++i) {
+    const double w = rng.uniform(0.3, 0.8), h = rng.uniform(0.2, 0.7);
     if (!find_spot(w, w * rng.uniform(0.6, 1.0), true, o, yaw)) continue;
     part(kVoid, material_for(kVoid, rng), o, yaw, 0, 0, h / 2, w / 2, w * 0.4, h / 2);
   }
