@@ -140,7 +140,7 @@ Sequence read_sequence(const std::string& path, bool check_files) {
     };
     exists(s.keyframe_rgb, "keyframe.rgb");
     exists(s.keyframe_depth, "keyframe.depth");
-    exists(s.keyframe_labels, "keyframe.labels");
+    if (!s.keyframe_labels.empty()) exists(s.keyframe_labels, "keyframe.labels");  // "" = unlabelled
     for (size_t i = 0; i < s.frames.size(); ++i) {
       exists(s.frames[i].rgb, "frames[" + std::to_string(i) + "].rgb");
       exists(s.frames[i].depth, "frames[" + std::to_string(i) + "].depth");
@@ -217,7 +217,7 @@ void check_sequence_images(const Sequence& s) {
   };
   check(s.keyframe_rgb, "keyframe.rgb", 0);
   check(s.keyframe_depth, "keyframe.depth", 1);
-  check(s.keyframe_labels, "keyframe.labels", 2);
+  if (!s.keyframe_labels.empty()) check(s.keyframe_labels, "keyframe.labels", 2);
   for (size_t i = 0; i < s.frames.size(); ++i) {
     check(s.frames[i].rgb, "frames[" + std::to_string(i) + "].rgb", 0);
     check(s.frames[i].depth, "frames[" + std::to_string(i) + "].depth", 1);

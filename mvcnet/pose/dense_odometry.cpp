@@ -365,16 +365,16 @@ OdometryResult DenseOdometry::track(const RgbdFrame& cur, const geometry::Pose& 
   result.valid_ratio =
       reference_->points_with_depth ? double(final_count) / reference_->points_with_depth : 0;
   result.error = final_error;
-  const double rot_deg = Eigen::AngleAxisd(T.rotation()).angle() * 180 / M_PI;
+  const geometry::Pose jump = T * initial.inverse();  // how far the alignment moved from its start
+  const double jump_deg = Eigen::AngleAxisd(jump.rotation()).angle() * 180 / M_PI;
   if (!T.matrix().allFinite()) {
     result.reason = "diverged (non-finite pose)";
   } else if (final_count < options_.min_residuals) {
     result.reason = "too few valid residuals (" + std::to_string(final_count) + " < " +
                     std::to_string(options_.min_residuals) + ")";
-  } else if (T.translation().norm() > options_.max_translation ||
-             rot_deg > options_.max_rotation_deg) {
-    result.reason = "jump above the bound (" + std::to_string(T.translation().norm()) + " m, " +
-                    std::to_string(rot_deg) + " deg)";
+  } else if (jump.translation().norm() > options_.max_translation || jump_deg > options_.max_rotation_deg) {
+    result.reason = "jump above the bound (" + std::to_string(jump.translation().norm()) + " m, " +
+                    std::to_string(jump_deg) + " deg from the initial estimate)";
   } else {
     result.success = true;
   }

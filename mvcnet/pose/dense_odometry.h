@@ -30,8 +30,8 @@ struct OdometryOptions {
   double occlusion_ratio = 0.1;  // drop a residual when the current depth is this much nearer
   bool use_depth = true;         // geometric residual on (photometric only when false)
   int min_residuals = 200;       // fewer valid residuals at the finest level: failure
-  double max_translation = 0.5,
-         max_rotation_deg = 30;  // a larger motion estimate: failure ("jump")
+  // An alignment that moves further than this from its initial estimate fails ("jump").
+  double max_translation = 0.3, max_rotation_deg = 20;
   int min_level_size = 20;       // coarser levels are skipped when smaller than this (pixels)
 };
 

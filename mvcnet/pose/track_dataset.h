@@ -1,0 +1,35 @@
+// mvcnet-track's job on a folder in the TUM layout (TUM RGB-D, mvcnet-synth scenes and
+// mvcnet-prepare-nyu scenes all are): the frame-to-frame trajectory, one sequence file
+// per keyframe with the tracked frames around it, a summary, and optionally the
+// benchmark metrics against a ground-truth trajectory.
+#pragma once
+
+#include <string>
+
+#include "mvcnet/pose/keyframe_tracker.h"
+
+namespace mvcnet::pose {
+
+struct TrackDatasetOptions {
+  std::string dataset;         // folder with rgb.txt, depth.txt (camera.yaml or a TUM name)
+  std::string keyframes_file;  // lines whose first field is a keyframe timestamp ('#' comments)
+  int keyframe_every = 30;     // when no keyframes file: every K frames, from K/2
+  std::string out;
+  std::string evaluate;        // ground-truth trajectory (TUM format), optional
+  TrackerOptions tracker;
+  bool progress = true;
+};
+
+struct TrackDatasetSummary {
+  int frames = 0, keyframes = 0, tracked = 0, failed = 0, odometry_failures = 0;
+  double ms_per_pair = 0;
+  double rpe_frame_t = 0, rpe_frame_r_deg = 0, rpe_second_t = 0, rpe_second_r_deg = 0, ate = 0;
+};
+
+// Writes OUT/trajectory.txt (every frame's camera-to-world pose, chained frame to frame,
+// first frame = identity; a failed pair keeps the previous motion and is counted),
+// OUT/sequences/<keyframe timestamp>.yaml, OUT/summary.json and, with `evaluate`,
+// OUT/evaluation.json and OUT/trajectory.png. All written atomically.
+TrackDatasetSummary track_dataset(const TrackDatasetOptions& options);
+
+}  // namespace mvcnet::pose
