@@ -27,6 +27,11 @@ cmake --build "$build" --target mvcnet_bench_data
 "$build/bin/mvcnet_bench_data" --threads "$threads" --json "$build/bench/data.json"
 
 echo
+echo "== odometry: ours vs OpenCV RgbdOdometry / RgbdICPOdometry (640x480, frame to frame) =="
+cmake --build "$build" --target mvcnet_bench_odometry
+"$build/bin/mvcnet_bench_odometry" --threads "$threads" --data ../shared/data --json "$build/bench/odometry.json"
+
+echo
 echo "== training step: 6 images per step (Mono: 6 single views; multi-view: 2 x (1 + 2)) =="
 cmake --build "$build" --target mvcnet_bench_train
 results="$build/bench/train.jsonl"

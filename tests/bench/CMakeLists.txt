@@ -8,3 +8,8 @@ target_link_libraries(mvcnet_bench_train PRIVATE mvcnet mvcnet_warnings)
 
 add_executable(mvcnet_bench_data bench_data.cpp)
 target_link_libraries(mvcnet_bench_data PRIVATE mvcnet mvcnet_warnings)
+
+# The odometry peers (OpenCV contrib's rgbd module) are linked into this benchmark only.
+find_package(OpenCV REQUIRED COMPONENTS rgbd)
+add_executable(mvcnet_bench_odometry bench_odometry.cpp)
+target_link_libraries(mvcnet_bench_odometry PRIVATE mvcnet opencv_rgbd mvcnet_warnings)
