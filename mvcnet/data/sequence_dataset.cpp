@@ -67,7 +67,8 @@ View SequenceDataset::load(const io::Sequence& s, const std::string& rgb_path,
 View SequenceDataset::keyframe(int64_t i) const {
   const auto& s = sequence(i);
   if (s.keyframe_labels.empty())
-    throw std::runtime_error(file(i) + ": field 'keyframe.labels' is empty: the keyframe has no labels to train on");
+    throw std::runtime_error(
+        file(i) + ": field 'keyframe.labels' is empty: the keyframe has no labels to train on");
   return load(s, s.keyframe_rgb, s.keyframe_depth, &s.keyframe_labels, "keyframe");
 }
 

@@ -140,7 +140,8 @@ Sequence read_sequence(const std::string& path, bool check_files) {
     };
     exists(s.keyframe_rgb, "keyframe.rgb");
     exists(s.keyframe_depth, "keyframe.depth");
-    if (!s.keyframe_labels.empty()) exists(s.keyframe_labels, "keyframe.labels");  // "" = unlabelled
+    if (!s.keyframe_labels.empty())
+      exists(s.keyframe_labels, "keyframe.labels");  // "" = unlabelled
     for (size_t i = 0; i < s.frames.size(); ++i) {
       exists(s.frames[i].rgb, "frames[" + std::to_string(i) + "].rgb");
       exists(s.frames[i].depth, "frames[" + std::to_string(i) + "].depth");

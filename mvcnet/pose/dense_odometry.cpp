@@ -170,6 +170,13 @@ DenseOdometry::DenseOdometry(OdometryOptions options) : options_(std::move(optio
 }
 DenseOdometry::~DenseOdometry() = default;
 
+int DenseOdometry::finest_level(size_t levels, int width) const {
+  int l = options_.finest_level;
+  if (l < 0)
+    for (l = 0; l + 1 < int(levels) && (width >> l) > 320;) ++l;
+  return std::min<int>(l, int(levels) - 1);
+}
+
 void DenseOdometry::set_reference(const RgbdFrame& ref) {
   auto r = std::make_unique<ReferenceFrame>();
   const auto pyr = pyramid(ref, options_.levels, options_.min_level_size);
@@ -178,7 +185,8 @@ void DenseOdometry::set_reference(const RgbdFrame& ref) {
     ReferenceFrame::Level L;
     L.cam = im.cam;
     const double fx = im.cam.fx, fy = im.cam.fy, cx = im.cam.cx, cy = im.cam.cy;
-    for (int v = 1; v + 1 < im.I.rows; ++v)
+    const int finest = finest_level(pyr.size(), pyr[0].I.cols);
+    for (int v = 1; v + 1 < im.I.rows && int(l) >= finest; ++v)
       for (int u = 1; u + 1 < im.I.cols; ++u) {
         const double Z = im.Z.at<float>(v, u);
         if (!(Z >= options_.min_depth && Z <= options_.max_depth)) continue;
@@ -202,7 +210,7 @@ void DenseOdometry::set_reference(const RgbdFrame& ref) {
       }
     L.r.resize(L.P.size());
     L.state.resize(L.P.size());
-    if (l == 0) r->points_with_depth = int(L.P.size());
+    if (int(l) == finest) r->points_with_depth = int(L.P.size());
     r->levels.push_back(std::move(L));
   }
   reference_ = std::move(r);
@@ -230,7 +238,8 @@ OdometryResult DenseOdometry::track(const RgbdFrame& cur, const geometry::Pose& 
   int final_count = 0;
   double final_error = 0;
 
-  for (int l = int(reference_->levels.size()) - 1; l >= 0; --l) {
+  const int finest = finest_level(reference_->levels.size(), int(reference_->levels[0].cam.width));
+  for (int l = int(reference_->levels.size()) - 1; l >= finest; --l) {
     auto& L = reference_->levels[l];
     const Image& im = pyr[l];
     const int n = int(L.P.size());
@@ -328,12 +337,12 @@ OdometryResult DenseOdometry::track(const RgbdFrame& cur, const geometry::Pose& 
             const Eigen::Matrix<double, 6, 2> JtW = J.transpose() * (w * Sinv);
             h.noalias() += JtW * J;
             gg.noalias() += JtW * r;
-            c += (nu + 2) * std::log1p(r.dot(Sc_inv * r) / nu);
+            c += w * r.dot(Sc_inv * r);
           } else {
             const double s = w / S(0, 0);
             h.noalias() += s * L.JI[i] * L.JI[i].transpose();
             gg.noalias() += s * L.JI[i] * r.x();
-            c += (nu + 1) * std::log1p(r.x() * r.x() / (S_cost(0, 0) * nu));
+            c += w * r.x() * r.x() / S_cost(0, 0);
           }
         }
         std::lock_guard<std::mutex> lock(mu);
@@ -351,7 +360,7 @@ OdometryResult DenseOdometry::track(const RgbdFrame& cur, const geometry::Pose& 
       first_in_level = false;
       prev_cost = cost;
       ++result.iterations;
-      if (l == 0) H_final = H, final_count = valid, final_error = cost;
+      if (l == finest) H_final = H, final_count = valid, final_error = cost;
       const Vec6 xi = H.ldlt().solve(g);
       if (!xi.allFinite()) break;
       T_prev = T;
@@ -372,7 +381,8 @@ OdometryResult DenseOdometry::track(const RgbdFrame& cur, const geometry::Pose& 
   } else if (final_count < options_.min_residuals) {
     result.reason = "too few valid residuals (" + std::to_string(final_count) + " < " +
                     std::to_string(options_.min_residuals) + ")";
-  } else if (jump.translation().norm() > options_.max_translation || jump_deg > options_.max_rotation_deg) {
+  } else if (jump.translation().norm() > options_.max_translation ||
+             jump_deg > options_.max_rotation_deg) {
     result.reason = "jump above the bound (" + std::to_string(jump.translation().norm()) + " m, " +
                     std::to_string(jump_deg) + " deg from the initial estimate)";
   } else {

@@ -32,7 +32,11 @@ struct OdometryOptions {
   int min_residuals = 200;       // fewer valid residuals at the finest level: failure
   // An alignment that moves further than this from its initial estimate fails ("jump").
   double max_translation = 0.3, max_rotation_deg = 20;
-  int min_level_size = 20;       // coarser levels are skipped when smaller than this (pixels)
+  int min_level_size = 20;  // coarser levels are skipped when smaller than this (pixels)
+  // Where the coarse-to-fine descent stops: -1 = the first level at most 320 px wide (so
+  // 640x480 input is aligned at 320x240, as DVO does; finer levels cost 4x and gained
+  // nothing on the TUM frames), 0 = full resolution.
+  int finest_level = -1;
 };
 
 // One RGB-D frame: intensity CV_32F in [0, 1], depth CV_32F metres (0 = missing).
@@ -73,6 +77,7 @@ class DenseOdometry {
   const OdometryOptions& options() const { return options_; }
 
  private:
+  int finest_level(size_t levels, int width) const;
   OdometryOptions options_;
   std::unique_ptr<ReferenceFrame> reference_;
 };

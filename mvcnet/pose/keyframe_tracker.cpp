@@ -11,7 +11,8 @@ KeyframeTrack track_keyframe(const std::function<RgbdFrame(int)>& frame, int cou
   const RgbdFrame key_frame = frame(key);
   to_key.set_reference(key_frame);
   for (int dir : {-1, 1}) {
-    geometry::Pose T_prev_key = geometry::Pose::Identity();  // T_frame_key of the last tracked frame
+    geometry::Pose T_prev_key =
+        geometry::Pose::Identity();  // T_frame_key of the last tracked frame
     RgbdFrame prev = key_frame;
     int misses = 0;
     for (int step = 1; step <= o.radius; ++step) {
@@ -38,7 +39,8 @@ KeyframeTrack track_keyframe(const std::function<RgbdFrame(int)>& frame, int cou
       if (r.valid_ratio < o.min_valid_ratio) break;  // too little overlap left
     }
   }
-  std::sort(out.frames.begin(), out.frames.end(), [](const auto& a, const auto& b) { return a.index < b.index; });
+  std::sort(out.frames.begin(), out.frames.end(),
+            [](const auto& a, const auto& b) { return a.index < b.index; });
   return out;
 }
 

@@ -43,8 +43,9 @@ class FrameCache {
     auto it = map_.find(i);
     if (it != map_.end()) return it->second;
     const auto& f = d_.frames.at(i);
-    RgbdFrame frame = RgbdFrame::from_bgr(io::read_color((fs::path(d_.dir) / f.rgb).string()),
-                                          io::read_depth((fs::path(d_.dir) / f.depth).string(), d_.depth_scale), d_.camera);
+    RgbdFrame frame = RgbdFrame::from_bgr(
+        io::read_color((fs::path(d_.dir) / f.rgb).string()),
+        io::read_depth((fs::path(d_.dir) / f.depth).string(), d_.depth_scale), d_.camera);
     map_[i] = frame;
     order_.push_back(i);
     if (order_.size() > 48) map_.erase(order_.front()), order_.pop_front();
@@ -60,7 +61,8 @@ class FrameCache {
 std::vector<int> keyframe_indices(const TrackDatasetOptions& o, const data::TumDataset& d) {
   std::vector<int> keys;
   if (o.keyframes_file.empty()) {
-    for (int k = o.keyframe_every / 2; k < int(d.frames.size()); k += std::max(1, o.keyframe_every)) keys.push_back(k);
+    for (int k = o.keyframe_every / 2; k < int(d.frames.size()); k += std::max(1, o.keyframe_every))
+      keys.push_back(k);
     return keys;
   }
   std::ifstream f(o.keyframes_file);
@@ -72,12 +74,15 @@ std::vector<int> keyframe_indices(const TrackDatasetOptions& o, const data::TumD
     if (line.empty() || line[0] == '#') continue;
     double t;
     if (!(std::istringstream(line) >> t))
-      throw std::runtime_error(o.keyframes_file + ":" + std::to_string(number) + ": expected a timestamp first");
+      throw std::runtime_error(o.keyframes_file + ":" + std::to_string(number) +
+                               ": expected a timestamp first");
     int best = -1;
     for (int i = 0; i < int(d.frames.size()); ++i)
-      if (best < 0 || std::abs(d.frames[i].rgb_time - t) < std::abs(d.frames[best].rgb_time - t)) best = i;
+      if (best < 0 || std::abs(d.frames[i].rgb_time - t) < std::abs(d.frames[best].rgb_time - t))
+        best = i;
     if (best < 0 || std::abs(d.frames[best].rgb_time - t) > 0.02)
-      throw std::runtime_error(o.keyframes_file + ":" + std::to_string(number) + ": no frame at timestamp " + stamp(t));
+      throw std::runtime_error(o.keyframes_file + ":" + std::to_string(number) +
+                               ": no frame at timestamp " + stamp(t));
     keys.push_back(best);
   }
   return keys;
@@ -87,7 +92,8 @@ std::vector<int> keyframe_indices(const TrackDatasetOptions& o, const data::TumD
 
 TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
   const auto d = data::read_tum_dataset(o.dataset);
-  if (d.frames.size() < 2) throw std::runtime_error(o.dataset + ": needs at least two associated frames");
+  if (d.frames.size() < 2)
+    throw std::runtime_error(o.dataset + ": needs at least two associated frames");
   fs::create_directories(fs::path(o.out) / "sequences");
   FrameCache cache(d);
   TrackDatasetSummary s;
@@ -102,20 +108,25 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
   for (int i = 1; i < s.frames; ++i) {
     odo.set_reference(cache.get(i - 1));
     const auto r = odo.track(cache.get(i), motion);
-    if (r.success) motion = r.T_cur_ref;
-    else ++s.odometry_failures;
+    if (r.success)
+      motion = r.T_cur_ref;
+    else
+      ++s.odometry_failures;
     trajectory.push_back({d.frames[i].rgb_time, trajectory.back().second * motion.inverse()});
     progress.advance();
   }
   progress.finish();
-  s.ms_per_pair = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / (s.frames - 1);
+  s.ms_per_pair = 1e3 *
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
+                  (s.frames - 1);
   std::vector<std::pair<double, geometry::Pose>> traj(trajectory.begin(), trajectory.end());
   data::write_tum_trajectory((fs::path(o.out) / "trajectory.txt").string(), traj);
 
   // Keyframe sequences.
   std::vector<std::string> reasons;
   const auto keys = keyframe_indices(o, d);
-  const std::string dataset_rel = fs::relative(fs::absolute(o.dataset), fs::absolute(fs::path(o.out) / "sequences")).string();
+  const std::string dataset_rel =
+      fs::relative(fs::absolute(o.dataset), fs::absolute(fs::path(o.out) / "sequences")).string();
   io::Progress kprogress("keyframes", int64_t(keys.size()), "keyframes", o.progress);
   for (int k : keys) {
     const auto track = track_keyframe([&](int i) { return cache.get(i); }, s.frames, k, o.tracker);
@@ -139,7 +150,8 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
       f.quality = {"odometry", tf.result.valid_ratio, tf.result.error, tf.result.iterations};
       seq.frames.push_back(f);
     }
-    io::write_sequence((fs::path(o.out) / "sequences" / (stamp(kf.rgb_time) + ".yaml")).string(), seq);
+    io::write_sequence((fs::path(o.out) / "sequences" / (stamp(kf.rgb_time) + ".yaml")).string(),
+                       seq);
     s.tracked += int(track.frames.size());
     s.failed += track.failed;
     reasons.insert(reasons.end(), track.reasons.begin(), track.reasons.end());
@@ -149,10 +161,11 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
   kprogress.finish();
 
   std::ostringstream j;
-  j << "{\n  \"dataset\": \"" << o.dataset << "\",\n  \"frames\": " << s.frames << ",\n  \"keyframes\": " << s.keyframes
-    << ",\n  \"frames_tracked\": " << s.tracked << ",\n  \"frames_failed\": " << s.failed
-    << ",\n  \"odometry_failures\": " << s.odometry_failures << ",\n  \"ms_per_frame_pair\": " << s.ms_per_pair
-    << ",\n  \"failures\": [";
+  j << "{\n  \"dataset\": \"" << o.dataset << "\",\n  \"frames\": " << s.frames
+    << ",\n  \"keyframes\": " << s.keyframes << ",\n  \"frames_tracked\": " << s.tracked
+    << ",\n  \"frames_failed\": " << s.failed
+    << ",\n  \"odometry_failures\": " << s.odometry_failures
+    << ",\n  \"ms_per_frame_pair\": " << s.ms_per_pair << ",\n  \"failures\": [";
   for (size_t i = 0; i < reasons.size(); ++i) j << (i ? ", " : "") << "\"" << reasons[i] << "\"";
   j << "]\n}\n";
   write_text(fs::path(o.out) / "summary.json", j.str());
@@ -167,9 +180,11 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
     s.ate = ate.rmse;
     std::ostringstream e;
     e << "{\n  \"rpe_per_frame\": {\"translation_rmse_m\": " << per_frame.translation_rmse
-      << ", \"rotation_rmse_deg\": " << per_frame.rotation_rmse_deg << ", \"pairs\": " << per_frame.pairs << "},\n"
+      << ", \"rotation_rmse_deg\": " << per_frame.rotation_rmse_deg
+      << ", \"pairs\": " << per_frame.pairs << "},\n"
       << "  \"rpe_per_second\": {\"translation_rmse_m\": " << per_second.translation_rmse
-      << ", \"rotation_rmse_deg\": " << per_second.rotation_rmse_deg << ", \"pairs\": " << per_second.pairs << "},\n"
+      << ", \"rotation_rmse_deg\": " << per_second.rotation_rmse_deg
+      << ", \"pairs\": " << per_second.pairs << "},\n"
       << "  \"ate\": {\"rmse_m\": " << ate.rmse << ", \"matched\": " << ate.matched << "}\n}\n";
     write_text(fs::path(o.out) / "evaluation.json", e.str());
     plot_trajectories(traj, truth, ate, (fs::path(o.out) / "trajectory.png").string());

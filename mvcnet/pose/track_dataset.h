@@ -15,7 +15,7 @@ struct TrackDatasetOptions {
   std::string keyframes_file;  // lines whose first field is a keyframe timestamp ('#' comments)
   int keyframe_every = 30;     // when no keyframes file: every K frames, from K/2
   std::string out;
-  std::string evaluate;        // ground-truth trajectory (TUM format), optional
+  std::string evaluate;  // ground-truth trajectory (TUM format), optional
   TrackerOptions tracker;
   bool progress = true;
 };

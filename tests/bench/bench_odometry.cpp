@@ -54,11 +54,15 @@ Row evaluate(const std::string& name, const std::string& method, const data::Tum
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 1; i < int(frames.size()); ++i) {
     geometry::Pose T_cur_prev = motion;
-    if (step(i, T_cur_prev, motion)) motion = T_cur_prev;
-    else ++failures;  // keep the previous motion
+    if (step(i, T_cur_prev, motion))
+      motion = T_cur_prev;
+    else
+      ++failures;  // keep the previous motion
     est.push_back({d.frames[i].rgb_time, est.back().second * motion.inverse()});
   }
-  const double ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / (frames.size() - 1);
+  const double ms = 1e3 *
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
+                    (frames.size() - 1);
   const auto rpe = pose::relative_pose_error(est, truth, 0, 1);
   const auto ate = pose::absolute_trajectory_error(est, truth);
   return {name, method, rpe.translation_rmse, rpe.rotation_rmse_deg, ate.rmse, ms, failures};
@@ -70,15 +74,19 @@ int main(int argc, char** argv) {
   int threads = 2;
   std::string data_dir = "../shared/data", json;
   for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--data")) data_dir = argv[i + 1];
-    else if (!std::strcmp(argv[i], "--json")) json = argv[i + 1];
+    if (!std::strcmp(argv[i], "--threads"))
+      threads = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--data"))
+      data_dir = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--json"))
+      json = argv[i + 1];
   }
   at::set_num_threads(threads);
   cv::setNumThreads(threads);
   std::vector<std::string> sequences;
   for (const char* s : {"tum_fr1_rpy_400", "tum_fr1_desk_9"})
-    if (fs::is_directory(fs::path(data_dir) / s)) sequences.push_back((fs::path(data_dir) / s).string());
+    if (fs::is_directory(fs::path(data_dir) / s))
+      sequences.push_back((fs::path(data_dir) / s).string());
   // A synthetic sequence with true poses, at the same resolution.
   const fs::path synth = fs::temp_directory_path() / "mvcnet_bench_odometry_synth";
   fs::remove_all(synth);
@@ -104,26 +112,36 @@ int main(int argc, char** argv) {
       fr.depth = io::read_depth((fs::path(dir) / f.depth).string(), d.depth_scale);
       frames.push_back(fr);
     }
-    const std::string name = fs::path(dir).filename() == "scene_000" ? "synthetic (mvcnet-synth)" : fs::path(dir).filename().string();
+    const std::string name = fs::path(dir).filename() == "scene_000"
+                                 ? "synthetic (mvcnet-synth)"
+                                 : fs::path(dir).filename().string();
     // Ours.
     pose::DenseOdometry dvo;
-    rows.push_back(evaluate(name, "mvcnet DenseOdometry", d, frames, [&](int i, geometry::Pose& T, const geometry::Pose& init) {
-      dvo.set_reference(pose::RgbdFrame::from_bgr(frames[i - 1].bgr, frames[i - 1].depth, d.camera));
-      const auto r = dvo.track(pose::RgbdFrame::from_bgr(frames[i].bgr, frames[i].depth, d.camera), init);
-      T = r.T_cur_ref;
-      return r.success;
-    }));
-    const cv::Mat K = (cv::Mat_<float>(3, 3) << d.camera.fx, 0, d.camera.cx, 0, d.camera.fy, d.camera.cy, 0, 0, 1);
+    rows.push_back(evaluate(
+        name, "mvcnet DenseOdometry", d, frames,
+        [&](int i, geometry::Pose& T, const geometry::Pose& init) {
+          dvo.set_reference(
+              pose::RgbdFrame::from_bgr(frames[i - 1].bgr, frames[i - 1].depth, d.camera));
+          const auto r =
+              dvo.track(pose::RgbdFrame::from_bgr(frames[i].bgr, frames[i].depth, d.camera), init);
+          T = r.T_cur_ref;
+          return r.success;
+        }));
+    const cv::Mat K = (cv::Mat_<float>(3, 3) << d.camera.fx, 0, d.camera.cx, 0, d.camera.fy,
+                       d.camera.cy, 0, 0, 1);
     for (int icp = 0; icp < 2; ++icp) {
       cv::Ptr<cv::rgbd::Odometry> peer;
-      if (icp) peer = cv::makePtr<cv::rgbd::RgbdICPOdometry>(K);
-      else peer = cv::makePtr<cv::rgbd::RgbdOdometry>(K);
-      rows.push_back(evaluate(name, icp ? "OpenCV RgbdICPOdometry" : "OpenCV RgbdOdometry", d, frames,
-                              [&](int i, geometry::Pose& T, const geometry::Pose&) {
+      if (icp)
+        peer = cv::makePtr<cv::rgbd::RgbdICPOdometry>(K);
+      else
+        peer = cv::makePtr<cv::rgbd::RgbdOdometry>(K);
+      rows.push_back(evaluate(name, icp ? "OpenCV RgbdICPOdometry" : "OpenCV RgbdOdometry", d,
+                              frames, [&](int i, geometry::Pose& T, const geometry::Pose&) {
                                 cv::Mat Rt;
                                 const cv::Mat mask0, mask1;
-                                const bool ok = peer->compute(frames[i - 1].gray, frames[i - 1].depth, mask0,
-                                                              frames[i].gray, frames[i].depth, mask1, Rt);
+                                const bool ok =
+                                    peer->compute(frames[i - 1].gray, frames[i - 1].depth, mask0,
+                                                  frames[i].gray, frames[i].depth, mask1, Rt);
                                 // dst_p = Rt * src_p (OpenCV's documentation, confirmed against the
                                 // synthetic ground truth): with src = previous, Rt = T_cur_prev.
                                 if (ok) T = from_cv(Rt);
@@ -131,18 +149,19 @@ int main(int argc, char** argv) {
                               }));
     }
   }
-  std::printf("\n%-26s %-24s %10s %10s %9s %9s %8s\n", "sequence (640x480)", "method", "RPE mm", "RPE deg",
-              "ATE mm", "ms/pair", "failed");
+  std::printf("\n%-26s %-24s %10s %10s %9s %9s %8s\n", "sequence (640x480)", "method", "RPE mm",
+              "RPE deg", "ATE mm", "ms/pair", "failed");
   for (const auto& r : rows)
-    std::printf("%-26s %-24s %10.2f %10.3f %9.1f %9.1f %8d\n", r.sequence.c_str(), r.method.c_str(), 1e3 * r.rpe_t,
-                r.rpe_r, 1e3 * r.ate, r.ms, r.failures);
+    std::printf("%-26s %-24s %10.2f %10.3f %9.1f %9.1f %8d\n", r.sequence.c_str(), r.method.c_str(),
+                1e3 * r.rpe_t, r.rpe_r, 1e3 * r.ate, r.ms, r.failures);
   if (!json.empty()) {
     std::ofstream f(json);
     f << "[\n";
     for (size_t i = 0; i < rows.size(); ++i)
       f << "  {\"sequence\": \"" << rows[i].sequence << "\", \"method\": \"" << rows[i].method
-        << "\", \"rpe_t_m\": " << rows[i].rpe_t << ", \"rpe_r_deg\": " << rows[i].rpe_r << ", \"ate_m\": " << rows[i].ate
-        << ", \"ms_per_pair\": " << rows[i].ms << ", \"failures\": " << rows[i].failures << "}" << (i + 1 < rows.size() ? "," : "")
+        << "\", \"rpe_t_m\": " << rows[i].rpe_t << ", \"rpe_r_deg\": " << rows[i].rpe_r
+        << ", \"ate_m\": " << rows[i].ate << ", \"ms_per_pair\": " << rows[i].ms
+        << ", \"failures\": " << rows[i].failures << "}" << (i + 1 < rows.size() ? "," : "")
         << "\n";
     f << "]\n";
   }

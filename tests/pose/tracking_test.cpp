@@ -25,7 +25,8 @@ geometry::Pose pose_at(double t) {
 TEST(TrajectoryMetrics, RpeAndAteOnKnownTrajectories) {
   pose::Trajectory truth, same, moved, noisy;
   geometry::Pose offset = geometry::Pose::Identity();
-  offset.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  offset.linear() =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   offset.translation() = Eigen::Vector3d(3, -2, 1);
   for (int i = 0; i < 90; ++i) {
     const double t = i / 30.0;
@@ -37,13 +38,15 @@ TEST(TrajectoryMetrics, RpeAndAteOnKnownTrajectories) {
     noisy.push_back({t, pose_at(t) * e});
   }
   EXPECT_NEAR(pose::relative_pose_error(same, truth, 0, 1).translation_rmse, 0, 1e-12);
-  EXPECT_NEAR(pose::relative_pose_error(moved, truth, 0, 1).translation_rmse, 0, 1e-9);  // RPE ignores the frame
-  EXPECT_NEAR(pose::absolute_trajectory_error(moved, truth).rmse, 0, 1e-9);                // ATE aligns it
+  EXPECT_NEAR(pose::relative_pose_error(moved, truth, 0, 1).translation_rmse, 0,
+              1e-9);  // RPE ignores the frame
+  EXPECT_NEAR(pose::absolute_trajectory_error(moved, truth).rmse, 0, 1e-9);  // ATE aligns it
   EXPECT_EQ(pose::absolute_trajectory_error(moved, truth).matched, 90);
   // Alternating 1 mm offsets: consecutive relative poses are off by 2 mm.
   const auto r = pose::relative_pose_error(noisy, truth, 0, 1);
   EXPECT_EQ(r.pairs, 89);
-  EXPECT_NEAR(r.translation_rmse, 0.002, 1e-7);  // (one offset is seen through the small relative rotation)
+  EXPECT_NEAR(r.translation_rmse, 0.002,
+              1e-7);  // (one offset is seen through the small relative rotation)
   EXPECT_NEAR(r.rotation_rmse_deg, 0, 1e-9);
   EXPECT_EQ(pose::relative_pose_error(noisy, truth, 1.0).pairs, 60);  // 1 s apart
 }
@@ -72,8 +75,8 @@ TEST(Tracking, SyntheticSceneSequenceFilesMatchTheTruePoses) {
   EXPECT_EQ(s.keyframes, 2);
   EXPECT_EQ(s.failed, 0);
   EXPECT_EQ(s.tracked, 2 * 16);
-  std::printf("synthetic 160x120: RPE per frame %.2f mm / %.3f deg, ATE %.1f mm\n", 1e3 * s.rpe_frame_t,
-              s.rpe_frame_r_deg, 1e3 * s.ate);
+  std::printf("synthetic 160x120: RPE per frame %.2f mm / %.3f deg, ATE %.1f mm\n",
+              1e3 * s.rpe_frame_t, s.rpe_frame_r_deg, 1e3 * s.ate);
   EXPECT_LT(s.rpe_frame_t, 0.004);
   EXPECT_LT(s.rpe_frame_r_deg, 0.15);
   for (const char* f : {"trajectory.txt", "summary.json", "evaluation.json", "trajectory.png"})
@@ -88,8 +91,9 @@ TEST(Tracking, SyntheticSceneSequenceFilesMatchTheTruePoses) {
     io::check_sequence_images(seq);
     EXPECT_FALSE(seq.keyframe_labels.empty());  // synthetic frames are labelled
     for (const auto& f : seq.frames) {
-      const geometry::Pose T_true = by_time.lower_bound(seq.keyframe_timestamp - 1e-6)->second.inverse() *
-                                    by_time.lower_bound(f.timestamp - 1e-6)->second;
+      const geometry::Pose T_true =
+          by_time.lower_bound(seq.keyframe_timestamp - 1e-6)->second.inverse() *
+          by_time.lower_bound(f.timestamp - 1e-6)->second;
       const geometry::Pose err = T_true.inverse() * geometry::Pose(f.T_key_frame);
       worst_t = std::max(worst_t, err.translation().norm());
       worst_r = std::max(worst_r, Eigen::AngleAxisd(err.rotation()).angle() * 180 / M_PI);

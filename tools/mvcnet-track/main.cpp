@@ -1,8 +1,8 @@
 // mvcnet-track --tum DIR [--keyframes LIST | --keyframe-every K] [--radius N] --out DIR
 //              [--evaluate GROUNDTRUTH]
 #include <ATen/Parallel.h>
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <thread>
@@ -13,25 +13,34 @@ int main(int argc, char** argv) {
   CLI::App app{"Dense RGB-D odometry: keyframe sequence files, trajectory, evaluation"};
   mvcnet::pose::TrackDatasetOptions o;
   int threads = 0;
-  app.add_option("--tum", o.dataset, "folder in the TUM layout (TUM RGB-D, mvcnet-synth or mvcnet-prepare-nyu scene)")
+  app.add_option("--tum", o.dataset,
+                 "folder in the TUM layout (TUM RGB-D, mvcnet-synth or mvcnet-prepare-nyu scene)")
       ->required()
       ->check(CLI::ExistingDirectory);
-  auto* list = app.add_option("--keyframes", o.keyframes_file, "keyframe timestamps (first field of each line)")
+  auto* list = app.add_option("--keyframes", o.keyframes_file,
+                              "keyframe timestamps (first field of each line)")
                    ->check(CLI::ExistingFile);
-  app.add_option("--keyframe-every", o.keyframe_every, "a keyframe every K frames")->excludes(list)->check(CLI::PositiveNumber);
-  app.add_option("--radius", o.tracker.radius, "frames tracked on either side of a keyframe")->check(CLI::NonNegativeNumber);
+  app.add_option("--keyframe-every", o.keyframe_every, "a keyframe every K frames")
+      ->excludes(list)
+      ->check(CLI::PositiveNumber);
+  app.add_option("--radius", o.tracker.radius, "frames tracked on either side of a keyframe")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--out", o.out, "output folder")->required();
-  app.add_option("--evaluate", o.evaluate, "ground truth (TUM format): RPE, ATE and a plot")->check(CLI::ExistingFile);
+  app.add_option("--evaluate", o.evaluate, "ground truth (TUM format): RPE, ATE and a plot")
+      ->check(CLI::ExistingFile);
   app.add_option("--threads", threads, "CPU threads (default: all)");
   CLI11_PARSE(app, argc, argv);
-  at::set_num_threads(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency())));
+  at::set_num_threads(threads > 0 ? threads
+                                  : int(std::max(1u, std::thread::hardware_concurrency())));
   try {
     const auto s = mvcnet::pose::track_dataset(o);
-    spdlog::info("{} frames, {} keyframes, {} frames tracked, {} failed, {:.1f} ms per frame pair", s.frames,
-                 s.keyframes, s.tracked, s.failed, s.ms_per_pair);
+    spdlog::info("{} frames, {} keyframes, {} frames tracked, {} failed, {:.1f} ms per frame pair",
+                 s.frames, s.keyframes, s.tracked, s.failed, s.ms_per_pair);
     if (!o.evaluate.empty())
-      spdlog::info("RPE per frame {:.2f} mm / {:.3f} deg, per second {:.1f} mm / {:.2f} deg, ATE {:.1f} mm",
-                   1e3 * s.rpe_frame_t, s.rpe_frame_r_deg, 1e3 * s.rpe_second_t, s.rpe_second_r_deg, 1e3 * s.ate);
+      spdlog::info(
+          "RPE per frame {:.2f} mm / {:.3f} deg, per second {:.1f} mm / {:.2f} deg, ATE {:.1f} mm",
+          1e3 * s.rpe_frame_t, s.rpe_frame_r_deg, 1e3 * s.rpe_second_t, s.rpe_second_r_deg,
+          1e3 * s.ate);
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

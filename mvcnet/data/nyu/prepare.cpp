@@ -146,7 +146,8 @@ PrepareSummary prepare_nyu(const PrepareOptions& o) {
   };
   write_text(fs::path(o.out) / "splits.yaml",
              "# scenes by the official split of their labelled frames (a scene is test if any is)\n"
-             "train: [" + join(train_scenes) + "]\ntest: [" + join(test_scenes) + "]\n");
+             "train: [" +
+                 join(train_scenes) + "]\ntest: [" + join(test_scenes) + "]\n");
   return summary;
 }
 
