@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -72,6 +73,12 @@ std::optional<geometry::Pose> interpolate_pose(
 }
 
 }  // namespace
+
+std::string format_timestamp(double seconds) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6f", seconds);
+  return buf;
+}
 
 std::vector<std::pair<double, std::string>> read_tum_list(const std::string& path) {
   std::vector<std::pair<double, std::string>> out;

@@ -25,6 +25,9 @@ struct TumDataset {
   std::vector<TumFrame> frames;   // in time order
 };
 
+// A timestamp as the TUM lists and file names write it ("%.6f" seconds).
+std::string format_timestamp(double seconds);
+
 // "timestamp filename" lines ('#' comments); errors name the file and the line.
 std::vector<std::pair<double, std::string>> read_tum_list(const std::string& path);
 // "timestamp tx ty tz qx qy qz qw" lines (camera to world).

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 #include <system_error>
 
@@ -26,6 +27,15 @@ void write_atomically(const std::string& path,
     fs::remove(temp, ignored);
     throw;
   }
+}
+
+void write_text_atomically(const std::string& path, const std::string& text) {
+  write_atomically(path, [&](const std::string& tmp) {
+    std::ofstream f(tmp);
+    f << text;
+    f.close();
+    if (!f) throw std::runtime_error(path + ": cannot write");
+  });
 }
 
 }  // namespace mvcnet::io

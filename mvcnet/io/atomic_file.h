@@ -11,4 +11,7 @@ namespace mvcnet::io {
 void write_atomically(const std::string& path,
                       const std::function<void(const std::string&)>& write);
 
+// A text file, atomically; errors name the file.
+void write_text_atomically(const std::string& path, const std::string& text);
+
 }  // namespace mvcnet::io

@@ -21,20 +21,6 @@ namespace mvcnet::pose {
 namespace fs = std::filesystem;
 namespace {
 
-std::string stamp(double t) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6f", t);
-  return b;
-}
-
-void write_text(const fs::path& p, const std::string& text) {
-  io::write_atomically(p.string(), [&](const std::string& tmp) {
-    std::ofstream f(tmp);
-    f << text;
-    if (!f) throw std::runtime_error(p.string() + ": cannot write");
-  });
-}
-
 // Frames decoded on demand, the most recent kept.
 class FrameCache {
  public:
@@ -82,7 +68,7 @@ std::vector<int> keyframe_indices(const TrackDatasetOptions& o, const data::TumD
         best = i;
     if (best < 0 || std::abs(d.frames[best].rgb_time - t) > 0.02)
       throw std::runtime_error(o.keyframes_file + ":" + std::to_string(number) +
-                               ": no frame at timestamp " + stamp(t));
+                               ": no frame at timestamp " + data::format_timestamp(t));
     keys.push_back(best);
   }
   return keys;
@@ -150,8 +136,9 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
       f.quality = {"odometry", tf.result.valid_ratio, tf.result.error, tf.result.iterations};
       seq.frames.push_back(f);
     }
-    io::write_sequence((fs::path(o.out) / "sequences" / (stamp(kf.rgb_time) + ".yaml")).string(),
-                       seq);
+    io::write_sequence(
+        (fs::path(o.out) / "sequences" / (data::format_timestamp(kf.rgb_time) + ".yaml")).string(),
+        seq);
     s.tracked += int(track.frames.size());
     s.failed += track.failed;
     reasons.insert(reasons.end(), track.reasons.begin(), track.reasons.end());
@@ -168,7 +155,7 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
     << ",\n  \"ms_per_frame_pair\": " << s.ms_per_pair << ",\n  \"failures\": [";
   for (size_t i = 0; i < reasons.size(); ++i) j << (i ? ", " : "") << "\"" << reasons[i] << "\"";
   j << "]\n}\n";
-  write_text(fs::path(o.out) / "summary.json", j.str());
+  io::write_text_atomically((fs::path(o.out) / "summary.json").string(), j.str());
 
   if (!o.evaluate.empty()) {
     const auto truth = data::read_tum_trajectory(o.evaluate);
@@ -186,7 +173,7 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
       << ", \"rotation_rmse_deg\": " << per_second.rotation_rmse_deg
       << ", \"pairs\": " << per_second.pairs << "},\n"
       << "  \"ate\": {\"rmse_m\": " << ate.rmse << ", \"matched\": " << ate.matched << "}\n}\n";
-    write_text(fs::path(o.out) / "evaluation.json", e.str());
+    io::write_text_atomically((fs::path(o.out) / "evaluation.json").string(), e.str());
     plot_trajectories(traj, truth, ate, (fs::path(o.out) / "trajectory.png").string());
   }
   return s;

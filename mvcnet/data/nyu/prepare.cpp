@@ -12,6 +12,7 @@
 
 #include "mvcnet/data/nyu/nyu_labeled.h"
 #include "mvcnet/data/nyu/nyu_raw.h"
+#include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/progress.h"
@@ -22,24 +23,10 @@ namespace {
 
 constexpr double kDepthScale = 5000;
 
-std::string stamp(double t) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6f", t);
-  return buf;
-}
-
 struct SceneLists {
   std::map<double, std::string> frames;  // timestamp -> "rgb/x.png depth/x.png"
   std::vector<std::string> keyframes;
 };
-
-void write_text(const fs::path& p, const std::string& text) {
-  io::write_atomically(p.string(), [&](const std::string& tmp) {
-    std::ofstream f(tmp);
-    f << text;
-    if (!f) throw std::runtime_error(p.string() + ": cannot write");
-  });
-}
 
 }  // namespace
 
@@ -61,7 +48,7 @@ PrepareSummary prepare_nyu(const PrepareOptions& o) {
     auto& lists = scenes[f.scene];
     const std::string raw_name = fs::path(f.raw_rgb).filename().string();
     const double t_key = raw_timestamp(raw_name);
-    const std::string kts = stamp(t_key);
+    const std::string kts = data::format_timestamp(t_key);
     io::write_png((scene_dir / "rgb" / (kts + ".png")).string(), f.rgb);
     io::write_depth_png((scene_dir / "depth" / (kts + ".png")).string(),
                         f.depth_with_holes.empty() ? f.depth : f.depth_with_holes, kDepthScale);
@@ -92,7 +79,7 @@ PrepareSummary prepare_nyu(const PrepareOptions& o) {
       for (int64_t j = std::max<int64_t>(0, k - o.radius);
            j <= std::min<int64_t>(int64_t(raw.size()) - 1, k + o.radius); ++j) {
         if (j == k || lists.frames.count(raw[j].time)) continue;
-        const std::string ts = stamp(raw[j].time);
+        const std::string ts = data::format_timestamp(raw[j].time);
         const cv::Mat rgb = io::read_color((raw_scene / raw[j].rgb).string());
         const cv::Mat depth = register_depth_to_rgb(
             raw_depth_to_metres(read_raw_depth((raw_scene / raw[j].depth).string()), calib), calib);
@@ -116,7 +103,7 @@ PrepareSummary prepare_nyu(const PrepareOptions& o) {
     depth << "# timestamp filename\n";
     assoc << "# rgb_timestamp rgb_file depth_timestamp depth_file\n";
     for (const auto& [t, files] : lists.frames) {
-      const std::string ts = stamp(t), r = files.substr(0, files.find(' ')),
+      const std::string ts = data::format_timestamp(t), r = files.substr(0, files.find(' ')),
                         dp = files.substr(files.find(' ') + 1);
       rgb << ts << " " << r << "\n";
       depth << ts << " " << dp << "\n";
@@ -133,21 +120,22 @@ PrepareSummary prepare_nyu(const PrepareOptions& o) {
         << "fx: " << calib.rgb.fx << "\nfy: " << calib.rgb.fy << "\ncx: " << calib.rgb.cx
         << "\ncy: " << calib.rgb.cy << "\nwidth: 640\nheight: 480\ndepth_scale: " << kDepthScale
         << "\n";
-    write_text(d / "rgb.txt", rgb.str());
-    write_text(d / "depth.txt", depth.str());
-    write_text(d / "associations.txt", assoc.str());
-    write_text(d / "camera.yaml", cam.str());
-    write_text(d / "keyframes.txt", keys.str());
+    io::write_text_atomically((d / "rgb.txt").string(), rgb.str());
+    io::write_text_atomically((d / "depth.txt").string(), depth.str());
+    io::write_text_atomically((d / "associations.txt").string(), assoc.str());
+    io::write_text_atomically((d / "camera.yaml").string(), cam.str());
+    io::write_text_atomically((d / "keyframes.txt").string(), keys.str());
   }
   auto join = [](const std::vector<std::string>& v) {
     std::string s;
     for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
     return s;
   };
-  write_text(fs::path(o.out) / "splits.yaml",
-             "# scenes by the official split of their labelled frames (a scene is test if any is)\n"
-             "train: [" +
-                 join(train_scenes) + "]\ntest: [" + join(test_scenes) + "]\n");
+  io::write_text_atomically(
+      (fs::path(o.out) / "splits.yaml").string(),
+      "# scenes by the official split of their labelled frames (a scene is test if any is)\n"
+      "train: [" +
+          join(train_scenes) + "]\ntest: [" + join(test_scenes) + "]\n");
   return summary;
 }
 

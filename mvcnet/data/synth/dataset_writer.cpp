@@ -8,10 +8,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <sstream>
 
 #include "mvcnet/data/synth/random.h"
 #include "mvcnet/data/synth/trajectory.h"
+#include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/palette.h"
@@ -23,20 +25,6 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr double kDepthScale = 5000;  // TUM: metres = value / 5000
-
-std::string stamp(double t) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6f", t);
-  return buf;
-}
-
-void write_text(const fs::path& p, const std::string& text) {
-  io::write_atomically(p.string(), [&](const std::string& tmp) {
-    std::ofstream f(tmp);
-    f << text;
-    if (!f) throw std::runtime_error(p.string() + ": cannot write");
-  });
-}
 
 double exposure_at(double t, uint64_t seed) {
   const double phase = hash_uniform(seed) * 6.283;
@@ -90,7 +78,7 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
       sensor.exposure *= exposure_at(i / o.fps, scene_seed);
       const auto frame =
           render(scene, caster, poses[i], camera, sensor, scene_seed ^ mix64(uint64_t(i) + 17));
-      const std::string ts = stamp(t);
+      const std::string ts = data::format_timestamp(t);
       io::write_png((dir / "rgb" / (ts + ".png")).string(), frame.rgb);
       io::write_depth_png((dir / "depth" / (ts + ".png")).string(), frame.depth, kDepthScale);
       io::write_png((dir / "label" / (ts + ".png")).string(), frame.labels);
@@ -99,21 +87,21 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
       assoc_txt << ts << " rgb/" << ts << ".png " << ts << " depth/" << ts << ".png\n";
       const auto q = geometry::pose_to_tum(poses[i]);
       gt_txt << ts;
-      for (double v : q) gt_txt << " " << stamp(v);
+      for (double v : q) gt_txt << " " << std::fixed << std::setprecision(6) << v;
       gt_txt << "\n";
       ++summary.frames;
       progress.advance(1, name);
     }
-    write_text(dir / "rgb.txt", rgb_txt.str());
-    write_text(dir / "depth.txt", depth_txt.str());
-    write_text(dir / "associations.txt", assoc_txt.str());
-    write_text(dir / "groundtruth.txt", gt_txt.str());
+    io::write_text_atomically((dir / "rgb.txt").string(), rgb_txt.str());
+    io::write_text_atomically((dir / "depth.txt").string(), depth_txt.str());
+    io::write_text_atomically((dir / "associations.txt").string(), assoc_txt.str());
+    io::write_text_atomically((dir / "groundtruth.txt").string(), gt_txt.str());
     std::ostringstream cam;
     cam << "# Intrinsics of every image of this scene (pinhole, no distortion)\n"
         << "fx: " << camera.fx << "\nfy: " << camera.fy << "\ncx: " << camera.cx
         << "\ncy: " << camera.cy << "\nwidth: " << camera.width << "\nheight: " << camera.height
         << "\ndepth_scale: " << kDepthScale << "\n";
-    write_text(dir / "camera.yaml", cam.str());
+    io::write_text_atomically((dir / "camera.yaml").string(), cam.str());
 
     // Sequence files with the true poses: T_key_frame = T_world_key^-1 T_world_frame.
     for (int k = o.keyframe_every / 2; k < o.frames; k += o.keyframe_every) {
@@ -122,7 +110,7 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
       seq.camera = camera;
       seq.depth_scale = kDepthScale;
       seq.keyframe_timestamp = times[k];
-      const std::string kts = stamp(times[k]);
+      const std::string kts = data::format_timestamp(times[k]);
       seq.keyframe_rgb = "rgb/" + kts + ".png";
       seq.keyframe_depth = "depth/" + kts + ".png";
       seq.keyframe_labels = "label/" + kts + ".png";
@@ -132,7 +120,7 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
         io::SequenceFrame f;
         f.timestamp = times[j];
         f.offset = j - k;
-        const std::string ts = stamp(times[j]);
+        const std::string ts = data::format_timestamp(times[j]);
         f.rgb = "rgb/" + ts + ".png";
         f.depth = "depth/" + ts + ".png";
         f.T_key_frame = (T_key_world * poses[j]).matrix();
@@ -148,7 +136,7 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
   splits << "]\ntest: [";
   for (size_t i = 0; i < summary.test.size(); ++i) splits << (i ? ", " : "") << summary.test[i];
   splits << "]\n";
-  write_text(fs::path(o.out) / "splits.yaml", splits.str());
+  io::write_text_atomically((fs::path(o.out) / "splits.yaml").string(), splits.str());
   progress.finish();
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
