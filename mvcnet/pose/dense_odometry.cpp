@@ -295,24 +295,34 @@ OdometryResult DenseOdometry::track(const RgbdFrame& cur, const geometry::Pose& 
         const double m = st == 2 ? r.dot(Sinv * r) : r.x() * r.x() / S(0, 0);
         return (nu + (st == 2 ? 2 : 1)) / (nu + m);
       };
-      if (first_in_level) {
+      // Second moment of the two-dimensional residuals, weighted by the current t weights
+      // (or not), as one parallel reduction.
+      auto moment = [&](bool weighted, const Eigen::Matrix2d& Sinv) {
         Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
-        int m = 0;
-        for (int i = 0; i < n; ++i)
-          if (L.state[i] == 2) C += L.r[i] * L.r[i].transpose(), ++m;
+        double m = 0;
+        std::mutex mu;
+        at::parallel_for(0, n, 8192, [&](int64_t b, int64_t e) {
+          Eigen::Matrix2d c = Eigen::Matrix2d::Zero();
+          double k = 0;
+          for (int64_t i = b; i < e; ++i)
+            if (L.state[i] == 2) {
+              const double w = weighted ? weight(L.r[i], 2, Sinv) : 1.0;
+              c += w * L.r[i] * L.r[i].transpose();
+              k += 1;
+            }
+          std::lock_guard<std::mutex> lock(mu);
+          C += c;
+          m += k;
+        });
+        return std::make_pair(C, m);
+      };
+      if (first_in_level) {
+        const auto [C, m] = moment(false, Eigen::Matrix2d::Identity());
         if (m > 10) S = C / m + Eigen::Matrix2d::Identity() * 1e-8;
       }
       for (int k = 0; k < 3; ++k) {
-        const Eigen::Matrix2d Sinv = S.inverse();
-        Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
-        double wsum = 0;
-        for (int i = 0; i < n; ++i)
-          if (L.state[i] == 2) {
-            const double w = weight(L.r[i], 2, Sinv);
-            C += w * L.r[i] * L.r[i].transpose();
-            wsum += 1;
-          }
-        if (wsum > 10) S = C / wsum + Eigen::Matrix2d::Identity() * 1e-10;
+        const auto [C, m] = moment(true, S.inverse());
+        if (m > 10) S = C / m + Eigen::Matrix2d::Identity() * 1e-10;
       }
       if (first_in_level) S_cost = S;
       const Eigen::Matrix2d Sinv = S.inverse(), Sc_inv = S_cost.inverse();
