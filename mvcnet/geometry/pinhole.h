@@ -18,12 +18,6 @@ struct Pinhole {
     const double sx = double(new_width) / double(width), sy = double(new_height) / double(height);
     return {fx * sx, fy * sy, (cx + 0.5) * sx - 0.5, (cy + 0.5) * sy - 0.5, new_width, new_height};
   }
-  // Pyramid level: half the resolution per level.
-  Pinhole level(int l) const {
-    Pinhole p = *this;
-    for (int i = 0; i < l; ++i) p = p.resized((p.width + 1) / 2, (p.height + 1) / 2);
-    return p;
-  }
   void validate(const std::string& where) const {
     if (!(fx > 0 && fy > 0) || width < 1 || height < 1)
       throw std::invalid_argument(where + ": camera needs fx, fy > 0 and a positive size, got fx=" +

@@ -79,17 +79,12 @@ std::vector<Image> pyramid(const RgbdFrame& f, int levels, int min_size) {
   return p;
 }
 
-inline bool bilinear(const cv::Mat& m, double x, double y, float& out, bool depth) {
+inline bool bilinear(const cv::Mat& m, double x, double y, float& out) {
   const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
   if (x0 < 0 || y0 < 0 || x0 + 1 >= m.cols || y0 + 1 >= m.rows) return false;
   const float a = float(x - x0), b = float(y - y0);
   const float* r0 = m.ptr<float>(y0) + x0;
   const float* r1 = m.ptr<float>(y0 + 1) + x0;
-  if (depth) {
-    const float lo = std::min(std::min(r0[0], r0[1]), std::min(r1[0], r1[1]));
-    const float hi = std::max(std::max(r0[0], r0[1]), std::max(r1[0], r1[1]));
-    if (!(lo > 0) || hi - lo > 0.05f * lo) return false;  // a hole or an edge in the footprint
-  }
   out = (1 - b) * ((1 - a) * r0[0] + a * r0[1]) + b * ((1 - a) * r1[0] + a * r1[1]);
   return true;
 }
@@ -264,7 +259,7 @@ OdometryResult DenseOdometry::track(const RgbdFrame& cur, const geometry::Pose& 
           if (Pf.z() <= 0) continue;
           const double x = fx * Pf.x() / Pf.z() + cx, y = fy * Pf.y() / Pf.z() + cy;
           float Ic;
-          if (!bilinear(im.I, x, y, Ic, false)) continue;
+          if (!bilinear(im.I, x, y, Ic)) continue;
           L.r[i].x() = Ic - L.Iref[i];
           L.r[i].y() = 0;
           L.state[i] = 1;
