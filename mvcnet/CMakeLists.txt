@@ -20,6 +20,6 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
 target_link_libraries(mvcnet PUBLIC mvcnet_ops_registered ${TORCH_LIBRARIES} ${OpenCV_LIBS} Eigen3::Eigen
-                      OpenMP::OpenMP_CXX PRIVATE yaml-cpp spdlog::spdlog ${HDF5_C_LIBRARIES} mvcnet_warnings)
+                      OpenMP::OpenMP_CXX yaml-cpp PRIVATE spdlog::spdlog ${HDF5_C_LIBRARIES} mvcnet_warnings)
 target_include_directories(mvcnet PUBLIC ${OpenCV_INCLUDE_DIRS} PRIVATE ${HDF5_INCLUDE_DIRS})
 target_precompile_headers(mvcnet PRIVATE <torch/torch.h>)

@@ -52,23 +52,23 @@ Image downsample(const Image& in) {
   out.cam = in.cam.resized(W, H);
   out.I.create(H, W, CV_32F);
   out.Z.create(H, W, CV_32F);
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      float isum = 0, zsum = 0, zmin = 1e30f, zmax = 0;
-      int in_count = 0, z_count = 0;
-      for (int dy = 0; dy < 2; ++dy)
-        for (int dx = 0; dx < 2; ++dx) {
-          const int yy = std::min(2 * y + dy, in.I.rows - 1),
-                    xx = std::min(2 * x + dx, in.I.cols - 1);
-          isum += in.I.at<float>(yy, xx);
-          ++in_count;
-          const float z = in.Z.at<float>(yy, xx);
-          if (z > 0) zsum += z, zmin = std::min(zmin, z), zmax = std::max(zmax, z), ++z_count;
-        }
-      out.I.at<float>(y, x) = isum / in_count;
-      out.Z.at<float>(y, x) =
-          z_count == 0 ? 0.0f : (zmax - zmin < 0.05f * zmin ? zsum / z_count : zmin);
+  at::parallel_for(0, H, 16, [&](int64_t y0, int64_t y1) {
+    for (int64_t y = y0; y < y1; ++y) {
+      const int ya = int(2 * y), yb = std::min(ya + 1, in.I.rows - 1);
+      const float *ia = in.I.ptr<float>(ya), *ib = in.I.ptr<float>(yb);
+      const float *za = in.Z.ptr<float>(ya), *zb = in.Z.ptr<float>(yb);
+      float *io = out.I.ptr<float>(int(y)), *zo = out.Z.ptr<float>(int(y));
+      for (int x = 0; x < W; ++x) {
+        const int xa = 2 * x, xb = std::min(xa + 1, in.I.cols - 1);
+        io[x] = 0.25f * (ia[xa] + ia[xb] + ib[xa] + ib[xb]);
+        float zsum = 0, zmin = 1e30f, zmax = 0;
+        int count = 0;
+        for (const float z : {za[xa], za[xb], zb[xa], zb[xb]})
+          if (z > 0) zsum += z, zmin = std::min(zmin, z), zmax = std::max(zmax, z), ++count;
+        zo[x] = count == 0 ? 0.0f : (zmax - zmin < 0.05f * zmin ? zsum / count : zmin);
+      }
     }
+  });
   return out;
 }
 
@@ -126,6 +126,15 @@ class ReferenceFrame {
   int points_with_depth = 0;
 };
 
+struct PyramidCache {
+  cv::Mat I, Z;  // holding the buffers keeps their addresses from being reused
+  std::vector<Image> pyramid;
+  bool holds(const RgbdFrame& f) const {
+    return !pyramid.empty() && f.intensity.data == I.data && f.depth.data == Z.data &&
+           f.intensity.size() == I.size() && f.depth.size() == Z.size();
+  }
+};
+
 RgbdFrame RgbdFrame::from_bgr(const cv::Mat& bgr, const cv::Mat& depth,
                               const geometry::Pinhole& camera) {
   if (bgr.empty() || bgr.type() != CV_8UC3)
@@ -158,7 +167,8 @@ RgbdFrame RgbdFrame::from_bgr(const cv::Mat& bgr, const cv::Mat& depth,
   return f;
 }
 
-DenseOdometry::DenseOdometry(OdometryOptions options) : options_(std::move(options)) {
+DenseOdometry::DenseOdometry(OdometryOptions options)
+    : options_(std::move(options)), cache_(std::make_unique<PyramidCache>()) {
   if (options_.levels < 1 || options_.max_iterations.empty() || !(options_.nu > 0))
     throw std::invalid_argument(
         "OdometryOptions: levels >= 1, max_iterations non-empty and nu > 0 are required");
@@ -174,7 +184,8 @@ int DenseOdometry::finest_level(size_t levels, int width) const {
 
 void DenseOdometry::set_reference(const RgbdFrame& ref) {
   auto r = std::make_unique<ReferenceFrame>();
-  const auto pyr = pyramid(ref, options_.levels, options_.min_level_size);
+  const auto pyr =
+      cache_->holds(ref) ? cache_->pyramid : pyramid(ref, options_.levels, options_.min_level_size);
   for (size_t l = 0; l < pyr.size(); ++l) {
     const Image& im = pyr[l];
     ReferenceFrame::Level L;
@@ -225,7 +236,10 @@ OdometryResult DenseOdometry::track(const RgbdFrame& cur, const geometry::Pose& 
                     std::to_string(reference_->points_with_depth) + ")";
     return result;
   }
-  const auto pyr = pyramid(cur, int(reference_->levels.size()), options_.min_level_size);
+  if (!cache_->holds(cur))
+    *cache_ = {cur.intensity, cur.depth,
+               pyramid(cur, int(reference_->levels.size()), options_.min_level_size)};
+  const auto& pyr = cache_->pyramid;
   geometry::Pose T = initial;
   const double nu = options_.nu;
   Eigen::Matrix2d S = Eigen::Matrix2d::Identity() * 1e-2;

@@ -22,9 +22,9 @@
 namespace mvcnet::pose {
 
 struct OdometryOptions {
-  int levels = 4;                                   // pyramid levels (level 0 = input resolution)
-  std::vector<int> max_iterations{10, 20, 20, 20};  // per level, finest first
-  double precision = 5e-7;  // stop a level when the increment's norm falls below this
+  int levels = 5;  // pyramid levels (level 0 = input resolution; 5 reach 40x30 from 640x480)
+  std::vector<int> max_iterations{10, 20, 20, 20, 20};  // per level, finest first
+  double precision = 1e-5;  // stop a level when the increment's norm falls below this
   double nu = 5.0;          // degrees of freedom of the t-distribution
   double min_depth = 0.2, max_depth = 6.0;  // metres: reference points used
   double occlusion_ratio = 0.1;  // drop a residual when the current depth is this much nearer
@@ -63,13 +63,16 @@ struct OdometryResult {
 };
 
 class ReferenceFrame;  // precomputed pyramid and Jacobians
+struct PyramidCache;   // the last tracked frame's pyramid
 
 class DenseOdometry {
  public:
   explicit DenseOdometry(OdometryOptions options = {});
   ~DenseOdometry();
   // Precomputes the reference's pyramid, points and Jacobians; later track() calls
-  // align against it.
+  // align against it. Frames are treated as immutable: the pyramid of the frame last
+  // passed to track() is kept, and reused when that same frame (same buffers) becomes
+  // the reference, as in frame-to-frame tracking.
   void set_reference(const RgbdFrame& reference);
   // T_cur_ref starting from `initial` (e.g. the neighbour's estimate).
   OdometryResult track(const RgbdFrame& current,
@@ -80,6 +83,7 @@ class DenseOdometry {
   int finest_level(size_t levels, int width) const;
   OdometryOptions options_;
   std::unique_ptr<ReferenceFrame> reference_;
+  std::unique_ptr<PyramidCache> cache_;
 };
 
 }  // namespace mvcnet::pose

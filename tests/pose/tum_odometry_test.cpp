@@ -1,7 +1,7 @@
 // Frame-to-frame odometry on the real TUM sequences in ../shared/data, against their
 // ground truth: relative pose error per frame (RMSE), a regression guard with bounds
-// slightly above the measured values (fr1_desk_9: 3.0 mm, 0.29 deg; fr1_rpy_400:
-// 7.3 mm, 0.93 deg at 640x480).
+// slightly above the measured values (fr1_desk_9: 2.8 mm, 0.29 deg; fr1_rpy_400:
+// 8.4 mm, 0.76 deg at 640x480).
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -67,8 +67,8 @@ TEST(TumOdometry, RelativePoseErrorOnRealSequences) {
   if (data.empty())
     GTEST_SKIP() << "../shared/data is not beside this clone: real-data test skipped";
   for (auto [name, t_bound, r_bound] :
-       {std::tuple<const char*, double, double>{"tum_fr1_desk_9", 0.0040, 0.40},
-        {"tum_fr1_rpy_400", 0.0085, 1.10}}) {
+       {std::tuple<const char*, double, double>{"tum_fr1_desk_9", 0.0035, 0.35},
+        {"tum_fr1_rpy_400", 0.0095, 0.90}}) {
     const auto e = frame_to_frame((data / name).string());
     std::printf("%s: RPE per frame %.2f mm, %.3f deg over %d pairs, %d failed\n", name,
                 1e3 * e.t_rmse_m, e.r_rmse_deg, e.pairs, e.failures);

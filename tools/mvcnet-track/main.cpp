@@ -1,5 +1,5 @@
 // mvcnet-track --tum DIR [--keyframes LIST | --keyframe-every K] [--radius N] --out DIR
-//              [--evaluate GROUNDTRUTH]
+//              [--evaluate GROUNDTRUTH] [--config configs/track.yaml] [--set key=value ...]
 #include <ATen/Parallel.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <thread>
 
+#include "mvcnet/pose/odometry_config.h"
 #include "mvcnet/pose/track_dataset.h"
 
 int main(int argc, char** argv) {
@@ -23,8 +24,15 @@ int main(int argc, char** argv) {
   app.add_option("--keyframe-every", o.keyframe_every, "a keyframe every K frames")
       ->excludes(list)
       ->check(CLI::PositiveNumber);
-  app.add_option("--radius", o.tracker.radius, "frames tracked on either side of a keyframe")
+  int radius = -1;
+  app.add_option("--radius", radius,
+                 "frames tracked on either side of a keyframe (overrides tracker.radius)")
       ->check(CLI::NonNegativeNumber);
+  std::string config_file;
+  std::vector<std::string> overrides;
+  app.add_option("--config", config_file, "YAML with a 'tracker' section (configs/track.yaml)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--set", overrides, "override a config key, e.g. tracker.odometry.levels=4");
   app.add_option("--out", o.out, "output folder")->required();
   app.add_option("--evaluate", o.evaluate, "ground truth (TUM format): RPE, ATE and a plot")
       ->check(CLI::ExistingFile);
@@ -33,6 +41,12 @@ int main(int argc, char** argv) {
   at::set_num_threads(threads > 0 ? threads
                                   : int(std::max(1u, std::thread::hardware_concurrency())));
   try {
+    auto config = config_file.empty() ? mvcnet::config::Config::empty("--set")
+                                      : mvcnet::config::Config::load(config_file);
+    for (const auto& a : overrides) config.set(a);
+    o.tracker = mvcnet::pose::read_tracker_options(config.root().section("tracker"));
+    config.check_all_read();
+    if (radius >= 0) o.tracker.radius = radius;
     const auto s = mvcnet::pose::track_dataset(o);
     spdlog::info("{} frames, {} keyframes, {} frames tracked, {} failed, {:.1f} ms per frame pair",
                  s.frames, s.keyframes, s.tracked, s.failed, s.ms_per_pair);

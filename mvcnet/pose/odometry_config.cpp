@@ -1,0 +1,33 @@
+#include "mvcnet/pose/odometry_config.h"
+
+namespace mvcnet::pose {
+
+OdometryOptions read_odometry_options(config::Section s) {
+  OdometryOptions o;
+  o.levels = s.integer("levels", o.levels, 1, 8);
+  o.max_iterations = s.integers("max_iterations", o.max_iterations, 1, 1000);
+  o.precision = s.number("precision", o.precision, 0, 1);
+  o.nu = s.number("nu", o.nu, 1e-3, 1e6);
+  o.min_depth = s.number("min_depth", o.min_depth, 0, 100);
+  o.max_depth = s.number("max_depth", o.max_depth, 0, 1000);
+  if (o.max_depth <= o.min_depth)
+    throw config::ConfigError(s.where("max_depth") + " must be above min_depth");
+  o.occlusion_ratio = s.number("occlusion_ratio", o.occlusion_ratio, 0, 1);
+  o.use_depth = s.boolean("use_depth", o.use_depth);
+  o.min_residuals = s.integer("min_residuals", o.min_residuals, 6, 100000000);
+  o.max_translation = s.number("max_translation", o.max_translation, 0, 1000);
+  o.max_rotation_deg = s.number("max_rotation_deg", o.max_rotation_deg, 0, 180);
+  o.min_level_size = s.integer("min_level_size", o.min_level_size, 4, 10000);
+  o.finest_level = s.integer("finest_level", o.finest_level, -1, 7);
+  return o;
+}
+
+TrackerOptions read_tracker_options(config::Section s) {
+  TrackerOptions t;
+  t.radius = s.integer("radius", t.radius, 0, 100000);
+  t.min_valid_ratio = s.number("min_valid_ratio", t.min_valid_ratio, 0, 1);
+  t.odometry = read_odometry_options(s.section("odometry"));
+  return t;
+}
+
+}  // namespace mvcnet::pose
