@@ -225,4 +225,12 @@ void check_sequence_images(const Sequence& s) {
   }
 }
 
+std::string sequence_name(const std::string& path) {
+  const std::filesystem::path p(path);
+  const auto parent = p.parent_path();
+  if (parent.filename() == "sequences" && !parent.parent_path().filename().empty())
+    return parent.parent_path().filename().string() + "_" + p.stem().string();
+  return p.stem().string();
+}
+
 }  // namespace mvcnet::io

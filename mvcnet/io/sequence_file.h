@@ -47,6 +47,11 @@ struct Sequence {
 Sequence read_sequence(const std::string& path, bool check_files = true);
 void write_sequence(const std::string& path, const Sequence& sequence);  // atomic
 
+// A short unique name for the sequence in `path`: "<scene>_<file stem>" for the layout
+// mvcnet-track writes (<scene>/sequences/<keyframe timestamp>.yaml), else the stem.
+// Predictions and their evaluation are named by it.
+std::string sequence_name(const std::string& path);
+
 // Reads every image of the sequence and checks it has the camera's size (and the depth
 // is 16-bit, the labels 8-bit): errors name the file and the field.
 void check_sequence_images(const Sequence& sequence);

@@ -1,0 +1,109 @@
+#include "mvcnet/eval/evaluate_predictions.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <filesystem>
+#include <stdexcept>
+
+#include "mvcnet/data/sequence_dataset.h"
+#include "mvcnet/io/image_io.h"
+#include "mvcnet/io/palette.h"
+#include "mvcnet/io/progress.h"
+#include "mvcnet/io/sequence_file.h"
+
+namespace mvcnet::eval {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::map<std::string, std::string> png_files(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  if (!fs::is_directory(dir)) return files;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_regular_file() && e.path().extension() == ".png")
+      files[e.path().stem().string()] = e.path().string();
+  return files;
+}
+
+// name -> ground-truth label file.
+std::map<std::string, std::string> truth_files(const std::string& gt) {
+  if (!fs::exists(gt)) throw std::runtime_error(gt + ": ground truth folder does not exist");
+  auto pngs = fs::is_directory(gt) ? png_files(gt) : std::map<std::string, std::string>{};
+  if (!pngs.empty()) return pngs;
+  std::map<std::string, std::string> files;
+  for (const auto& f : data::SequenceDataset::find_sequence_files({gt})) {
+    const auto s = io::read_sequence(f, /*check_files=*/false);
+    if (s.keyframe_labels.empty()) continue;
+    files[io::sequence_name(f)] = s.path(s.keyframe_labels);
+  }
+  if (files.empty())
+    throw std::runtime_error(gt + ": holds neither label PNGs nor sequence files with labels");
+  return files;
+}
+
+}  // namespace
+
+Evaluation evaluate_predictions(const EvaluateOptions& o) {
+  const int64_t K = int64_t(o.class_names.size());
+  if (K < 1) throw std::invalid_argument("evaluate_predictions: no class names");
+  if (!fs::is_directory(o.pred))
+    throw std::runtime_error(o.pred + ": prediction folder does not exist");
+  std::vector<std::pair<std::string, std::map<std::string, std::string>>> sets;
+  for (const char* name : {"single", "fused"}) {
+    auto files = png_files(fs::path(o.pred) / name);
+    if (!files.empty()) sets.emplace_back(name, std::move(files));
+  }
+  if (sets.empty()) {
+    auto files = png_files(o.pred);
+    if (files.empty())
+      throw std::runtime_error(o.pred + ": no label PNGs (in single/, fused/ or the folder)");
+    sets.emplace_back(fs::path(o.pred).filename().string(), std::move(files));
+  }
+  for (size_t i = 1; i < sets.size(); ++i)
+    for (const auto& [name, file] : sets[0].second)
+      if (!sets[i].second.count(name))
+        throw std::runtime_error(o.pred + ": '" + name + "' is in " + sets[0].first +
+                                 "/ but not in " + sets[i].first + "/");
+  const auto truth = truth_files(o.gt);
+
+  Evaluation ev;
+  for (const auto& s : sets) ev.sets.push_back({s.first, ConfusionMatrix(K), {}});
+  io::Progress progress("evaluating", int64_t(sets[0].second.size()), "images", o.progress);
+  for (const auto& [name, first_file] : sets[0].second) {
+    const auto t = truth.find(name);
+    if (t == truth.end())
+      throw std::runtime_error(first_file + ": no ground truth named '" + name + "' in " + o.gt);
+    cv::Mat gt = io::read_labels(t->second);
+    for (size_t i = 0; i < sets.size(); ++i) {
+      const std::string& file = sets[i].second.at(name);
+      const cv::Mat pred = io::read_labels(file);
+      if (ev.width == 0) ev.width = pred.cols, ev.height = pred.rows;
+      if (pred.cols != ev.width || pred.rows != ev.height)
+        throw std::runtime_error(file + ": is " + std::to_string(pred.cols) + "x" +
+                                 std::to_string(pred.rows) + ", the other predictions " +
+                                 std::to_string(ev.width) + "x" + std::to_string(ev.height));
+      if (gt.size() != pred.size()) {
+        cv::resize(gt, gt, pred.size(), 0, 0, cv::INTER_NEAREST);
+        ev.resized_truth = true;
+      }
+      try {
+        ev.sets[i].confusion.add(pred, gt);
+      } catch (const std::exception& e) {
+        throw std::runtime_error(file + " against " + t->second + ": " + e.what());
+      }
+      if (o.error_maps) {
+        const fs::path dir = fs::path(o.out) / "errors" / sets[i].first;
+        fs::create_directories(dir);
+        io::write_png((dir / (name + ".png")).string(), io::error_map(pred, gt));
+      }
+    }
+    ev.images.push_back(name);
+    progress.advance();
+  }
+  progress.finish();
+  for (auto& s : ev.sets) s.scores = s.confusion.scores();
+  return ev;
+}
+
+}  // namespace mvcnet::eval

@@ -1,0 +1,44 @@
+// mvcnet-eval's job: label predictions against ground truth, per prediction set
+// ("single" and "fused" from mvcnet-fuse), with a report and pictures.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "mvcnet/eval/confusion_matrix.h"
+
+namespace mvcnet::eval {
+
+struct EvaluateOptions {
+  // A folder with single/ and/or fused/ subfolders of <name>.png label images (what
+  // mvcnet-fuse writes), or a folder of <name>.png label images itself.
+  std::string pred;
+  // A folder of <name>.png label images, or a folder (or file) of sequence files whose
+  // keyframe labels are the ground truth (names as io::sequence_name gives them).
+  std::string gt;
+  std::vector<std::string> class_names;  // K names for labels 1..K
+  std::string out;                       // report folder
+  std::string method = "prediction";     // the row label in report.md (e.g. FuseNet-SF3)
+  bool error_maps = true;
+  bool progress = true;
+};
+
+struct PredictionSet {
+  std::string name;  // "single", "fused", or the folder's name
+  ConfusionMatrix confusion;
+  SegmentationScores scores;
+};
+
+struct Evaluation {
+  std::vector<PredictionSet> sets;
+  std::vector<std::string> images;  // names evaluated
+  int width = 0, height = 0;        // resolution of the comparison (the predictions')
+  bool resized_truth = false;       // ground truth resized (nearest) to the predictions
+};
+
+// Errors name the file: a prediction without ground truth, unreadable images, labels
+// above K, prediction sets with different images.
+Evaluation evaluate_predictions(const EvaluateOptions& options);
+
+}  // namespace mvcnet::eval
