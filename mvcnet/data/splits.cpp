@@ -1,0 +1,46 @@
+#include "mvcnet/data/splits.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <stdexcept>
+
+#include "mvcnet/data/sequence_dataset.h"
+
+namespace mvcnet::data {
+
+std::vector<std::string> split_sequence_files(const std::vector<std::string>& inputs,
+                                              const std::string& split) {
+  namespace fs = std::filesystem;
+  if (split.empty()) return SequenceDataset::find_sequence_files(inputs);
+  std::vector<std::string> files;
+  for (const auto& in : inputs) {
+    const fs::path list = fs::path(in) / "splits.yaml";
+    if (!fs::is_regular_file(list))
+      throw std::runtime_error(in + ": split '" + split + "' asked for but there is no " +
+                               list.string());
+    YAML::Node doc;
+    try {
+      doc = YAML::LoadFile(list.string());
+    } catch (const YAML::Exception& e) {
+      throw std::runtime_error(list.string() + ": not valid YAML: " + e.what());
+    }
+    const YAML::Node& d = doc;
+    if (!d.IsMap() || !d[split] || !d[split].IsSequence())
+      throw std::runtime_error(list.string() + ": has no list of scenes named '" + split + "'");
+    for (const auto& scene : d[split]) {
+      const fs::path dir = fs::path(in) / scene.as<std::string>();
+      if (!fs::is_directory(dir / "sequences"))
+        throw std::runtime_error(list.string() + ": scene '" + scene.as<std::string>() +
+                                 "' of split '" + split + "' has no " +
+                                 (dir / "sequences").string());
+      const auto found = SequenceDataset::find_sequence_files({dir.string()});
+      files.insert(files.end(), found.begin(), found.end());
+    }
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+}  // namespace mvcnet::data

@@ -1,0 +1,45 @@
+// mvcnet-fuse's job (paper Sec. V-C): for every keyframe, N frames sampled uniformly
+// over its sequence are predicted, their class scores warped into the keyframe with the
+// sequence's poses and depths and summed with the keyframe's own (Bayesian fusion: the
+// softmax of the sum is the normalised product of the views' probabilities; pixels no
+// frame sees keep the keyframe's prediction).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mvcnet/model/predictor.h"
+
+namespace mvcnet::fusion {
+
+struct FuseOptions {
+  std::vector<std::string> sequences;  // folders of */sequences/*.yaml, or sequence files
+  std::string out;
+  int views = 50;              // frames fused into each keyframe (all when a sequence has fewer)
+  int batch = 8;               // views per network call
+  bool probabilities = false;  // also write the fused class probabilities (.npy)
+  bool progress = true;
+};
+
+struct FuseSummary {
+  int keyframes = 0;
+  double views_per_keyframe = 0;
+  double seconds = 0, load_s = 0, network_s = 0, fusion_s = 0, write_s = 0;
+  double keyframes_per_s() const { return seconds > 0 ? keyframes / seconds : 0; }
+  // Warping + fusion over warping + fusion + network.
+  double fusion_share() const {
+    return network_s + fusion_s > 0 ? fusion_s / (network_s + fusion_s) : 0;
+  }
+};
+
+// Frame indices (into frames sorted by offset, 0..count-1) sampled uniformly: all when
+// count <= views, else `views` indices spread evenly from the first to the last.
+std::vector<int> uniform_views(int count, int views);
+
+// Writes OUT/single/<name>.png and OUT/fused/<name>.png (labels 1..K), OUT/color/
+// <name>_{single,fused}.png (the paper's colours), OUT/gt/<name>.png (the keyframe's
+// labels at the model resolution, where it has them), OUT/probabilities/<name>.npy with
+// `probabilities`, and OUT/summary.json; <name> = io::sequence_name. All atomic.
+FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& options);
+
+}  // namespace mvcnet::fusion

@@ -1,0 +1,95 @@
+#include "mvcnet/model/predictor.h"
+
+#include <filesystem>
+#include <stdexcept>
+
+#include "mvcnet/train/model_checkpoint.h"
+
+namespace mvcnet::model {
+namespace {
+
+class CheckpointPredictor : public Predictor {
+ public:
+  CheckpointPredictor(FuseNet net, ModelInfo info, const torch::Device& device)
+      : net_(std::move(net)), device_(device) {
+    info_ = std::move(info);
+    kind_ = "checkpoint";
+    net_->to(device_);
+    net_->eval();
+  }
+  torch::Tensor scores(const torch::Tensor& rgb, const torch::Tensor& depth) override {
+    torch::NoGradGuard no_grad;
+    return net_->forward(rgb.to(device_), depth.to(device_)).scores.back();
+  }
+
+ private:
+  FuseNet net_;
+  torch::Device device_;
+};
+
+class ScriptPredictor : public Predictor {
+ public:
+  ScriptPredictor(torch::jit::Module m, const std::string& path, const torch::Device& device)
+      : module_(std::move(m)), device_(device) {
+    kind_ = "torchscript";
+    try {
+      auto& o = info_.options;
+      o.num_classes = module_.attr("num_classes").toInt();
+      for (const auto& n : module_.attr("class_names").toList())
+        info_.class_names.push_back(static_cast<c10::IValue>(n).toStringRef());
+      info_.height = module_.attr("height").toInt();
+      info_.width = module_.attr("width").toInt();
+      info_.occlusion_tol = module_.attr("occlusion_tol").toDouble();
+      info_.variant = module_.attr("variant").toStringRef();
+      o.max_depth = module_.attr("max_depth").toDouble();
+      o.depth_normalization =
+          depth_normalization_from_string(module_.attr("depth_normalization").toStringRef());
+    } catch (const c10::Error& e) {
+      throw std::runtime_error(path +
+                               ": a TorchScript module without mvcnet-export's attributes (" +
+                               e.what_without_backtrace() + ")");
+    }
+    module_.to(device_);
+    module_.eval();
+  }
+  torch::Tensor scores(const torch::Tensor& rgb, const torch::Tensor& depth) override {
+    torch::NoGradGuard no_grad;
+    return module_.forward({rgb.to(device_), depth.to(device_)}).toTensor();
+  }
+
+ private:
+  torch::jit::Module module_;
+  torch::Device device_;
+};
+
+}  // namespace
+
+std::unique_ptr<Predictor> Predictor::load(const std::string& path, const torch::Device& device) {
+  if (!std::filesystem::is_regular_file(path))
+    throw std::runtime_error(path + ": model file does not exist");
+  // Both kinds are TorchScript-format archives; a checkpoint has mvcnet's info keys.
+  {
+    torch::serialize::InputArchive a;
+    try {
+      a.load_from(path);
+    } catch (const c10::Error& e) {
+      throw std::runtime_error(path + ": neither a TorchScript model nor a checkpoint (" +
+                               e.what_without_backtrace() + ")");
+    }
+    c10::IValue version;
+    if (a.try_read("info.format_version", version)) {
+      auto [net, info] = train::read_model(a, path);
+      return std::make_unique<CheckpointPredictor>(net, info, device);
+    }
+  }
+  torch::jit::Module m;
+  try {
+    m = torch::jit::load(path, device);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(path + ": not a TorchScript model (" + e.what_without_backtrace() +
+                             ")");
+  }
+  return std::make_unique<ScriptPredictor>(std::move(m), path, device);
+}
+
+}  // namespace mvcnet::model

@@ -1,0 +1,49 @@
+// A training run's settings, read strictly from YAML (configs/*.yaml document every key).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "mvcnet/config/config.h"
+#include "mvcnet/data/batch_loader.h"
+#include "mvcnet/data/frame_sampler.h"
+#include "mvcnet/model/model_info.h"
+
+namespace mvcnet::train {
+
+struct TrainConfig {
+  std::string name;    // run name, for logs and reports
+  std::string output;  // run folder
+  // model
+  model::ModelInfo info;  // architecture, classes, resolution, variant, occlusion tolerance
+  std::string vgg16;      // optional ImageNet VGG16 weights (torchvision layout) for the encoders
+  // data
+  std::vector<std::string> train, val;  // folders of */sequences/*.yaml, or sequence files
+  std::string train_split,
+      val_split;          // with splits.yaml in those folders: its scenes of this split
+  int64_t val_limit = 0;  // validate on at most this many keyframes (0 = all)
+  data::SamplerOptions sampler;
+  data::LoaderOptions loader;
+  // optimisation (paper Sec. V-A)
+  int64_t iterations = 0;
+  double lr = 1e-3, momentum = 0.9, weight_decay = 5e-4;
+  double lr_decay = 0.9;                             // lr x lr_decay ...
+  int64_t lr_step = 30000;                           // ... every lr_step iterations
+  std::vector<double> scale_weights{1, 1, 1, 1, 1};  // deep supervision, coarse to fine
+  std::string class_weights = "none";                // "none" or "median_frequency"
+  uint64_t seed = 0;
+  // schedule
+  int64_t log_every = 20, val_every = 1000, checkpoint_every = 1000;
+  std::string device = "cpu";
+  int threads = 0;  // 0 = all cores
+};
+
+// Reads every section (run, model, data, train); Config::check_all_read() afterwards
+// reports unknown keys. Errors name file, key and the expected value.
+TrainConfig read_train_config(config::Section root);
+
+// The learning rate at iteration `it` (1-based): lr * lr_decay^floor((it - 1) / lr_step).
+double learning_rate(const TrainConfig& c, int64_t it);
+
+}  // namespace mvcnet::train

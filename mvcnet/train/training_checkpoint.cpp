@@ -1,0 +1,101 @@
+#include "mvcnet/train/training_checkpoint.h"
+
+#include <filesystem>
+#include <stdexcept>
+
+#include "mvcnet/io/atomic_file.h"
+#include "mvcnet/train/model_checkpoint.h"
+
+namespace mvcnet::train {
+namespace {
+
+torch::serialize::InputArchive open(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path))
+    throw std::runtime_error(path + ": checkpoint file does not exist");
+  torch::serialize::InputArchive a;
+  try {
+    a.load_from(path);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(path + ": not a checkpoint (" + e.what_without_backtrace() + ")");
+  }
+  return a;
+}
+
+c10::IValue need(torch::serialize::InputArchive& a, const std::string& key,
+                 const std::string& path) {
+  c10::IValue v;
+  if (!a.try_read(key, v))
+    throw std::runtime_error(path + ": not a training checkpoint (no '" + key + "')");
+  return v;
+}
+
+torch::Tensor to_tensor(const std::vector<double>& v) {
+  return torch::tensor(v.empty() ? std::vector<double>{} : v, torch::kDouble);
+}
+
+std::vector<double> from_tensor(const torch::Tensor& t) {
+  auto c = t.contiguous().to(torch::kDouble);
+  return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
+}
+
+}  // namespace
+
+void save_training_checkpoint(const std::string& path, model::FuseNet& net,
+                              const model::ModelInfo& info, torch::optim::Optimizer& optimizer,
+                              const TrainerState& s) {
+  torch::serialize::OutputArchive a;
+  write_model(a, net, info);
+  torch::serialize::OutputArchive opt;
+  optimizer.save(opt);
+  a.write("optimizer", opt);
+  a.write("trainer.iteration", c10::IValue(s.iteration));
+  a.write("trainer.epoch", c10::IValue(s.epoch));
+  a.write("trainer.batch", c10::IValue(s.batch));
+  a.write("trainer.best_miou", c10::IValue(s.best_miou));
+  a.write("trainer.best_iteration", c10::IValue(s.best_iteration));
+  a.write("trainer.elapsed_s", c10::IValue(s.elapsed_s));
+  a.write("trainer.history", c10::IValue(c10::List<std::string>(s.history)));
+  a.write("trainer.train_curve", to_tensor(s.train_curve));
+  a.write("trainer.val_curve", to_tensor(s.val_curve));
+  a.write("trainer.config", c10::IValue(s.config));
+  a.write("trainer.rng", s.rng);
+  io::write_atomically(path, [&](const std::string& tmp) { a.save_to(tmp); });
+}
+
+LoadedCheckpoint load_training_checkpoint(
+    const std::string& path,
+    const std::function<torch::optim::Optimizer&(model::FuseNet&)>& optimizer_for) {
+  auto a = open(path);
+  LoadedCheckpoint c;
+  auto& s = c.state;
+  s.iteration = need(a, "trainer.iteration", path).toInt();
+  s.epoch = need(a, "trainer.epoch", path).toInt();
+  s.batch = need(a, "trainer.batch", path).toInt();
+  s.best_miou = need(a, "trainer.best_miou", path).toDouble();
+  s.best_iteration = need(a, "trainer.best_iteration", path).toInt();
+  s.elapsed_s = need(a, "trainer.elapsed_s", path).toDouble();
+  for (const auto& h : need(a, "trainer.history", path).toList())
+    s.history.push_back(static_cast<c10::IValue>(h).toStringRef());
+  s.train_curve = from_tensor(need(a, "trainer.train_curve", path).toTensor());
+  s.val_curve = from_tensor(need(a, "trainer.val_curve", path).toTensor());
+  s.config = need(a, "trainer.config", path).toStringRef();
+  s.rng = need(a, "trainer.rng", path).toTensor();
+  std::tie(c.net, c.info) = read_model(a, path);
+  torch::serialize::InputArchive opt;
+  if (!a.try_read("optimizer", opt))
+    throw std::runtime_error(path + ": not a training checkpoint (no 'optimizer')");
+  try {
+    optimizer_for(c.net).load(opt);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(path +
+                             ": optimiser state does not match: " + e.what_without_backtrace());
+  }
+  return c;
+}
+
+std::string checkpoint_config(const std::string& path) {
+  auto a = open(path);
+  return need(a, "trainer.config", path).toStringRef();
+}
+
+}  // namespace mvcnet::train

@@ -1,0 +1,48 @@
+// A training checkpoint: the model (model_checkpoint's keys, so mvcnet-export and
+// mvcnet-fuse read it as a model), the optimiser, and the trainer's state: iteration,
+// data-sampler position, RNG state, best validation score, metric history and the
+// resolved config. Written atomically.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+#include "mvcnet/model/fusenet.h"
+#include "mvcnet/model/model_info.h"
+
+namespace mvcnet::train {
+
+struct TrainerState {
+  int64_t iteration = 0;         // iterations done
+  int64_t epoch = 0, batch = 0;  // the sampler position of the next batch
+  double best_miou = -1;         // best validation mIoU so far (-1: none yet)
+  int64_t best_iteration = 0;
+  double elapsed_s = 0;              // training time so far, over all resumptions
+  std::vector<std::string> history;  // metrics.jsonl lines so far
+  std::vector<double> train_curve;   // (iteration, loss, pixel accuracy) triples
+  std::vector<double> val_curve;     // (iteration, pixel acc, class acc, mIoU) quadruples
+  std::string config;                // the resolved config (YAML)
+  torch::Tensor rng;                 // the default CPU generator's state
+};
+
+void save_training_checkpoint(const std::string& path, model::FuseNet& net,
+                              const model::ModelInfo& info, torch::optim::Optimizer& optimizer,
+                              const TrainerState& state);
+
+struct LoadedCheckpoint {
+  model::FuseNet net{nullptr};
+  model::ModelInfo info;
+  TrainerState state;
+};
+// Loads model and trainer state; `optimizer_for` is called with the loaded network
+// and returns the optimiser whose state is then restored. Errors name the file.
+LoadedCheckpoint load_training_checkpoint(
+    const std::string& path,
+    const std::function<torch::optim::Optimizer&(model::FuseNet&)>& optimizer_for);
+
+// Just the resolved config stored in a training checkpoint.
+std::string checkpoint_config(const std::string& path);
+
+}  // namespace mvcnet::train

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Tracks every scene of a dataset folder in the TUM layout (mvcnet-synth or
+# mvcnet-prepare-nyu output) with the pose module, into OUT/<scene>/ (sequence files
+# with DVO poses, trajectory.txt, summary.json, and evaluation.json / trajectory.png
+# where the scene has ground truth), and copies the dataset's splits.yaml, so that the
+# training configs select the same scenes by split.
+# Usage: scripts/track_dataset.sh DATA OUT [--keyframe-every K] [more mvcnet-track options]
+set -euo pipefail
+if [ $# -lt 2 ]; then
+  echo "usage: $0 DATA OUT [mvcnet-track options]" >&2
+  exit 2
+fi
+data=$1 out=$2
+shift 2
+root=$(cd "$(dirname "$0")/.." && pwd)
+track=${MVCNET_BIN:-$root/build/bin}/mvcnet-track
+[ -x "$track" ] || { echo "$track not built (cmake --build build)" >&2; exit 1; }
+mkdir -p "$out"
+n=0
+for scene in "$data"/*/; do
+  scene=${scene%/}
+  [ -f "$scene/rgb.txt" ] || continue
+  name=$(basename "$scene")
+  args=(--tum "$scene" --out "$out/$name" --config "$root/configs/track.yaml")
+  [ -f "$scene/keyframes.txt" ] && args+=(--keyframes "$scene/keyframes.txt")
+  [ -f "$scene/groundtruth.txt" ] && args+=(--evaluate "$scene/groundtruth.txt")
+  "$track" "${args[@]}" "$@"
+  n=$((n + 1))
+done
+[ "$n" -gt 0 ] || { echo "$data: no scene folders (with rgb.txt)" >&2; exit 1; }
+[ -f "$data/splits.yaml" ] && cp "$data/splits.yaml" "$out/splits.yaml"
+echo "tracked $n scenes of $data into $out"

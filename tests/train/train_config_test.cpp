@@ -1,0 +1,107 @@
+// The shipped configs: each reads without unknown keys and carries the paper's settings;
+// the strict reader's errors name file and key.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "mvcnet/train/train_config.h"
+
+namespace mvcnet::test {
+namespace {
+
+namespace fs = std::filesystem;
+using config::Config;
+
+train::TrainConfig read(const std::string& relative, const std::vector<std::string>& sets = {}) {
+  auto c = Config::load(std::string(MVCNET_SOURCE_DIR) + "/configs/" + relative);
+  for (const auto& s : sets) c.set(s);
+  auto t = train::read_train_config(c.root());
+  c.check_all_read();
+  return t;
+}
+
+TEST(TrainConfig, EveryShippedConfigReadsCleanly) {
+  int n = 0;
+  for (const auto& dir : {"", "demo"})
+    for (const auto& e : fs::directory_iterator(fs::path(MVCNET_SOURCE_DIR) / "configs" / dir)) {
+      const std::string name = e.path().filename().string();
+      if (e.path().extension() != ".yaml" || name == "base.yaml" || name == "track.yaml" ||
+          name == "common.yaml")
+        continue;
+      SCOPED_TRACE(e.path().string());
+      EXPECT_NO_THROW(read((fs::path(dir) / name).string()));
+      ++n;
+    }
+  EXPECT_EQ(n, 7);  // five variants, two demo configs
+}
+
+TEST(TrainConfig, VariantsCarryThePaperSettings) {
+  for (const char* v :
+       {"fusenet_sf3", "mvcnet_mono", "mvcnet_augment", "mvcnet_bayesian", "mvcnet_maxpool"}) {
+    SCOPED_TRACE(v);
+    const auto c = read(std::string(v) + ".yaml");
+    EXPECT_EQ(c.lr, 1e-3);
+    EXPECT_EQ(c.momentum, 0.9);
+    EXPECT_EQ(c.weight_decay, 5e-4);
+    EXPECT_EQ(c.lr_decay, 0.9);
+    EXPECT_EQ(c.lr_step, 30000);
+    EXPECT_EQ(c.info.width, 320);
+    EXPECT_EQ(c.info.height, 240);
+    EXPECT_EQ(c.info.options.width, 1.0);
+    EXPECT_EQ(c.info.options.fused_blocks, 3);
+    EXPECT_EQ(c.info.options.num_classes, 13);
+    const bool multi = std::string(v).rfind("mvcnet_", 0) == 0 && std::string(v) != "mvcnet_mono";
+    EXPECT_EQ(c.sampler.frames_per_sequence, multi ? 2 : 0);
+    EXPECT_EQ(c.sampler.sequences_per_batch * (1 + c.sampler.frames_per_sequence), 6);
+    EXPECT_EQ(c.loader.augment, !multi);
+    EXPECT_EQ(c.sampler.pool_growth, 10);
+    EXPECT_EQ(c.sampler.growth_every, 5);
+  }
+  EXPECT_EQ(read("fusenet_sf3.yaml").scale_weights, (std::vector<double>{0, 0, 0, 0, 1}));
+  EXPECT_EQ(read("mvcnet_mono.yaml").scale_weights, (std::vector<double>{1, 1, 1, 1, 1}));
+  EXPECT_EQ(read("mvcnet_maxpool.yaml").info.variant, "maxpool");
+  EXPECT_EQ(read("mvcnet_maxpool.yaml", {"data.classes=nyu40"}).info.options.num_classes, 40);
+}
+
+TEST(TrainConfig, LearningRateSchedule) {
+  auto c = read("mvcnet_maxpool.yaml");
+  EXPECT_DOUBLE_EQ(train::learning_rate(c, 1), 1e-3);
+  EXPECT_DOUBLE_EQ(train::learning_rate(c, 30000), 1e-3);
+  EXPECT_DOUBLE_EQ(train::learning_rate(c, 30001), 0.9e-3);
+  EXPECT_DOUBLE_EQ(train::learning_rate(c, 60001), 0.81e-3);
+}
+
+TEST(TrainConfig, InconsistentSettingsAreErrorsNamingTheKey) {
+  auto message = [](const std::string& file, const std::vector<std::string>& sets) {
+    try {
+      read(file, sets);
+    } catch (const config::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message("mvcnet_maxpool.yaml", {"data.frames_per_sequence=0"})
+                .find("key 'data.frames_per_sequence' must be at least 1"),
+            std::string::npos);
+  EXPECT_NE(message("mvcnet_maxpool.yaml", {"data.augment=true"}).find("key 'data.augment'"),
+            std::string::npos);
+  EXPECT_NE(message("fusenet_sf3.yaml", {"train.scale_weights=[1, 1]"}).find("needs 5 weights"),
+            std::string::npos);
+  EXPECT_NE(message("fusenet_sf3.yaml", {"model.variant=resnet"})
+                .find("must be one of mono, augment, bayesian, maxpool"),
+            std::string::npos);
+  EXPECT_NE(message("fusenet_sf3.yaml", {"train.lrr=0.1"}).find("unknown key 'train.lrr'"),
+            std::string::npos);
+  EXPECT_NE(message("fusenet_sf3.yaml", {"data.classes=nyu99"}).find("key 'data.classes'"),
+            std::string::npos);
+  EXPECT_NE(message("fusenet_sf3.yaml", {"model.vgg16=x.pt", "model.width=0.5"})
+                .find("needs model.width 1"),
+            std::string::npos);
+  // The error names the file that set the key (here the base file).
+  EXPECT_NE(message("fusenet_sf3.yaml", {"data.train=[]"}).find("key 'data.train'"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace mvcnet::test

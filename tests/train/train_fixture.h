@@ -1,0 +1,63 @@
+// A tiny synthetic world (2 scenes of 64x48 frames, sequence files from the true poses)
+// and configs for runs of a few iterations on it.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "mvcnet/config/config.h"
+#include "mvcnet/data/synth/dataset_writer.h"
+#include "mvcnet/train/train_config.h"
+
+namespace mvcnet::test {
+
+inline const std::filesystem::path& tiny_world() {
+  static const std::filesystem::path dir = [] {
+    const auto d = std::filesystem::temp_directory_path() / "mvcnet_train_test_world";
+    std::filesystem::remove_all(d);
+    data::synth::DatasetOptions o;
+    o.out = d.string();
+    o.scenes = 2;
+    o.frames = 24;
+    o.width = 64;
+    o.height = 48;
+    o.keyframe_every = 6;
+    o.radius = 6;
+    o.test_fraction = 0.5;
+    o.seed = 5;
+    o.progress = false;
+    data::synth::write_dataset(o);
+    return d;
+  }();
+  return dir;
+}
+
+// A config file for `variant` writing into `out`, plus --set style overrides.
+inline train::TrainConfig tiny_config(const std::filesystem::path& out, const std::string& variant,
+                                      const std::vector<std::string>& sets,
+                                      std::string* yaml = nullptr) {
+  const auto file = out.parent_path() / (out.filename().string() + ".yaml");
+  std::filesystem::create_directories(out.parent_path());
+  const bool multi = variant != "mono";
+  std::ofstream(file) << "base: " << MVCNET_SOURCE_DIR << "/configs/base.yaml\n"
+                      << "run: {name: tiny, output: " << out.string() << "}\n"
+                      << "model: {variant: " << variant << ", width: 0.0625, dropout: 0.2}\n"
+                      << "data:\n  width: 64\n  height: 48\n  train: [" << tiny_world().string()
+                      << "]\n  train_split: train\n  val: [" << tiny_world().string()
+                      << "]\n  val_split: test\n  sequences_per_batch: 2\n"
+                      << "  frames_per_sequence: " << (multi ? 1 : 0) << "\n"
+                      << "  augment: " << (multi ? "false" : "true") << "\n"
+                      << "train: {iterations: 6, lr: 0.01, log_every: 2, val_every: 3, "
+                         "checkpoint_every: 3, threads: 2}\n";
+  auto c = config::Config::load(file.string());
+  for (const auto& s : sets) c.set(s);
+  auto t = train::read_train_config(c.root());
+  c.check_all_read();
+  if (yaml) *yaml = c.to_yaml();
+  return t;
+}
+
+}  // namespace mvcnet::test

@@ -1,0 +1,165 @@
+// mvcnet-train end to end on a tiny world: the run folder, exact resumption,
+// determinism, divergence, and refusing to overwrite a run.
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "mvcnet/model/predictor.h"
+#include "mvcnet/train/model_checkpoint.h"
+#include "mvcnet/train/trainer.h"
+#include "train_fixture.h"
+
+namespace mvcnet::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path run_dir(const std::string& name) {
+  const auto d = fs::temp_directory_path() / "mvcnet_trainer_test" / name;
+  fs::remove_all(d);
+  return d;
+}
+
+train::TrainResult run(const train::TrainConfig& c, const std::string& yaml, bool resume = false,
+                       int64_t stop_after = 0) {
+  train::TrainOptions o;
+  o.config_yaml = yaml;
+  o.resume = resume;
+  o.stop_after = stop_after;
+  o.progress = false;
+  return train::train(c, o);
+}
+
+// Every parameter and buffer of two checkpoints, bit for bit.
+void expect_same_weights(const fs::path& a, const fs::path& b) {
+  auto [na, ia] = train::load_model_checkpoint(a.string());
+  auto [nb, ib] = train::load_model_checkpoint(b.string());
+  const auto pa = na->named_parameters(), pb = nb->named_parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (const auto& p : pa) EXPECT_TRUE(torch::equal(p.value(), pb[p.key()])) << p.key();
+  const auto ba = na->named_buffers(), bb = nb->named_buffers();
+  for (const auto& p : ba) EXPECT_TRUE(torch::equal(p.value(), bb[p.key()])) << p.key();
+}
+
+int lines_of(const fs::path& f) {
+  std::ifstream in(f);
+  int n = 0;
+  for (std::string l; std::getline(in, l);) {
+    EXPECT_NO_THROW(YAML::Load(l)) << l;  // every line is one JSON object
+    ++n;
+  }
+  return n;
+}
+
+TEST(Trainer, RunFolderHoldsEverythingAndTheExportMatchesTheBestCheckpoint) {
+  const auto out = run_dir("outputs");
+  std::string yaml;
+  const auto c = tiny_config(out, "mono", {}, &yaml);
+  const auto r = run(c, yaml);
+  EXPECT_TRUE(r.finished);
+  EXPECT_EQ(r.iteration, 6);
+  for (const char* f : {"config.resolved.yaml", "checkpoints/last.pt", "checkpoints/best.pt",
+                        "metrics.jsonl", "curves.png", "model.pt", "summary.json"})
+    EXPECT_TRUE(fs::is_regular_file(out / f)) << f;
+  // 3 training log lines (every 2 iterations) + 2 validations (3 and 6).
+  EXPECT_EQ(lines_of(out / "metrics.jsonl"), 5);
+  EXPECT_EQ(YAML::LoadFile((out / "config.resolved.yaml").string())["train"]["lr"].as<double>(),
+            0.01);
+  // model.pt is the best checkpoint, exported.
+  auto script = model::Predictor::load((out / "model.pt").string());
+  auto ckpt = model::Predictor::load((out / "checkpoints/best.pt").string());
+  EXPECT_EQ(script->kind(), "torchscript");
+  EXPECT_EQ(ckpt->kind(), "checkpoint");
+  const auto rgb = torch::rand({2, 3, 48, 64}), depth = torch::rand({2, 1, 48, 64}) * 3 + 0.5;
+  EXPECT_TRUE(torch::allclose(script->scores(rgb, depth), ckpt->scores(rgb, depth), 1e-5, 1e-4));
+  const auto summary = YAML::LoadFile((out / "summary.json").string());
+  EXPECT_EQ(summary["iterations"].as<int>(), 6);
+  EXPECT_EQ(summary["best_iteration"].as<int>(), r.best_iteration);
+}
+
+TEST(Trainer, ResumingAfterAStopGivesTheWeightsOfAnUninterruptedRun) {
+  for (const char* variant : {"mono", "maxpool"}) {
+    SCOPED_TRACE(variant);
+    const auto straight = run_dir(std::string("straight_") + variant);
+    const auto stopped = run_dir(std::string("stopped_") + variant);
+    std::string y1, y2;
+    run(tiny_config(straight, variant, {}, &y1), y1);
+    const auto c2 = tiny_config(stopped, variant, {}, &y2);
+    const auto part = run(c2, y2, false, /*stop_after=*/4);  // checkpoint at 4, "killed"
+    EXPECT_FALSE(part.finished);
+    EXPECT_EQ(part.iteration, 4);
+    EXPECT_FALSE(fs::exists(stopped / "model.pt"));
+    const auto rest = run(c2, y2, /*resume=*/true);
+    EXPECT_TRUE(rest.finished);
+    expect_same_weights(straight / "checkpoints/last.pt", stopped / "checkpoints/last.pt");
+    expect_same_weights(straight / "checkpoints/best.pt", stopped / "checkpoints/best.pt");
+    EXPECT_EQ(lines_of(straight / "metrics.jsonl"), lines_of(stopped / "metrics.jsonl"));
+  }
+}
+
+TEST(Trainer, ResumeChecksTheConfigAndARunIsNotOverwritten) {
+  const auto out = run_dir("guard");
+  std::string yaml;
+  const auto c = tiny_config(out, "mono", {}, &yaml);
+  run(c, yaml, false, 3);
+  try {
+    run(c, yaml);  // not --resume
+    FAIL() << "overwrote a run";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("pass --resume"), std::string::npos) << e.what();
+  }
+  std::string other;
+  const auto c_lr = tiny_config(out, "mono", {"train.lr=0.02"}, &other);
+  try {
+    run(c_lr, other, true);
+    FAIL() << "resumed with another lr";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("key 'train.lr'"), std::string::npos) << e.what();
+  }
+  std::string longer;
+  const auto c_long = tiny_config(out, "mono", {"train.iterations=7"}, &longer);
+  EXPECT_EQ(run(c_long, longer, true).iteration, 7);  // more iterations is fine
+  const auto fresh = run_dir("fresh");
+  EXPECT_THROW(run(tiny_config(fresh, "mono", {}, &yaml), yaml, true), std::runtime_error);
+}
+
+TEST(Trainer, ANonFiniteScaleLossIsNamed) {
+  try {
+    train::check_finite_losses(7, {1.0, std::nan(""), 2.0, 1.0, 1.0}, "runs/x/checkpoints/last.pt");
+    FAIL() << "accepted NaN";
+  } catch (const train::TrainingDiverged& e) {
+    EXPECT_NE(std::string(e.what()).find("at iteration 7: the loss at scale 1 (1/8 resolution) is "
+                                         "nan; the last good checkpoint is runs/x/"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_NO_THROW(train::check_finite_losses(7, {1, 2, 3, 4, 5}, ""));
+  EXPECT_THROW(train::check_finite_losses(7, {1, 2, 3, 4, INFINITY}, ""), train::TrainingDiverged);
+}
+
+// A diverging run (absurd learning rate) stops with the iteration named, whether the loss
+// or the updated weights turn non-finite first, and its last checkpoint is finite.
+TEST(Trainer, DivergenceStopsTrainingAndKeepsTheLastGoodCheckpoint) {
+  const auto out = run_dir("diverge");
+  std::string yaml;
+  const auto c = tiny_config(
+      out, "mono",
+      {"train.lr=1e5", "train.iterations=50", "train.checkpoint_every=1", "model.dropout=0"},
+      &yaml);
+  try {
+    run(c, yaml);
+    FAIL() << "did not diverge";
+  } catch (const train::TrainingDiverged& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("training diverged at iteration "), std::string::npos) << m;
+    EXPECT_NE(m.find("last.pt"), std::string::npos) << m;
+  }
+  // The last checkpoint holds finite weights.
+  auto [net, info] = train::load_model_checkpoint((out / "checkpoints/last.pt").string());
+  for (const auto& p : net->parameters()) EXPECT_TRUE(torch::isfinite(p).all().item<bool>());
+}
+
+}  // namespace
+}  // namespace mvcnet::test

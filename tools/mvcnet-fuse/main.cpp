@@ -1,0 +1,53 @@
+// mvcnet-fuse --model model.pt|CKPT --sequences DIR --out DIR [--views 50] [--batch 8]
+#include <ATen/Parallel.h>
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <thread>
+
+#include "mvcnet/fusion/fuse_sequences.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"Bayesian multi-view fusion of a model's predictions into keyframes"};
+  std::string model, device = "cpu";
+  mvcnet::fusion::FuseOptions o;
+  int threads = 0;
+  app.add_option("--model", model, "model.pt (TorchScript, mvcnet-export) or a checkpoint")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--sequences", o.sequences, "folders of */sequences/*.yaml, or sequence files")
+      ->required()
+      ->check(CLI::ExistingPath);
+  app.add_option("--out", o.out, "output folder")->required();
+  app.add_option("--views", o.views, "frames fused into each keyframe, sampled uniformly")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--batch", o.batch, "views per network call")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_flag("--probabilities", o.probabilities, "also write the fused probabilities (.npy)");
+  app.add_option("--device", device, "cpu or cuda")->capture_default_str();
+  app.add_option("--threads", threads, "CPU threads (default: all)");
+  CLI11_PARSE(app, argc, argv);
+  at::set_num_threads(threads > 0 ? threads
+                                  : int(std::max(1u, std::thread::hardware_concurrency())));
+  try {
+    if (device != "cpu" && device != "cuda")
+      throw std::invalid_argument("--device must be cpu or cuda, got '" + device + "'");
+    if (device == "cuda" && !torch::cuda::is_available())
+      throw std::runtime_error("--device cuda: this LibTorch build has no CUDA device available");
+    auto predictor = mvcnet::model::Predictor::load(
+        model, device == "cuda" ? torch::Device(torch::kCUDA) : torch::Device(torch::kCPU));
+    const auto s = mvcnet::fusion::fuse_sequences(*predictor, o);
+    spdlog::info(
+        "{} keyframes, {:.1f} views each: {:.2f} keyframes/s (network {:.1f} s, warping + "
+        "fusion {:.2f} s = {:.1f}%, loading {:.1f} s); predictions in {}",
+        s.keyframes, s.views_per_keyframe, s.keyframes_per_s(), s.network_s, s.fusion_s,
+        100 * s.fusion_share(), s.load_s, o.out);
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

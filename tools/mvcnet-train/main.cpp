@@ -1,0 +1,61 @@
+// mvcnet-train --config FILE [--set key=value ...] [--resume] [--stop-after N]
+#include <malloc.h>
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include "mvcnet/config/config.h"
+#include "mvcnet/train/trainer.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"Train FuseNet / MVCNet from a YAML config (configs/*.yaml)"};
+  std::string config_file;
+  std::vector<std::string> overrides;
+  mvcnet::train::TrainOptions o;
+  bool no_progress = false;
+  app.add_option("--config", config_file, "YAML config (configs/*.yaml)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--set", overrides, "override a config key, e.g. train.lr=0.01 (repeatable)");
+  app.add_flag("--resume", o.resume,
+               "continue the run in run.output from checkpoints/last.pt (exactly; only "
+               "train.iterations may change)");
+  app.add_option("--stop-after", o.stop_after,
+                 "stop after N iterations in this process, with a checkpoint (time-limited jobs)")
+      ->check(CLI::PositiveNumber);
+  app.add_flag("--no-progress", no_progress, "log lines instead of a progress bar");
+  CLI11_PARSE(app, argc, argv);
+  o.progress = !no_progress;
+  // Large tensors reuse freed heap memory instead of a fresh mmap (and its page faults)
+  // every step: about 10% faster training steps on CPU.
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  mvcnet::train::TrainConfig config;
+  try {
+    auto c = mvcnet::config::Config::load(config_file);
+    for (const auto& a : overrides) c.set(a);
+    config = mvcnet::train::read_train_config(c.root());
+    c.check_all_read();
+    o.config_yaml = c.to_yaml();
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  }
+  try {
+    const auto r = mvcnet::train::train(config, o);
+    if (r.finished)
+      spdlog::info(
+          "{}: {} iterations in {:.0f} s; best validation mIoU {:.2f}% (iteration {}); "
+          "model {}/model.pt",
+          config.name, r.iteration, r.seconds, 100 * r.best_miou, r.best_iteration, config.output);
+    else
+      spdlog::info("{}: stopped at iteration {} (checkpoint written); continue with --resume",
+                   config.name, r.iteration);
+  } catch (const mvcnet::train::TrainingDiverged& e) {
+    spdlog::error("{}", e.what());
+    return 3;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}
