@@ -35,6 +35,7 @@ data:
   prefetch: 4                 # batches decoded ahead
 train:
   iterations: 100000
+  optimizer: sgd              # sgd (the paper's) | adam (momentum is SGD's only)
   lr: 1.0e-3
   momentum: 0.9
   weight_decay: 5.0e-4

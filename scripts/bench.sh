@@ -32,6 +32,11 @@ cmake --build "$build" --target mvcnet_bench_odometry
 "$build/bin/mvcnet_bench_odometry" --threads "$threads" --data ../shared/data --json "$build/bench/odometry.json"
 
 echo
+echo "== mvcnet-fuse: keyframes/s with 50 views at 320x240 =="
+cmake --build "$build" --target mvcnet_bench_fuse
+"$build/bin/mvcnet_bench_fuse" --threads "$threads" --json "$build/bench/fuse.json"
+
+echo
 echo "== training step: 6 images per step (Mono: 6 single views; multi-view: 2 x (1 + 2)) =="
 cmake --build "$build" --target mvcnet_bench_train
 results="$build/bench/train.jsonl"

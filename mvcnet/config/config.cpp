@@ -21,30 +21,42 @@ std::string describe(const YAML::Node& n) {
   return "a mapping";
 }
 
-// Every path under `node` (itself included) is attributed to `file`.
+using Origins = std::map<std::string, std::string>;
+
+// Every path under `node` (itself included) gets `file` as its origin.
 void attribute(const YAML::Node& node, const std::string& path, const std::string& file,
-               std::map<std::string, std::string>& origin) {
+               Origins& origin) {
   origin[path] = file;
   if (node.IsMap())
     for (const auto& kv : node) attribute(kv.second, join(path, kv.first.Scalar()), file, origin);
 }
 
-// Overlays `top` on `base`: mappings merge key by key, anything else replaces.
+// The origins of `node`'s paths taken from `from` (fallback `file`) into `to`.
+void carry(const YAML::Node& node, const std::string& path, const Origins& from,
+           const std::string& file, Origins& to) {
+  const auto o = from.find(path);
+  to[path] = o == from.end() ? file : o->second;
+  if (node.IsMap())
+    for (const auto& kv : node) carry(kv.second, join(path, kv.first.Scalar()), from, file, to);
+}
+
+// Overlays `top` (whose paths came from `top_origin`) on `base`: mappings merge key by
+// key, anything else replaces, and the origins follow the values.
 void overlay(YAML::Node base, const YAML::Node& top, const std::string& path,
-             const std::string& file, std::map<std::string, std::string>& origin) {
+             const Origins& top_origin, const std::string& file, Origins& origin) {
   for (const auto& kv : top) {
     const std::string key = kv.first.Scalar(), sub = join(path, key);
     if (kv.second.IsMap() && base[key] && base[key].IsMap()) {
-      overlay(base[key], kv.second, sub, file, origin);
+      overlay(base[key], kv.second, sub, top_origin, file, origin);
     } else {
       base[key] = YAML::Clone(kv.second);
-      attribute(kv.second, sub, file, origin);
+      carry(kv.second, sub, top_origin, file, origin);
     }
   }
 }
 
-YAML::Node load_merged(const fs::path& file, std::vector<fs::path>& stack,
-                       std::map<std::string, std::string>& origin) {
+// The merged tree of `file` and its bases, with every path's origin.
+YAML::Node load_merged(const fs::path& file, std::vector<fs::path>& stack, Origins& origin) {
   const std::string name = file.string();
   if (!fs::is_regular_file(file)) throw ConfigError(name + ": config file not found");
   for (const auto& f : stack)
@@ -73,13 +85,15 @@ YAML::Node load_merged(const fs::path& file, std::vector<fs::path>& stack,
       throw ConfigError(name + ": key 'base' must be a file name or a list of them");
     for (const auto& b : bases) {
       const fs::path p = fs::path(b).is_absolute() ? fs::path(b) : file.parent_path() / b;
-      overlay(merged, load_merged(p, stack, origin), "", p.string(), origin);
+      Origins base_origin;
+      const YAML::Node tree = load_merged(p, stack, base_origin);
+      overlay(merged, tree, "", base_origin, p.string(), origin);
     }
   }
   YAML::Node own(YAML::NodeType::Map);
   for (const auto& kv : doc)
     if (kv.first.Scalar() != "base") own[kv.first.Scalar()] = kv.second;
-  overlay(merged, own, "", name, origin);
+  overlay(merged, own, "", {}, name, origin);
   stack.pop_back();
   return merged;
 }
@@ -145,7 +159,7 @@ void Config::set(const std::string& assignment) {
     m[parts[i]] = top;
     top.reset(m);
   }
-  overlay(state_->tree, top, "", "--set " + assignment, state_->origin);
+  overlay(state_->tree, top, "", {}, "--set " + assignment, state_->origin);
 }
 
 Section Config::root() { return Section(state_, state_->tree, ""); }

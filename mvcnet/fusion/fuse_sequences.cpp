@@ -8,6 +8,7 @@
 
 #include "mvcnet/data/image_tensor.h"
 #include "mvcnet/data/sequence_dataset.h"
+#include "mvcnet/data/splits.h"
 #include "mvcnet/fusion/bayesian_fusion.h"
 #include "mvcnet/geometry/se3.h"
 #include "mvcnet/io/atomic_file.h"
@@ -51,7 +52,7 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
   if (o.views < 0 || o.batch < 1)
     throw std::invalid_argument("fuse_sequences: views must be >= 0 and batch >= 1");
   const auto& info = predictor.info();
-  const auto files = data::SequenceDataset::find_sequence_files(o.sequences);
+  const auto files = data::split_sequence_files(o.sequences, o.split);
   if (files.empty()) throw std::runtime_error("no sequence files found in the given --sequences");
   const data::SequenceDataset d(files, info.width, info.height);
   for (const char* sub : {"single", "fused", "color", "gt"})

@@ -14,6 +14,7 @@ namespace mvcnet::fusion {
 
 struct FuseOptions {
   std::vector<std::string> sequences;  // folders of */sequences/*.yaml, or sequence files
+  std::string split;                   // with splits.yaml in those folders: that split's scenes
   std::string out;
   int views = 50;              // frames fused into each keyframe (all when a sequence has fewer)
   int batch = 8;               // views per network call

@@ -67,6 +67,7 @@ TrainConfig read_train_config(config::Section root) {
 
   auto t = root.section("train");
   c.iterations = t.integer("iterations", 1000, 1, 1000000000);
+  c.optimizer = t.choice("optimizer", "sgd", {"sgd", "adam"});
   c.lr = t.number("lr", 1e-3, 1e-12, 1e6);
   c.momentum = t.number("momentum", 0.9, 0, 0.9999);
   c.weight_decay = t.number("weight_decay", 5e-4, 0, 1);

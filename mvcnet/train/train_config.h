@@ -27,6 +27,7 @@ struct TrainConfig {
   data::LoaderOptions loader;
   // optimisation (paper Sec. V-A)
   int64_t iterations = 0;
+  std::string optimizer = "sgd";  // "sgd" (the paper's, with momentum) or "adam"
   double lr = 1e-3, momentum = 0.9, weight_decay = 5e-4;
   double lr_decay = 0.9;                             // lr x lr_decay ...
   int64_t lr_step = 30000;                           // ... every lr_step iterations

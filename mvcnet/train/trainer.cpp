@@ -6,6 +6,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -61,13 +62,13 @@ torch::Tensor class_weights_of(const data::SequenceDataset& d, int64_t K) {
 }
 
 torch::Device device_of(const TrainConfig& c) {
-  if (c.device == "cuda") {
-    if (!torch::cuda::is_available())
-      throw std::runtime_error(
-          "train.device: 'cuda' asked for, but this LibTorch build has no "
-          "CUDA device available");
-    return torch::Device(torch::kCUDA);
-  }
+  // Every variant runs a custom op in its loss (label pooling) or forward (warping, view
+  // pooling), and those have CPU kernels only so far.
+  if (c.device == "cuda")
+    throw std::runtime_error(
+        "train.device 'cuda': the custom ops (stochastic_label_pool, depth_warp_grid, "
+        "warp_bilinear, view_max_pool) have no CUDA kernels yet; train on the CPU "
+        "(mvcnet-fuse can run the network on CUDA)");
   return torch::Device(torch::kCPU);
 }
 
@@ -179,16 +180,20 @@ TrainResult train(const TrainConfig& c, const TrainOptions& o) {
     loss.class_weights = class_weights_of(train_set, c.info.options.num_classes).to(device);
   TrainerState state;
   model::FuseNet net{nullptr};
-  std::unique_ptr<torch::optim::SGD> sgd;
-  auto make_sgd = [&](model::FuseNet& n) -> torch::optim::Optimizer& {
+  std::unique_ptr<torch::optim::Optimizer> optimizer;
+  auto make_optimizer = [&](model::FuseNet& n) -> torch::optim::Optimizer& {
     n->to(device);
-    sgd = std::make_unique<torch::optim::SGD>(
-        n->parameters(),
-        torch::optim::SGDOptions(c.lr).momentum(c.momentum).weight_decay(c.weight_decay));
-    return *sgd;
+    if (c.optimizer == "adam")
+      optimizer = std::make_unique<torch::optim::Adam>(
+          n->parameters(), torch::optim::AdamOptions(c.lr).weight_decay(c.weight_decay));
+    else
+      optimizer = std::make_unique<torch::optim::SGD>(
+          n->parameters(),
+          torch::optim::SGDOptions(c.lr).momentum(c.momentum).weight_decay(c.weight_decay));
+    return *optimizer;
   };
   if (o.resume) {
-    auto loaded = load_training_checkpoint(last_path, make_sgd);
+    auto loaded = load_training_checkpoint(last_path, make_optimizer);
     const std::string differs = config_difference(loaded.state.config, o.config_yaml);
     if (!differs.empty())
       throw std::runtime_error(last_path + ": the run was configured differently (" + differs +
@@ -207,7 +212,7 @@ TrainResult train(const TrainConfig& c, const TrainOptions& o) {
     torch::manual_seed(int64_t(c.seed));
     net = model::FuseNet(c.info.options);
     if (!c.vgg16.empty()) model::load_vgg16(net, c.vgg16);
-    make_sgd(net);
+    make_optimizer(net);
     state.config = o.config_yaml;
     io::write_text_atomically((out / "config.resolved.yaml").string(), o.config_yaml);
     io::write_text_atomically((out / "metrics.jsonl").string(), "");
@@ -227,7 +232,7 @@ TrainResult train(const TrainConfig& c, const TrainOptions& o) {
     state.epoch = loader.epoch();
     state.batch = loader.batch();
     state.rng = rng_state();
-    save_training_checkpoint(path, net, c.info, *sgd, state);
+    save_training_checkpoint(path, net, c.info, *optimizer, state);
   };
 
   auto last_good = [&] { return fs::exists(last_path) ? last_path : std::string("(none yet)"); };
@@ -235,6 +240,7 @@ TrainResult train(const TrainConfig& c, const TrainOptions& o) {
   const int64_t last =
       o.stop_after > 0 ? std::min(c.iterations, state.iteration + o.stop_after) : c.iterations;
   io::Progress progress("training " + c.name, last - state.iteration, "it", o.progress);
+  std::string note;  // the progress bar's last metrics
   double sum_loss = 0, interval_s = 0;
   std::vector<double> sum_scales(model::kNumScales, 0);
   int64_t correct = 0, counted = 0, images = 0, steps = 0;
@@ -245,15 +251,15 @@ TrainResult train(const TrainConfig& c, const TrainOptions& o) {
   for (int64_t it = first; it <= last; ++it) {
     const auto t0 = Clock::now();
     const double lr = learning_rate(c, it);
-    for (auto& g : sgd->param_groups()) static_cast<torch::optim::SGDOptions&>(g.options()).lr(lr);
+    for (auto& g : optimizer->param_groups()) g.options().set_lr(lr);
     const auto batch = to_device(loader.next(), device);
     auto result = mvc->forward(batch);
     std::vector<double> scale_values;
     for (const auto& l : result.scale_losses) scale_values.push_back(l.item<double>());
     check_finite_losses(it, scale_values, last_good());
-    sgd->zero_grad();
+    optimizer->zero_grad();
     result.loss.backward();
-    sgd->step();
+    optimizer->step();
     // A finite loss can still give an overflowing update; such weights never reach a
     // checkpoint.
     for (const auto& p : net->named_parameters())
@@ -293,10 +299,10 @@ TrainResult train(const TrainConfig& c, const TrainOptions& o) {
                    .set("images_per_s", images / std::max(interval_s, 1e-9))
                    .set("elapsed_s", state.elapsed_s));
       state.train_curve.insert(state.train_curve.end(), {double(it), mean_loss, acc});
-      progress.advance(0, "loss " + std::to_string(mean_loss).substr(0, 6) + ", acc " +
-                              std::to_string(100 * acc).substr(0, 5) + "%, " +
-                              std::to_string(images / std::max(interval_s, 1e-9)).substr(0, 5) +
-                              " img/s");
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "loss %.3f, acc %.1f%%, %.1f img/s", mean_loss, 100 * acc,
+                    images / std::max(interval_s, 1e-9));
+      note = buf;
       sum_loss = 0, interval_s = 0, correct = counted = images = steps = 0;
       std::fill(sum_scales.begin(), sum_scales.end(), 0);
     }
@@ -319,7 +325,7 @@ TrainResult train(const TrainConfig& c, const TrainOptions& o) {
       write_curves(state, (out / "curves.png").string());
     }
     if (it % c.checkpoint_every == 0 || it == last) checkpoint(last_path);
-    progress.advance(1);
+    progress.advance(1, note);
   }
   progress.finish();
 

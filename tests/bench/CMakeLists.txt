@@ -13,3 +13,6 @@ target_link_libraries(mvcnet_bench_data PRIVATE mvcnet mvcnet_warnings)
 find_package(OpenCV REQUIRED COMPONENTS rgbd)
 add_executable(mvcnet_bench_odometry bench_odometry.cpp)
 target_link_libraries(mvcnet_bench_odometry PRIVATE mvcnet opencv_rgbd mvcnet_warnings)
+
+add_executable(mvcnet_bench_fuse bench_fuse.cpp)
+target_link_libraries(mvcnet_bench_fuse PRIVATE mvcnet mvcnet_warnings)

@@ -59,6 +59,15 @@ TEST_F(ConfigTest, BaseFilesMergeAndTheIncludingFileOverrides) {
   EXPECT_DOUBLE_EQ(resolved["train"]["momentum"].as<double>(), 0.9);
 }
 
+TEST_F(ConfigTest, ErrorsNameTheDeepestFileThatSetTheKey) {
+  const auto root = write("root.yaml", "train:\n  optimiser: sgd\n");
+  write("mid.yaml", "base: root.yaml\ntrain:\n  lr: 0.1\n");
+  auto c = Config::load(write("top.yaml", "base: mid.yaml\n"));
+  c.root().section("train").number("lr", 0, 0, 1);
+  const std::string e = error_of([&] { c.check_all_read(); });
+  EXPECT_NE(e.find(root + ": unknown key 'train.optimiser'"), std::string::npos) << e;
+}
+
 TEST_F(ConfigTest, ListsOfBasesApplyInOrder) {
   write("a.yaml", "x: 1\ny: 1\n");
   write("b.yaml", "y: 2\nz: 2\n");

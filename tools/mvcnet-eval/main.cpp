@@ -1,4 +1,5 @@
 // mvcnet-eval --pred DIR --gt DIR|SEQUENCES [--classes nyu13|nyu40|FILE] [--out DIR]
+// mvcnet-eval --compare REPORT.json... [--out FILE.md]
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
@@ -6,7 +7,9 @@
 #include <filesystem>
 
 #include "mvcnet/eval/class_names.h"
+#include "mvcnet/eval/compare_reports.h"
 #include "mvcnet/eval/evaluation_report.h"
+#include "mvcnet/io/atomic_file.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"Confusion matrix, pixel / class accuracy and IoU of label predictions"};
@@ -14,17 +17,34 @@ int main(int argc, char** argv) {
   std::string classes = "nyu13";
   bool no_error_maps = false;
   app.add_option("--pred", o.pred, "predictions: a folder with single/ and/or fused/ (mvcnet-fuse)")
-      ->required()
       ->check(CLI::ExistingDirectory);
   app.add_option("--gt", o.gt, "ground truth: label PNGs of the same names, or sequence files")
-      ->required()
       ->check(CLI::ExistingPath);
+  std::vector<std::string> compare;
+  app.add_option("--compare", compare,
+                 "instead: print (and with --out, write) one table of several report.json")
+      ->check(CLI::ExistingFile);
   app.add_option("--classes", classes, "nyu13, nyu40 or a file of class names")
       ->capture_default_str();
   app.add_option("--out", o.out, "report folder (default: PRED/eval)");
   app.add_option("--name", o.method, "method name for the report's tables")->capture_default_str();
   app.add_flag("--no-error-maps", no_error_maps, "skip the per-image error maps");
   CLI11_PARSE(app, argc, argv);
+  if (!compare.empty()) {
+    try {
+      const std::string table = mvcnet::eval::compare_reports(compare);
+      std::printf("%s", table.c_str());
+      if (!o.out.empty()) mvcnet::io::write_text_atomically(o.out, table);
+    } catch (const std::exception& e) {
+      spdlog::error("{}", e.what());
+      return 1;
+    }
+    return 0;
+  }
+  if (o.pred.empty() || o.gt.empty()) {
+    spdlog::error("--pred and --gt are required (or --compare REPORT...)");
+    return 2;
+  }
   if (o.out.empty()) o.out = (std::filesystem::path(o.pred) / "eval").string();
   o.error_maps = !no_error_maps;
   try {

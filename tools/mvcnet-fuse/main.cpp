@@ -1,4 +1,4 @@
-// mvcnet-fuse --model model.pt|CKPT --sequences DIR --out DIR [--views 50] [--batch 8]
+// mvcnet-fuse --model model.pt|CKPT --sequences DIR [--split test] --out DIR [--views 50]
 #include <ATen/Parallel.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   app.add_option("--sequences", o.sequences, "folders of */sequences/*.yaml, or sequence files")
       ->required()
       ->check(CLI::ExistingPath);
+  app.add_option("--split", o.split, "only the scenes of this split (splits.yaml, e.g. test)");
   app.add_option("--out", o.out, "output folder")->required();
   app.add_option("--views", o.views, "frames fused into each keyframe, sampled uniformly")
       ->capture_default_str()
