@@ -80,13 +80,16 @@ TEST(Trainer, RunFolderHoldsEverythingAndTheExportMatchesTheBestCheckpoint) {
 }
 
 TEST(Trainer, ResumingAfterAStopGivesTheWeightsOfAnUninterruptedRun) {
-  for (const char* variant : {"mono", "maxpool"}) {
-    SCOPED_TRACE(variant);
-    const auto straight = run_dir(std::string("straight_") + variant);
-    const auto stopped = run_dir(std::string("stopped_") + variant);
+  for (const auto& [variant, sets] : {std::pair<std::string, std::vector<std::string>>{"mono", {}},
+                                      {"maxpool", {}},
+                                      {"mono", {"train.optimizer=adam", "train.lr=0.001"}}}) {
+    const std::string tag = variant + (sets.empty() ? "" : "_adam");
+    SCOPED_TRACE(tag);
+    const auto straight = run_dir("straight_" + tag);
+    const auto stopped = run_dir("stopped_" + tag);
     std::string y1, y2;
-    run(tiny_config(straight, variant, {}, &y1), y1);
-    const auto c2 = tiny_config(stopped, variant, {}, &y2);
+    run(tiny_config(straight, variant, sets, &y1), y1);
+    const auto c2 = tiny_config(stopped, variant, sets, &y2);
     const auto part = run(c2, y2, false, /*stop_after=*/4);  // checkpoint at 4, "killed"
     EXPECT_FALSE(part.finished);
     EXPECT_EQ(part.iteration, 4);
