@@ -17,3 +17,4 @@ tracker:
     max_rotation_deg: 20
     min_level_size: 20    # coarser levels are skipped when smaller than this (pixels)
     finest_level: -1      # -1: the first level at most 320 px wide; 0: full resolution
+    finest_subsample: 4   # the finest level uses one pixel in 4, spread evenly (1 = all)

@@ -192,9 +192,10 @@ void DenseOdometry::set_reference(const RgbdFrame& ref) {
     L.cam = im.cam;
     const double fx = im.cam.fx, fy = im.cam.fy, cx = im.cam.cx, cy = im.cam.cy;
     const int finest = finest_level(pyr.size(), pyr[0].I.cols);
+    const int sub = options_.finest_subsample;
     for (int v = 1; v + 1 < im.I.rows && int(l) >= finest; ++v)
       for (int u = 1; u + 1 < im.I.cols; ++u) {
-        if (int(l) == finest && options_.finest_checkerboard && (u + v) % 2) continue;
+        if (int(l) == finest && (u + v * ((sub + 1) / 2)) % sub) continue;
         const double Z = im.Z.at<float>(v, u);
         if (!(Z >= options_.min_depth && Z <= options_.max_depth)) continue;
         const Eigen::Vector3d P((u - cx) / fx * Z, (v - cy) / fy * Z, Z);

@@ -37,8 +37,10 @@ struct OdometryOptions {
   // 640x480 input is aligned at 320x240, as DVO does; finer levels cost 4x and gained
   // nothing on the TUM frames), 0 = full resolution.
   int finest_level = -1;
-  // At the finest level, use every other pixel (a checkerboard): half the work there.
-  bool finest_checkerboard = false;
+  // At the finest level one pixel in k is used, spread evenly (2: a checkerboard, 1: all).
+  // The finest level dominates the time; 4 cost no accuracy on the TUM and synthetic
+  // sequences (README, Pose) and halved the time.
+  int finest_subsample = 4;
 };
 
 // One RGB-D frame: intensity CV_32F in [0, 1], depth CV_32F metres (0 = missing).

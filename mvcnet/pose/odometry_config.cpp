@@ -19,6 +19,7 @@ OdometryOptions read_odometry_options(config::Section s) {
   o.max_rotation_deg = s.number("max_rotation_deg", o.max_rotation_deg, 0, 180);
   o.min_level_size = s.integer("min_level_size", o.min_level_size, 4, 10000);
   o.finest_level = s.integer("finest_level", o.finest_level, -1, 7);
+  o.finest_subsample = s.integer("finest_subsample", o.finest_subsample, 1, 16);
   return o;
 }
 

@@ -119,10 +119,7 @@ int main(int argc, char** argv) {
     std::vector<pose::RgbdFrame> rgbd;
     for (const auto& f : frames)
       rgbd.push_back(pose::RgbdFrame::from_bgr(f.bgr, f.depth, d.camera));
-    pose::OdometryOptions oo;
-    if (getenv("CHECKER")) oo.finest_checkerboard = true;
-    if (getenv("IT1")) oo.max_iterations[1] = atoi(getenv("IT1"));
-    pose::DenseOdometry dvo(oo);
+    pose::DenseOdometry dvo;
     rows.push_back(evaluate(name, "mvcnet DenseOdometry", d, frames,
                             [&](int i, geometry::Pose& T, const geometry::Pose& init) {
                               dvo.set_reference(
@@ -131,7 +128,6 @@ int main(int argc, char** argv) {
                               T = r.T_cur_ref;
                               return r.success;
                             }));
-    if (getenv("OURS")) continue;
     const cv::Mat K = (cv::Mat_<float>(3, 3) << d.camera.fx, 0, d.camera.cx, 0, d.camera.fy,
                        d.camera.cy, 0, 0, 1);
     for (int icp = 0; icp < 2; ++icp) {

@@ -172,6 +172,7 @@ TEST_F(ConfigTest, TrackConfigDocumentsTheDefaults) {
   EXPECT_EQ(o.max_rotation_deg, e.max_rotation_deg);
   EXPECT_EQ(o.min_level_size, e.min_level_size);
   EXPECT_EQ(o.finest_level, e.finest_level);
+  EXPECT_EQ(o.finest_subsample, e.finest_subsample);
 }
 
 TEST_F(ConfigTest, OdometryKeysAreValidated) {
