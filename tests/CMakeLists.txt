@@ -1,4 +1,15 @@
 find_package(Python3 COMPONENTS Interpreter)
+include(GoogleTest)
+
+# A GoogleTest binary of every *_test.cpp in the calling folder, linked to the library.
+function(mvcnet_test_suite name)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+  add_executable(${name} ${sources})
+  target_link_libraries(${name} PRIVATE mvcnet GTest::gtest_main mvcnet_warnings)
+  target_compile_definitions(${name} PRIVATE MVCNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endfunction()
+
 add_subdirectory(ops)
 add_subdirectory(model)
 add_subdirectory(data)

@@ -65,17 +65,9 @@ class ScriptPredictor : public Predictor {
 }  // namespace
 
 std::unique_ptr<Predictor> Predictor::load(const std::string& path, const torch::Device& device) {
-  if (!std::filesystem::is_regular_file(path))
-    throw std::runtime_error(path + ": model file does not exist");
   // Both kinds are TorchScript-format archives; a checkpoint has mvcnet's info keys.
   {
-    torch::serialize::InputArchive a;
-    try {
-      a.load_from(path);
-    } catch (const c10::Error& e) {
-      throw std::runtime_error(path + ": neither a TorchScript model nor a checkpoint (" +
-                               e.what_without_backtrace() + ")");
-    }
+    auto a = train::open_archive(path);
     c10::IValue version;
     if (a.try_read("info.format_version", version)) {
       auto [net, info] = train::read_model(a, path);

@@ -96,15 +96,21 @@ void save_model_checkpoint(const std::string& path, model::FuseNet& net,
   io::write_atomically(path, [&](const std::string& tmp) { archive.save_to(tmp); });
 }
 
-std::pair<model::FuseNet, model::ModelInfo> load_model_checkpoint(const std::string& path) {
+torch::serialize::InputArchive open_archive(const std::string& path) {
   if (!std::filesystem::is_regular_file(path))
-    throw std::runtime_error(path + ": checkpoint file does not exist");
+    throw std::runtime_error(path + ": file does not exist");
   torch::serialize::InputArchive archive;
   try {
     archive.load_from(path);
   } catch (const c10::Error& e) {
-    throw std::runtime_error(path + ": not a checkpoint (" + e.what_without_backtrace() + ")");
+    throw std::runtime_error(path + ": neither a checkpoint nor a TorchScript model (" +
+                             e.what_without_backtrace() + ")");
   }
+  return archive;
+}
+
+std::pair<model::FuseNet, model::ModelInfo> load_model_checkpoint(const std::string& path) {
+  auto archive = open_archive(path);
   return read_model(archive, path);
 }
 

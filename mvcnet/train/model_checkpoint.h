@@ -18,6 +18,10 @@ void write_model(torch::serialize::OutputArchive& archive, model::FuseNet& net,
 std::pair<model::FuseNet, model::ModelInfo> read_model(torch::serialize::InputArchive& archive,
                                                        const std::string& source);
 
+// Opens a torch::serialize archive (checkpoints and TorchScript files both are);
+// errors name the file: missing, or not such an archive.
+torch::serialize::InputArchive open_archive(const std::string& path);
+
 // Atomic file write / read of just the model. Errors name the file and the key.
 void save_model_checkpoint(const std::string& path, model::FuseNet& net,
                            const model::ModelInfo& info);

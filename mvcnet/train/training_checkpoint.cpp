@@ -9,18 +9,6 @@
 namespace mvcnet::train {
 namespace {
 
-torch::serialize::InputArchive open(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path))
-    throw std::runtime_error(path + ": checkpoint file does not exist");
-  torch::serialize::InputArchive a;
-  try {
-    a.load_from(path);
-  } catch (const c10::Error& e) {
-    throw std::runtime_error(path + ": not a checkpoint (" + e.what_without_backtrace() + ")");
-  }
-  return a;
-}
-
 c10::IValue need(torch::serialize::InputArchive& a, const std::string& key,
                  const std::string& path) {
   c10::IValue v;
@@ -65,7 +53,7 @@ void save_training_checkpoint(const std::string& path, model::FuseNet& net,
 LoadedCheckpoint load_training_checkpoint(
     const std::string& path,
     const std::function<torch::optim::Optimizer&(model::FuseNet&)>& optimizer_for) {
-  auto a = open(path);
+  auto a = open_archive(path);
   LoadedCheckpoint c;
   auto& s = c.state;
   s.iteration = need(a, "trainer.iteration", path).toInt();
@@ -94,7 +82,7 @@ LoadedCheckpoint load_training_checkpoint(
 }
 
 std::string checkpoint_config(const std::string& path) {
-  auto a = open(path);
+  auto a = open_archive(path);
   return need(a, "trainer.config", path).toStringRef();
 }
 

@@ -1,6 +1,1 @@
-file(GLOB MVCNET_CONFIG_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-add_executable(mvcnet_config_tests ${MVCNET_CONFIG_TEST_SOURCES})
-target_link_libraries(mvcnet_config_tests PRIVATE mvcnet GTest::gtest_main mvcnet_warnings)
-target_compile_definitions(mvcnet_config_tests PRIVATE MVCNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-include(GoogleTest)
-gtest_discover_tests(mvcnet_config_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+mvcnet_test_suite(mvcnet_config_tests)
