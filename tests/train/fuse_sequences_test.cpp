@@ -7,6 +7,7 @@
 
 #include "mvcnet/data/image_tensor.h"
 #include "mvcnet/data/sequence_dataset.h"
+#include "mvcnet/eval/evaluate_predictions.h"
 #include "mvcnet/fusion/bayesian_fusion.h"
 #include "mvcnet/fusion/fuse_sequences.h"
 #include "mvcnet/geometry/se3.h"
@@ -120,6 +121,22 @@ TEST_F(FuseTest, ChunkedFusionOfSampledViewsEqualsFusingThemAtOnce) {
   EXPECT_LE(differing, total / 1000);
   EXPECT_GT(changed, total / 100);  // the other views did change the keyframe's labels
   EXPECT_TRUE(fs::is_regular_file(dir_ / "out/summary.json"));
+
+  // mvcnet-eval scores the same against the written gt/ folder and against the sequence
+  // files' keyframe labels.
+  eval::EvaluateOptions e;
+  e.pred = (dir_ / "out").string();
+  e.class_names = model::nyu13_class_names();
+  e.error_maps = false;
+  e.progress = false;
+  e.gt = (dir_ / "out/gt").string();
+  const auto from_pngs = eval::evaluate_predictions(e);
+  e.gt = tiny_world().string();
+  const auto from_sequences = eval::evaluate_predictions(e);
+  ASSERT_EQ(from_pngs.sets.size(), 2u);
+  EXPECT_EQ(from_pngs.images.size(), files.size());
+  for (size_t k = 0; k < 2; ++k)
+    EXPECT_EQ(from_pngs.sets[k].confusion.counts(), from_sequences.sets[k].confusion.counts());
 }
 
 TEST_F(FuseTest, NoViewsLeavesTheSingleViewPrediction) {
