@@ -5,7 +5,7 @@ tracker:
   min_valid_ratio: 0.3    # overlap with the keyframe below this ends a direction
   odometry:
     levels: 5             # pyramid levels, level 0 = input resolution (640x480 -> 40x30)
-    max_iterations: [10, 20, 20, 20, 20]  # per level, finest first (the last repeats)
+    max_iterations: [6, 20, 20, 20, 20]  # per level used, finest first (the last repeats)
     precision: 1.0e-5     # a level stops when the increment's norm falls below this
     nu: 5.0               # degrees of freedom of the bivariate t-distribution weights
     min_depth: 0.2        # metres: reference points used

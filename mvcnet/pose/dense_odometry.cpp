@@ -255,7 +255,7 @@ OdometryResult DenseOdometry::track(const RgbdFrame& cur, const geometry::Pose& 
     const Image& im = pyr[l];
     const int n = int(L.P.size());
     const int max_it =
-        options_.max_iterations[std::min<size_t>(l, options_.max_iterations.size() - 1)];
+        options_.max_iterations[std::min<size_t>(l - finest, options_.max_iterations.size() - 1)];
     double prev_cost = std::numeric_limits<double>::infinity();
     geometry::Pose T_prev = T;
     bool first_in_level = true;

@@ -23,7 +23,10 @@ namespace mvcnet::pose {
 
 struct OdometryOptions {
   int levels = 5;  // pyramid levels (level 0 = input resolution; 5 reach 40x30 from 640x480)
-  std::vector<int> max_iterations{10, 20, 20, 20, 20};  // per level, finest first
+  // Per level used, from the finest one the descent stops at (see finest_level) to the
+  // coarsest; the last entry repeats. 6 at the finest: later iterations there fitted
+  // noise (RPE on the synthetic sequence 0.97 -> 0.78 mm) and cost a third of the time.
+  std::vector<int> max_iterations{6, 20, 20, 20, 20};
   double precision = 1e-5;  // stop a level when the increment's norm falls below this
   double nu = 5.0;          // degrees of freedom of the t-distribution
   double min_depth = 0.2, max_depth = 6.0;  // metres: reference points used
