@@ -23,14 +23,6 @@ std::string describe(const YAML::Node& n) {
 
 using Origins = std::map<std::string, std::string>;
 
-// Every path under `node` (itself included) gets `file` as its origin.
-void attribute(const YAML::Node& node, const std::string& path, const std::string& file,
-               Origins& origin) {
-  origin[path] = file;
-  if (node.IsMap())
-    for (const auto& kv : node) attribute(kv.second, join(path, kv.first.Scalar()), file, origin);
-}
-
 // The origins of `node`'s paths taken from `from` (fallback `file`) into `to`.
 void carry(const YAML::Node& node, const std::string& path, const Origins& from,
            const std::string& file, Origins& to) {

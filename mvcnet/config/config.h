@@ -43,7 +43,6 @@ class Config {
   void check_all_read() const;
   // The merged configuration as YAML (what a run records as config.resolved.yaml).
   std::string to_yaml() const;
-  const std::string& file() const { return state_->file; }
 
  private:
   friend class Section;
@@ -75,7 +74,6 @@ class Section {
   std::vector<std::string> texts(const std::string& key, const std::vector<std::string>& fallback);
   // A nested mapping; a missing one is empty (its readers get their defaults).
   Section section(const std::string& key);
-  const std::string& dotted_path() const { return path_; }
   // "file: key 'a.b'" for messages about a value that passed the type check but is
   // inconsistent with another.
   std::string where(const std::string& key) const;

@@ -5,6 +5,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -256,7 +257,9 @@ TrainResult train(const TrainConfig& c, const TrainOptions& o) {
     auto result = mvc->forward(batch);
     std::vector<double> scale_values;
     for (const auto& l : result.scale_losses) scale_values.push_back(l.item<double>());
-    check_finite_losses(it, scale_values, last_good());
+    if (!std::all_of(scale_values.begin(), scale_values.end(),
+                     [](double v) { return std::isfinite(v); }))
+      check_finite_losses(it, scale_values, last_good());  // throws, naming the scale
     optimizer->zero_grad();
     result.loss.backward();
     optimizer->step();
