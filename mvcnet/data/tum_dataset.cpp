@@ -10,6 +10,7 @@
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 #include "mvcnet/io/atomic_file.h"
 
@@ -143,6 +144,41 @@ geometry::Pinhole tum_intrinsics(const std::string& name, std::string* source) {
   return set("default", {525.0, 525.0, 319.5, 239.5, 640, 480});
 }
 
+std::vector<std::pair<size_t, size_t>> associate(
+    const std::vector<std::pair<double, std::string>>& rgb,
+    const std::vector<std::pair<double, std::string>>& depth, double max_dt) {
+  std::vector<size_t> order(depth.size());
+  for (size_t j = 0; j < order.size(); ++j) order[j] = j;
+  std::sort(order.begin(), order.end(),
+            [&](size_t a, size_t b) { return depth[a].first < depth[b].first; });
+  struct Candidate {
+    double dt;
+    size_t i, j;
+  };
+  std::vector<Candidate> candidates;
+  for (size_t i = 0; i < rgb.size(); ++i) {
+    const double t = rgb[i].first;
+    auto it = std::lower_bound(order.begin(), order.end(), t - max_dt,
+                               [&](size_t j, double v) { return depth[j].first < v; });
+    for (; it != order.end() && depth[*it].first < t + max_dt; ++it)
+      if (std::abs(depth[*it].first - t) < max_dt)
+        candidates.push_back({std::abs(depth[*it].first - t), i, *it});
+  }
+  std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
+    return std::tie(a.dt, a.i, a.j) < std::tie(b.dt, b.i, b.j);
+  });
+  std::vector<uint8_t> rgb_used(rgb.size()), depth_used(depth.size());
+  std::vector<std::pair<size_t, size_t>> pairs;
+  for (const auto& c : candidates)
+    if (!rgb_used[c.i] && !depth_used[c.j]) {
+      rgb_used[c.i] = depth_used[c.j] = 1;
+      pairs.emplace_back(c.i, c.j);
+    }
+  std::sort(pairs.begin(), pairs.end(),
+            [&](const auto& a, const auto& b) { return rgb[a.first].first < rgb[b.first].first; });
+  return pairs;
+}
+
 TumDataset read_tum_dataset(const std::string& dir, double max_dt) {
   TumDataset d;
   d.dir = dir;
@@ -174,17 +210,9 @@ TumDataset read_tum_dataset(const std::string& dir, double max_dt) {
   std::vector<std::pair<double, geometry::Pose>> gt;
   const fs::path gt_path = fs::path(dir) / "groundtruth.txt";
   if (fs::is_regular_file(gt_path)) gt = read_tum_trajectory(gt_path.string());
-  std::vector<std::pair<double, std::string>> depth_by_time = depth;
-  for (const auto& [t, file] : rgb) {
-    auto it = std::lower_bound(depth_by_time.begin(), depth_by_time.end(),
-                               std::make_pair(t, std::string()));
-    const std::pair<double, std::string>* best = nullptr;
-    if (it != depth_by_time.end()) best = &*it;
-    if (it != depth_by_time.begin() && (!best || t - std::prev(it)->first < best->first - t))
-      best = &*std::prev(it);
-    if (!best || std::abs(best->first - t) > max_dt) continue;
-    TumFrame f{t, best->first, file, best->second, std::nullopt};
-    f.T_world_cam = interpolate_pose(gt, t, max_dt);
+  for (const auto& [i, j] : associate(rgb, depth, max_dt)) {
+    TumFrame f{rgb[i].first, depth[j].first, rgb[i].second, depth[j].second, std::nullopt};
+    f.T_world_cam = interpolate_pose(gt, f.rgb_time, max_dt);
     d.frames.push_back(f);
   }
   return d;

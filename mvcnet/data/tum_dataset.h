@@ -1,5 +1,5 @@
 // TUM RGB-D folders (and mvcnet-synth's, which use the same layout): rgb.txt,
-// depth.txt and groundtruth.txt, colour and depth associated by nearest timestamp.
+// depth.txt and groundtruth.txt, colour and depth associated one to one by timestamp.
 #pragma once
 
 #include <optional>
@@ -40,8 +40,17 @@ void write_tum_trajectory(const std::string& path,
 // benchmark's published values), else the default 525 / 319.5 / 239.5 (640x480).
 geometry::Pinhole tum_intrinsics(const std::string& sequence_name, std::string* source = nullptr);
 
-// Reads a folder: camera.yaml beside the lists wins over the name rule; pairs each rgb
-// frame with the nearest depth frame within max_dt seconds (others are dropped); adds
+// The TUM tools' associate.py matching: (rgb, depth) index pairs within max_dt seconds,
+// taken in order of increasing time difference with each frame used at most once, sorted
+// by rgb time. (Pairing each rgb frame with its nearest depth frame independently uses a
+// depth image twice where the sensor dropped one, pairing colour with depth from another
+// instant: 7 of the 60 frames of the tum_fr1_rpy_400 sample.)
+std::vector<std::pair<size_t, size_t>> associate(
+    const std::vector<std::pair<double, std::string>>& rgb,
+    const std::vector<std::pair<double, std::string>>& depth, double max_dt);
+
+// Reads a folder: camera.yaml beside the lists wins over the name rule; pairs rgb and
+// depth frames with associate() (unpaired frames are dropped); adds
 // ground truth (interpolated between the poses around the colour timestamp, each
 // within max_dt; else the nearest within max_dt) where groundtruth.txt exists.
 TumDataset read_tum_dataset(const std::string& dir, double max_dt = 0.02);

@@ -2,11 +2,15 @@
 // and geometric residuals between a reference and a current RGB-D frame, robust
 // bivariate t-distribution weights, Gauss-Newton on SE(3) over an image pyramid.
 //
-// Formulation: inverse compositional. Residual and Jacobian structures are computed
-// once per reference frame and level (reference image and depth gradients), so
-// iterations, and every frame tracked against the same reference, reuse them; each
-// step solves for an increment xi of the reference-side warp and updates
-// T_cur_ref <- T_cur_ref * exp(xi)^-1, kept only if the weighted error decreases.
+// Formulation: inverse compositional. The photometric Jacobians are computed once per
+// reference frame and level (reference image gradients), so iterations, and every frame
+// tracked against the same reference, reuse them; the geometric one is built at the
+// current warp. Each iteration is one parallel pass over the points: residuals, t
+// weights under the scale from the previous iteration, normal equations, the robust
+// cost sum (nu + k) m / (nu + m) (m: squared Mahalanobis norm under the level's first
+// scale, k: residuals per point) and the weighted moment the scale is re-estimated
+// from. The increment xi of the reference-side warp updates
+// T_cur_ref <- T_cur_ref * exp(xi)^-1, kept only if the cost decreases.
 #pragma once
 
 #include <Eigen/Core>
@@ -24,9 +28,9 @@ namespace mvcnet::pose {
 struct OdometryOptions {
   int levels = 5;  // pyramid levels (level 0 = input resolution; 5 reach 40x30 from 640x480)
   // Per level used, from the finest one the descent stops at (see finest_level) to the
-  // coarsest; the last entry repeats. 6 at the finest: later iterations there fitted
-  // noise (RPE on the synthetic sequence 0.97 -> 0.78 mm) and cost a third of the time.
-  std::vector<int> max_iterations{6, 20, 20, 20, 20};
+  // coarsest; the last entry repeats. 4 at the finest: later iterations there fitted
+  // noise (RPE on the synthetic sequence 0.80 -> 0.69 mm) and cost a fifth of the time.
+  std::vector<int> max_iterations{4, 20, 20, 20, 20};
   double precision = 1e-5;  // stop a level when the increment's norm falls below this
   double nu = 5.0;          // degrees of freedom of the t-distribution
   double min_depth = 0.2, max_depth = 6.0;  // metres: reference points used
@@ -40,16 +44,26 @@ struct OdometryOptions {
   // 640x480 input is aligned at 320x240, as DVO does; finer levels cost 4x and gained
   // nothing on the TUM frames), 0 = full resolution.
   int finest_level = -1;
-  // At the finest level one pixel in k is used, spread evenly (2: a checkerboard, 1: all).
-  // The finest level dominates the time; 4 cost no accuracy on the TUM and synthetic
-  // sequences (README, Pose) and halved the time.
-  int finest_subsample = 4;
+  // One pixel in k is used, spread evenly (2: a checkerboard, 1: all), per level used from
+  // the finest (the last entry repeats). The two finest levels dominate the time: 4 and
+  // 2 cost no accuracy on the TUM and synthetic sequences (README, Pose) and more than
+  // halved the time.
+  std::vector<int> subsample{4, 2, 1};
+  // Kinect v1 colour and depth streams are not synchronised (TUM fr1: depth 12-20 ms
+  // before or after the colour). When both frames carry times and a depth delay, each
+  // depth map is moved to its colour instant with the pair's mean velocity (from the
+  // current estimate, at every level), for pairs at most max_delay_interval seconds
+  // apart (longer intervals say little about the velocity at either frame).
+  bool compensate_depth_delay = true;
+  double max_delay_interval = 0.1;
 };
 
 // One RGB-D frame: intensity CV_32F in [0, 1], depth CV_32F metres (0 = missing).
 struct RgbdFrame {
   cv::Mat intensity, depth;
   geometry::Pinhole camera;
+  double time = 0;         // seconds, of the colour image
+  double depth_delay = 0;  // seconds from the colour image to the depth image (0 = in sync)
   // From an 8-bit BGR image and metric depth; validates sizes and values (errors name
   // the argument: mismatched sizes, no valid depth, non-finite values).
   static RgbdFrame from_bgr(const cv::Mat& bgr, const cv::Mat& depth,
@@ -88,6 +102,7 @@ class DenseOdometry {
 
  private:
   int finest_level(size_t levels, int width) const;
+  double reference_time_ = 0, reference_delay_ = 0;
   OdometryOptions options_;
   std::unique_ptr<ReferenceFrame> reference_;
   std::unique_ptr<PyramidCache> cache_;

@@ -19,7 +19,9 @@ OdometryOptions read_odometry_options(config::Section s) {
   o.max_rotation_deg = s.number("max_rotation_deg", o.max_rotation_deg, 0, 180);
   o.min_level_size = s.integer("min_level_size", o.min_level_size, 4, 10000);
   o.finest_level = s.integer("finest_level", o.finest_level, -1, 7);
-  o.finest_subsample = s.integer("finest_subsample", o.finest_subsample, 1, 16);
+  o.subsample = s.integers("subsample", o.subsample, 1, 16);
+  o.compensate_depth_delay = s.boolean("compensate_depth_delay", o.compensate_depth_delay);
+  o.max_delay_interval = s.number("max_delay_interval", o.max_delay_interval, 0, 10);
   return o;
 }
 

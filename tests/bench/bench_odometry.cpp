@@ -1,7 +1,9 @@
 // Frame-to-frame odometry at 640x480: ours against OpenCV contrib's RgbdOdometry and
 // RgbdICPOdometry (default parameters) on the same frames, in one run: relative pose
-// error per frame (RMSE), ATE after rigid alignment, ms per frame pair.
-// Usage: mvcnet_bench_odometry [--threads N] [--data ../shared/data] [--json FILE]
+// error per frame (RMSE), ATE after rigid alignment, ms per frame pair (the fastest of
+// --reps passes over the sequence, for every method alike: the errors are the same in
+// each pass, the time on a shared machine is not).
+// Usage: mvcnet_bench_odometry [--threads N] [--reps 3] [--data ../shared/data] [--json FILE]
 #include <ATen/Parallel.h>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/rgbd.hpp>
@@ -43,9 +45,9 @@ geometry::Pose from_cv(const cv::Mat& Rt) {
   return T;
 }
 
-Row evaluate(const std::string& name, const std::string& method, const data::TumDataset& d,
-             const std::vector<Frame>& frames,
-             const std::function<bool(int, geometry::Pose&, const geometry::Pose&)>& step) {
+Row evaluate_once(const std::string& name, const std::string& method, const data::TumDataset& d,
+                  const std::vector<Frame>& frames,
+                  const std::function<bool(int, geometry::Pose&, const geometry::Pose&)>& step) {
   pose::Trajectory est{{d.frames[0].rgb_time, geometry::Pose::Identity()}}, truth;
   for (const auto& f : d.frames)
     if (f.T_world_cam) truth.push_back({f.rgb_time, *f.T_world_cam});
@@ -68,6 +70,19 @@ Row evaluate(const std::string& name, const std::string& method, const data::Tum
   return {name, method, rpe.translation_rmse, rpe.rotation_rmse_deg, ate.rmse, ms, failures};
 }
 
+int reps = 3;
+
+Row evaluate(const std::string& name, const std::string& method, const data::TumDataset& d,
+             const std::vector<Frame>& frames,
+             const std::function<bool(int, geometry::Pose&, const geometry::Pose&)>& step) {
+  Row best = evaluate_once(name, method, d, frames, step);
+  for (int rep = 1; rep < reps; ++rep) {
+    const Row row = evaluate_once(name, method, d, frames, step);
+    if (row.ms < best.ms) best = row;
+  }
+  return best;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -78,6 +93,8 @@ int main(int argc, char** argv) {
       threads = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--data"))
       data_dir = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--reps"))
+      reps = std::max(1, std::atoi(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--json"))
       json = argv[i + 1];
   }
@@ -116,18 +133,27 @@ int main(int argc, char** argv) {
                                  ? "synthetic (mvcnet-synth)"
                                  : fs::path(dir).filename().string();
     // Ours. Frames are converted once, before timing, as the peers' gray images are.
+    // With the frames' timestamps each depth map is moved to its colour instant (the
+    // peers have no such input); the second row leaves that off.
     std::vector<pose::RgbdFrame> rgbd;
-    for (const auto& f : frames)
-      rgbd.push_back(pose::RgbdFrame::from_bgr(f.bgr, f.depth, d.camera));
-    pose::DenseOdometry dvo;
-    rows.push_back(evaluate(name, "mvcnet DenseOdometry", d, frames,
-                            [&](int i, geometry::Pose& T, const geometry::Pose& init) {
-                              dvo.set_reference(
-                                  rgbd[i - 1]);  // the pyramid of rgbd[i - 1] is reused
-                              const auto r = dvo.track(rgbd[i], init);
-                              T = r.T_cur_ref;
-                              return r.success;
-                            }));
+    for (size_t i = 0; i < frames.size(); ++i) {
+      rgbd.push_back(pose::RgbdFrame::from_bgr(frames[i].bgr, frames[i].depth, d.camera));
+      rgbd.back().time = d.frames[i].rgb_time;
+      rgbd.back().depth_delay = d.frames[i].depth_time - d.frames[i].rgb_time;
+    }
+    for (const bool compensate : {true, false}) {
+      pose::OdometryOptions options;
+      options.compensate_depth_delay = compensate;
+      pose::DenseOdometry dvo(options);
+      rows.push_back(
+          evaluate(name, compensate ? "mvcnet DenseOdometry" : "  ... without delay comp.", d,
+                   frames, [&](int i, geometry::Pose& T, const geometry::Pose& init) {
+                     dvo.set_reference(rgbd[i - 1]);  // the pyramid of rgbd[i - 1] is reused
+                     const auto r = dvo.track(rgbd[i], init);
+                     T = r.T_cur_ref;
+                     return r.success;
+                   }));
+    }
     const cv::Mat K = (cv::Mat_<float>(3, 3) << d.camera.fx, 0, d.camera.cx, 0, d.camera.fy,
                        d.camera.cy, 0, 0, 1);
     for (int icp = 0; icp < 2; ++icp) {

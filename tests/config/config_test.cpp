@@ -172,7 +172,9 @@ TEST_F(ConfigTest, TrackConfigDocumentsTheDefaults) {
   EXPECT_EQ(o.max_rotation_deg, e.max_rotation_deg);
   EXPECT_EQ(o.min_level_size, e.min_level_size);
   EXPECT_EQ(o.finest_level, e.finest_level);
-  EXPECT_EQ(o.finest_subsample, e.finest_subsample);
+  EXPECT_EQ(o.subsample, e.subsample);
+  EXPECT_EQ(o.compensate_depth_delay, e.compensate_depth_delay);
+  EXPECT_EQ(o.max_delay_interval, e.max_delay_interval);
 }
 
 TEST_F(ConfigTest, OdometryKeysAreValidated) {

@@ -18,10 +18,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A small synthetic dataset with exact depth, written once for the tests of this file.
+// A small synthetic dataset with exact depth, written once per process (ctest runs each
+// test in its own process, possibly in parallel: the folder is named after the test).
 const fs::path& dataset_dir() {
   static const fs::path dir = [] {
-    const fs::path d = fs::temp_directory_path() / "mvcnet_pipeline_test";
+    const auto* test = ::testing::UnitTest::GetInstance()->current_test_info();
+    const fs::path d = fs::temp_directory_path() /
+                       ("mvcnet_pipeline_test_" + std::string(test ? test->name() : "main"));
     fs::remove_all(d);
     data::synth::DatasetOptions o;
     o.out = d.string();

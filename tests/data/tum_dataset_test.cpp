@@ -58,6 +58,25 @@ TEST(TumDataset, Freiburg1RpyAssociatesSixtyFrames) {
     EXPECT_GT(d.frames[i].rgb_time, d.frames[i - 1].rgb_time);
 }
 
+// The samples' association files were written by the TUM tools' associate.py.
+TEST(TumDataset, AssociatesOneToOneLikeTheBenchmarkTool) {
+  REQUIRE_SHARED_DATA(data);
+  for (const auto& [name, file] : {std::pair{"tum_fr1_rpy_400", "associations.txt"},
+                                   std::pair{"tum_fr1_desk_9", "associate.txt"}}) {
+    SCOPED_TRACE(name);
+    const auto d = data::read_tum_dataset((data / name).string());
+    std::ifstream f(data / name / file);
+    std::vector<std::pair<std::string, std::string>> expected;
+    std::string t0, rgb, t1, depth;
+    while (f >> t0 >> rgb >> t1 >> depth) expected.emplace_back(rgb, depth);
+    ASSERT_EQ(d.frames.size(), expected.size());
+    for (size_t i = 0; i < expected.size(); ++i) {
+      EXPECT_EQ(d.frames[i].rgb, expected[i].first);
+      EXPECT_EQ(d.frames[i].depth, expected[i].second);
+    }
+  }
+}
+
 TEST(TumDataset, ListsTrajectoriesIntrinsicsAndErrors) {
   const auto dir = fs::temp_directory_path() / "mvcnet_tum_test" / "rgbd_dataset_freiburg3_x";
   fs::remove_all(dir.parent_path());
@@ -70,6 +89,13 @@ TEST(TumDataset, ListsTrajectoriesIntrinsicsAndErrors) {
   EXPECT_EQ(d.intrinsics_source, "fr3");
   ASSERT_EQ(d.frames.size(), 2u);  // 1.50 has no depth within 0.02 s
   EXPECT_EQ(d.frames[1].depth, "depth/2.png");
+  // One to one, closest pairs first: x is the nearest depth of both a and b, and goes to
+  // b (4 ms); a's other candidate, y (19 ms), went to c (12 ms) before, so a is dropped.
+  const auto pairs = data::associate({{1.000, "a"}, {1.010, "b"}, {1.031, "c"}},
+                                     {{1.006, "x"}, {1.019, "y"}, {1.5, "z"}}, 0.02);
+  const std::vector<std::pair<size_t, size_t>> expected{{1, 0}, {2, 1}};
+  EXPECT_EQ(pairs, expected);
+
   EXPECT_NEAR(d.frames[1].T_world_cam->translation().z(), 3.5, 1e-12);
   EXPECT_NEAR(Eigen::AngleAxisd(d.frames[1].T_world_cam->rotation()).angle(), M_PI / 2, 1e-6);
   // Trajectory round trip.

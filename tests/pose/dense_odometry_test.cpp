@@ -81,6 +81,68 @@ TEST(DenseOdometry, IdentityForIdenticalFramesAndConvergenceFromAPerturbedStart)
   EXPECT_LT(e.r_deg, 0.05);
 }
 
+// Unsynchronised colour and depth (as a Kinect v1's): each frame's depth rendered at
+// another instant of a constant-velocity motion than its colour image.
+TEST(DenseOdometry, CompensatesTheDelayBetweenColourAndDepth) {
+  const uint64_t seed = 5;
+  const Scene scene = generate_scene(seed);
+  const RayCaster caster(scene);
+  const auto poses = make_trajectory(scene, 16, 30, seed);
+  const auto cam = synthetic_camera(320, 240);
+  const geometry::Pose T_cur_ref = poses[15].inverse() * poses[12];  // the pair's motion
+  // The camera at the fraction s of the motion: T_world_cam(s) = pose_ref * F(s)^-1.
+  auto camera_at = [&](double s) {
+    const Eigen::AngleAxisd r(T_cur_ref.rotation());
+    geometry::Pose F = geometry::Pose::Identity();
+    F.linear() = Eigen::AngleAxisd(s * r.angle(), r.axis()).toRotationMatrix();
+    F.translation() = s * T_cur_ref.translation();
+    return geometry::Pose(poses[12] * F.inverse());
+  };
+  const double dt = 0.1, delay_ref = 0.03, delay_cur = -0.04;  // seconds
+  SensorOptions o;
+  o.depth_noise = o.depth_holes = false;
+  o.rgb_noise = 0;
+  auto frame = [&](double s, double delay, double time) {
+    const auto colour = render(scene, caster, camera_at(s), cam, o, 1);
+    const auto depth = render(scene, caster, camera_at(s + delay / dt), cam, o, 1);
+    auto f = pose::RgbdFrame::from_bgr(colour.rgb, depth.depth_true, cam);
+    f.time = time, f.depth_delay = delay;
+    return f;
+  };
+  const auto ref = frame(0, delay_ref, 10.0), cur = frame(1, delay_cur, 10.0 + dt);
+  std::printf("motion %.1f mm, %.2f deg in %.0f ms; depth %+.0f / %+.0f ms after colour\n",
+              1e3 * T_cur_ref.translation().norm(),
+              Eigen::AngleAxisd(T_cur_ref.rotation()).angle() * 180 / M_PI, 1e3 * dt,
+              1e3 * delay_ref, 1e3 * delay_cur);
+  pose::OdometryOptions options;
+  options.max_delay_interval = 0.2;
+  Errors e[2];
+  for (const bool compensate : {true, false}) {
+    options.compensate_depth_delay = compensate;
+    pose::DenseOdometry dvo(options);
+    dvo.set_reference(ref);
+    const auto r = dvo.track(cur);
+    ASSERT_TRUE(r.success) << r.reason;
+    e[compensate] = errors(r.T_cur_ref, T_cur_ref);
+    std::printf("%s: %.3f mm, %.4f deg\n", compensate ? "compensated" : "not compensated",
+                e[compensate].t_mm, e[compensate].r_deg);
+  }
+  // Measured 0.74 mm, 0.067 deg: a little above the synchronised pairs' bound, as the
+  // moved reference points sample the intensity between pixels.
+  EXPECT_LT(e[1].t_mm, 1.0);
+  EXPECT_LT(e[1].r_deg, 0.1);
+  EXPECT_GT(e[0].t_mm, 5 * e[1].t_mm);  // the delay matters at this speed
+  EXPECT_GT(e[0].r_deg, 5 * e[1].r_deg);
+  // Intervals above max_delay_interval are not compensated.
+  options.compensate_depth_delay = true;
+  options.max_delay_interval = 0.05;
+  pose::DenseOdometry dvo(options);
+  dvo.set_reference(ref);
+  const auto r = dvo.track(cur);
+  ASSERT_TRUE(r.success) << r.reason;
+  EXPECT_NEAR(errors(r.T_cur_ref, T_cur_ref).t_mm, e[0].t_mm, 1e-6);
+}
+
 TEST(DenseOdometry, UnrelatedImagesFailWithAReasonAndBadInputIsRefused) {
   const auto a = synth_pair(5, 3, 4), b = synth_pair(9, 40, 41);
   pose::DenseOdometry dvo;

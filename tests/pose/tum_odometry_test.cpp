@@ -1,7 +1,7 @@
 // Frame-to-frame odometry on the real TUM sequences in ../shared/data, against their
 // ground truth: relative pose error per frame (RMSE), a regression guard with bounds
-// slightly above the measured values (fr1_desk_9: 2.8 mm, 0.29 deg; fr1_rpy_400:
-// 8.4 mm, 0.76 deg at 640x480).
+// slightly above the measured values (fr1_desk_9: 2.6 mm, 0.27 deg; fr1_rpy_400:
+// 7.1 mm, 0.58 deg at 640x480), and the colour-depth delay compensation's effect.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -27,9 +27,11 @@ struct Rpe {
   int pairs, failures;
 };
 
-Rpe frame_to_frame(const std::string& dir) {
+Rpe frame_to_frame(const std::string& dir, bool compensate = true) {
   const auto d = data::read_tum_dataset(dir);
-  pose::DenseOdometry dvo;
+  pose::OdometryOptions options;
+  options.compensate_depth_delay = compensate;
+  pose::DenseOdometry dvo(options);
   double t2 = 0, r2 = 0;
   int pairs = 0, failures = 0;
   pose::RgbdFrame prev;
@@ -39,6 +41,8 @@ Rpe frame_to_frame(const std::string& dir) {
     auto frame = pose::RgbdFrame::from_bgr(
         io::read_color((fs::path(dir) / f.rgb).string()),
         io::read_depth((fs::path(dir) / f.depth).string(), d.depth_scale), d.camera);
+    frame.time = f.rgb_time;
+    frame.depth_delay = f.depth_time - f.rgb_time;
     if (i > 0) {
       dvo.set_reference(prev);
       const auto r = dvo.track(frame, motion);  // constant-velocity start
@@ -67,8 +71,8 @@ TEST(TumOdometry, RelativePoseErrorOnRealSequences) {
   if (data.empty())
     GTEST_SKIP() << "../shared/data is not beside this clone: real-data test skipped";
   for (auto [name, t_bound, r_bound] :
-       {std::tuple<const char*, double, double>{"tum_fr1_desk_9", 0.0035, 0.35},
-        {"tum_fr1_rpy_400", 0.0095, 0.90}}) {
+       {std::tuple<const char*, double, double>{"tum_fr1_desk_9", 0.0030, 0.30},
+        {"tum_fr1_rpy_400", 0.0076, 0.62}}) {
     const auto e = frame_to_frame((data / name).string());
     std::printf("%s: RPE per frame %.2f mm, %.3f deg over %d pairs, %d failed\n", name,
                 1e3 * e.t_rmse_m, e.r_rmse_deg, e.pairs, e.failures);
@@ -76,6 +80,12 @@ TEST(TumOdometry, RelativePoseErrorOnRealSequences) {
     EXPECT_LT(e.t_rmse_m, t_bound) << name;
     EXPECT_LT(e.r_rmse_deg, r_bound) << name;
   }
+  // fr1_rpy turns at up to 150 deg/s, with depth 12-20 ms off the colour: unmoved, the
+  // depth pulls the rotation off (measured 0.95 deg against 0.58).
+  const auto plain = frame_to_frame((data / "tum_fr1_rpy_400").string(), false);
+  std::printf("tum_fr1_rpy_400 without delay compensation: %.2f mm, %.3f deg\n",
+              1e3 * plain.t_rmse_m, plain.r_rmse_deg);
+  EXPECT_GT(plain.r_rmse_deg, 0.8);
 }
 
 }  // namespace
