@@ -358,13 +358,19 @@ Accumulation accumulate_range(const PassInput& in, const PassConstants& k, int64
 // and consumed on the spot.
 Accumulation accumulate(const PassInput& in) {
   const PassConstants k(in);
-  Accumulation total;
+  std::vector<std::pair<int64_t, Accumulation>> parts;
   std::mutex mu;
   at::parallel_for(0, int64_t(in.points->size()), 2048, [&](int64_t b, int64_t e) {
     const Accumulation acc = accumulate_range(in, k, b, e);
     std::lock_guard<std::mutex> lock(mu);
-    total.add(acc);
+    parts.emplace_back(b, acc);
   });
+  // Summed in the order of the points, whichever thread finished first: results do
+  // not depend on scheduling.
+  std::sort(parts.begin(), parts.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  Accumulation total;
+  for (const auto& part : parts) total.add(part.second);
   return total;
 }
 

@@ -32,6 +32,8 @@ class FrameCache {
     RgbdFrame frame = RgbdFrame::from_bgr(
         io::read_color((fs::path(d_.dir) / f.rgb).string()),
         io::read_depth((fs::path(d_.dir) / f.depth).string(), d_.depth_scale), d_.camera);
+    frame.time = f.rgb_time;
+    frame.depth_delay = f.depth_time - f.rgb_time;  // moved to the colour instant when tracked
     map_[i] = frame;
     order_.push_back(i);
     if (order_.size() > 48) map_.erase(order_.front()), order_.pop_front();
