@@ -11,6 +11,8 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "mvcnet_ops/cpu_features.h"
+
 namespace mvcnet::pose {
 namespace {
 
@@ -335,8 +337,9 @@ __attribute__((always_inline)) inline Accumulation accumulate_points(const PassI
   return acc;
 }
 
-// The same loop compiled for AVX2 + FMA too, taken where the processor has them
-// (Debian builds for plain x86-64): a quarter less time per frame pair on this machine.
+// The same loop compiled for AVX2 + FMA too, taken where the processor has them and the
+// ops' switch allows (MVCNET_OPS_SIMD=0 or ops::set_cpu_simd_enabled(false) force the
+// portable loop; Debian builds for plain x86-64): a quarter less time per frame pair.
 #if defined(__x86_64__) && defined(__GNUC__)
 __attribute__((target("avx2,fma"))) Accumulation accumulate_points_avx2(const PassInput& in,
                                                                         const PassConstants& k,
@@ -344,8 +347,8 @@ __attribute__((target("avx2,fma"))) Accumulation accumulate_points_avx2(const Pa
   return accumulate_points(in, k, b, e);
 }
 Accumulation accumulate_range(const PassInput& in, const PassConstants& k, int64_t b, int64_t e) {
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return avx2 ? accumulate_points_avx2(in, k, b, e) : accumulate_points(in, k, b, e);
+  return ops::cpu_simd_enabled() ? accumulate_points_avx2(in, k, b, e)
+                                 : accumulate_points(in, k, b, e);
 }
 #else
 Accumulation accumulate_range(const PassInput& in, const PassConstants& k, int64_t b, int64_t e) {

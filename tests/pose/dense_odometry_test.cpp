@@ -8,6 +8,7 @@
 #include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/pose/dense_odometry.h"
+#include "mvcnet_ops/cpu_features.h"
 
 namespace mvcnet::test {
 namespace {
@@ -79,6 +80,31 @@ TEST(DenseOdometry, IdentityForIdenticalFramesAndConvergenceFromAPerturbedStart)
   const auto e = errors(r.T_cur_ref, p.T_cur_ref);
   EXPECT_LT(e.t_mm, 1.0);
   EXPECT_LT(e.r_deg, 0.05);
+}
+
+// The odometry's inner loop has an AVX2 + FMA build and a portable one: the same
+// estimate up to rounding, both within the accuracy bound.
+TEST(DenseOdometry, PortableAndAvx2LoopsAgree) {
+  if (!ops::cpu_simd_available()) GTEST_SKIP() << "this processor has no AVX2 + FMA";
+  const auto p = synth_pair(6, 30, 32, 320, 240, true);
+  geometry::Pose estimate[2];
+  const bool saved = ops::cpu_simd_enabled();
+  for (const bool simd : {false, true}) {
+    ops::set_cpu_simd_enabled(simd);
+    pose::DenseOdometry dvo;
+    dvo.set_reference(p.ref);
+    const auto r = dvo.track(p.cur);
+    ASSERT_TRUE(r.success) << r.reason;
+    estimate[simd] = r.T_cur_ref;
+    const auto e = errors(r.T_cur_ref, p.T_cur_ref);
+    std::printf("%s loop: %.4f mm, %.5f deg\n", simd ? "AVX2" : "portable", e.t_mm, e.r_deg);
+    EXPECT_LT(e.t_mm, 2.0);
+    EXPECT_LT(e.r_deg, 0.1);
+  }
+  ops::set_cpu_simd_enabled(saved);
+  const auto d = errors(estimate[0], estimate[1]);
+  EXPECT_LT(d.t_mm, 0.05);
+  EXPECT_LT(d.r_deg, 0.002);
 }
 
 // Unsynchronised colour and depth (as a Kinect v1's): each frame's depth rendered at
