@@ -439,7 +439,19 @@ int DenseOdometry::finest_level(size_t levels, int width) const {
   return std::min<int>(l, int(levels) - 1);
 }
 
+namespace {
+void check_times(const RgbdFrame& f, const char* which) {
+  if (!std::isfinite(f.time) || !std::isfinite(f.depth_delay) || std::abs(f.depth_delay) > 1)
+    throw std::invalid_argument(std::string("DenseOdometry: the ") + which +
+                                " frame's 'time' and 'depth_delay' must be finite seconds, "
+                                "the delay within 1 s (got " +
+                                std::to_string(f.time) + ", " + std::to_string(f.depth_delay) +
+                                ")");
+}
+}  // namespace
+
 void DenseOdometry::set_reference(const RgbdFrame& ref) {
+  check_times(ref, "reference");
   if (!reference_) reference_ = std::make_unique<ReferenceFrame>();
   auto& r = *reference_;
   const auto pyr =
@@ -480,6 +492,7 @@ void DenseOdometry::set_reference(const RgbdFrame& ref) {
 
 OdometryResult DenseOdometry::track(const RgbdFrame& cur, const geometry::Pose& initial) {
   if (!reference_) throw std::logic_error("DenseOdometry::track: call set_reference first");
+  check_times(cur, "current");
   const auto& ref0 = reference_->levels.front();
   if (cur.camera.width != ref0.cam.width || cur.camera.height != ref0.cam.height)
     throw std::invalid_argument(

@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <filesystem>
+#include <limits>
 
 #include "mvcnet/data/synth/dataset_writer.h"
 #include "mvcnet/data/synth/trajectory.h"
@@ -197,6 +198,18 @@ TEST(DenseOdometry, UnrelatedImagesFailWithAReasonAndBadInputIsRefused) {
   const auto few = fresh.track(f);
   EXPECT_FALSE(few.success);
   EXPECT_NE(few.reason.find("too few"), std::string::npos) << few.reason;
+  // Timestamps that cannot be used are refused, naming the fields.
+  auto bad = a.cur;
+  bad.depth_delay = std::nan("");
+  dvo.set_reference(a.ref);
+  try {
+    dvo.track(bad);
+    ADD_FAILURE() << "accepted a NaN depth delay";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'depth_delay'"), std::string::npos) << e.what();
+  }
+  bad.depth_delay = 0, bad.time = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(dvo.set_reference(bad), std::invalid_argument);
 }
 
 }  // namespace
