@@ -28,12 +28,7 @@ class FrameCache {
   RgbdFrame get(int i) {
     auto it = map_.find(i);
     if (it != map_.end()) return it->second;
-    const auto& f = d_.frames.at(i);
-    RgbdFrame frame = RgbdFrame::from_bgr(
-        io::read_color((fs::path(d_.dir) / f.rgb).string()),
-        io::read_depth((fs::path(d_.dir) / f.depth).string(), d_.depth_scale), d_.camera);
-    frame.time = f.rgb_time;
-    frame.depth_delay = f.depth_time - f.rgb_time;  // moved to the colour instant when tracked
+    const RgbdFrame frame = read_tum_frame(d_, size_t(i));
     map_[i] = frame;
     order_.push_back(i);
     if (order_.size() > 48) map_.erase(order_.front()), order_.pop_front();
@@ -77,6 +72,16 @@ std::vector<int> keyframe_indices(const TrackDatasetOptions& o, const data::TumD
 }
 
 }  // namespace
+
+RgbdFrame read_tum_frame(const data::TumDataset& d, size_t i) {
+  const auto& f = d.frames.at(i);
+  RgbdFrame frame = RgbdFrame::from_bgr(
+      io::read_color((fs::path(d.dir) / f.rgb).string()),
+      io::read_depth((fs::path(d.dir) / f.depth).string(), d.depth_scale), d.camera);
+  frame.time = f.rgb_time;
+  frame.depth_delay = f.depth_time - f.rgb_time;
+  return frame;
+}
 
 TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
   const auto d = data::read_tum_dataset(o.dataset);

@@ -6,6 +6,7 @@
 
 #include <string>
 
+#include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/pose/keyframe_tracker.h"
 
 namespace mvcnet::pose {
@@ -25,6 +26,10 @@ struct TrackDatasetSummary {
   double ms_per_pair = 0;
   double rpe_frame_t = 0, rpe_frame_r_deg = 0, rpe_second_t = 0, rpe_second_r_deg = 0, ate = 0;
 };
+
+// Frame i of the dataset, decoded and checked, with its colour time and depth delay (so
+// that the odometry moves the depth to the colour instant). Errors name the file.
+RgbdFrame read_tum_frame(const data::TumDataset& dataset, size_t i);
 
 // Writes OUT/trajectory.txt (every frame's camera-to-world pose, chained frame to frame,
 // first frame = identity; a failed pair keeps the previous motion and is counted),

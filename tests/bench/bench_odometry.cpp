@@ -21,6 +21,7 @@
 #include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/pose/dense_odometry.h"
+#include "mvcnet/pose/track_dataset.h"
 #include "mvcnet/pose/trajectory_metrics.h"
 
 namespace {
@@ -136,11 +137,7 @@ int main(int argc, char** argv) {
     // With the frames' timestamps each depth map is moved to its colour instant (the
     // peers have no such input); the second row leaves that off.
     std::vector<pose::RgbdFrame> rgbd;
-    for (size_t i = 0; i < frames.size(); ++i) {
-      rgbd.push_back(pose::RgbdFrame::from_bgr(frames[i].bgr, frames[i].depth, d.camera));
-      rgbd.back().time = d.frames[i].rgb_time;
-      rgbd.back().depth_delay = d.frames[i].depth_time - d.frames[i].rgb_time;
-    }
+    for (size_t i = 0; i < frames.size(); ++i) rgbd.push_back(pose::read_tum_frame(d, i));
     for (const bool compensate : {true, false}) {
       pose::OdometryOptions options;
       options.compensate_depth_delay = compensate;

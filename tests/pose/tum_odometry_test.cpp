@@ -9,8 +9,8 @@
 #include <filesystem>
 
 #include "mvcnet/data/tum_dataset.h"
-#include "mvcnet/io/image_io.h"
 #include "mvcnet/pose/dense_odometry.h"
+#include "mvcnet/pose/track_dataset.h"
 
 namespace mvcnet::test {
 namespace {
@@ -38,11 +38,7 @@ Rpe frame_to_frame(const std::string& dir, bool compensate = true) {
   geometry::Pose motion = geometry::Pose::Identity();
   for (size_t i = 0; i < d.frames.size(); ++i) {
     const auto& f = d.frames[i];
-    auto frame = pose::RgbdFrame::from_bgr(
-        io::read_color((fs::path(dir) / f.rgb).string()),
-        io::read_depth((fs::path(dir) / f.depth).string(), d.depth_scale), d.camera);
-    frame.time = f.rgb_time;
-    frame.depth_delay = f.depth_time - f.rgb_time;
+    const auto frame = pose::read_tum_frame(d, i);
     if (i > 0) {
       dvo.set_reference(prev);
       const auto r = dvo.track(frame, motion);  // constant-velocity start
