@@ -24,7 +24,8 @@ find_package(OpenMP REQUIRED)
 
 # Warnings for our code only; torch headers are system headers and stay quiet.
 add_library(mvcnet_warnings INTERFACE)
-target_compile_options(mvcnet_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+# -Winvalid-pch: a precompiled header reused with other flags would silently be parsed again.
+target_compile_options(mvcnet_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-unused-parameter -Winvalid-pch)
 
 add_subdirectory(ops)
 add_subdirectory(mvcnet)

@@ -1,25 +1,58 @@
-# libmvcnet: the library, one folder per concern (see README "Layout").
-file(GLOB_RECURSE MVCNET_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-# The NYU class tables (third_party/nyu) are compiled in: the tools need no data files.
-foreach(table NYU894:nyu894_to_40_to_13.tsv NYU40:nyu40_to_13.tsv NYU_TRAIN:train_indices_1based.txt
-        NYU_TEST:test_indices_1based.txt)
-  string(REPLACE ":" ";" parts ${table})
-  list(GET parts 0 var)
-  list(GET parts 1 file)
-  file(READ ${PROJECT_SOURCE_DIR}/third_party/nyu/${file} MVCNET_${var}_TSV)
-  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/third_party/nyu/${file})
-endforeach()
-set(MVCNET_NYU_TRAIN ${MVCNET_NYU_TRAIN_TSV})
-set(MVCNET_NYU_TEST ${MVCNET_NYU_TEST_TSV})
-configure_file(data/nyu/class_tables.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/nyu_class_tables.cpp @ONLY)
-find_package(HDF5 REQUIRED COMPONENTS C)
-add_library(mvcnet SHARED ${MVCNET_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/nyu_class_tables.cpp)
-target_include_directories(mvcnet PUBLIC ${PROJECT_SOURCE_DIR})
+# The library, one target per folder (README "Layout"). Each layer links only the
+# layers below it, and sees only their headers: a layer's include root holds just its
+# own folder (a link under build/layers/<folder>/mvcnet/), and a target reaches the
+# roots of the layers it links. An include in the wrong direction is "No such file".
+#
+#   geometry   config
+#      |         |
+#      io        |
+#      |         |
+#     data ------+------------+
+#    /    \                   |
+#  model  eval               pose
+#    |  \   |
+# fusion train
+#
+# (ops and cpu_features, in ../ops, sit below model and pose.)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
-target_link_libraries(mvcnet PUBLIC mvcnet_ops_registered ${TORCH_LIBRARIES} ${OpenCV_LIBS} Eigen3::Eigen
-                      OpenMP::OpenMP_CXX yaml-cpp PRIVATE spdlog::spdlog ${HDF5_C_LIBRARIES} mvcnet_warnings)
-target_include_directories(mvcnet PUBLIC ${OpenCV_INCLUDE_DIRS} PRIVATE ${HDF5_INCLUDE_DIRS})
-target_precompile_headers(mvcnet PRIVATE <torch/torch.h>)
+find_package(HDF5 REQUIRED COMPONENTS C)
+
+# The settings every layer target shares; `folder` is its folder under mvcnet/.
+function(mvcnet_layer target folder)
+  set(root ${PROJECT_BINARY_DIR}/layers/${folder})
+  file(MAKE_DIRECTORY ${root}/mvcnet)
+  file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR} ${root}/mvcnet/${folder} SYMBOLIC)
+  get_target_property(type ${target} TYPE)
+  if(type STREQUAL "INTERFACE_LIBRARY")
+    target_include_directories(${target} INTERFACE ${root})
+    return()
+  endif()
+  target_include_directories(${target} PUBLIC ${root})
+  target_link_libraries(${target} PRIVATE mvcnet_warnings)
+  # A call into a layer the target does not link fails here, not in a later program.
+  target_link_options(${target} PRIVATE -Wl,--no-undefined)
+endfunction()
+
+# The torch headers dominate compile time: every layer that uses LibTorch reuses the one
+# precompiled <torch/torch.h> of the lowest such layer (io), compiled with the same flags.
+function(mvcnet_torch_layer target)
+  target_link_libraries(${target} PUBLIC ${TORCH_LIBRARIES} OpenMP::OpenMP_CXX)
+  if(target STREQUAL "mvcnet_io")
+    target_precompile_headers(${target} PRIVATE <torch/torch.h>)
+  else()
+    target_precompile_headers(${target} REUSE_FROM mvcnet_io)
+  endif()
+endfunction()
+
+add_subdirectory(geometry)
+add_subdirectory(config)
+add_subdirectory(io)
+add_subdirectory(data)
+add_subdirectory(pose)
+add_subdirectory(model)
+add_subdirectory(eval)
+add_subdirectory(train)
+add_subdirectory(fusion)

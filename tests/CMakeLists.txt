@@ -1,12 +1,22 @@
 find_package(Python3 COMPONENTS Interpreter)
 include(GoogleTest)
 
-# A GoogleTest binary of every *_test.cpp in the calling folder, linked to the library.
+# A GoogleTest binary of every *_test.cpp in the calling folder, linked to the layers
+# given after the name (it sees only their headers). All suites share one precompiled
+# <torch/torch.h> + <gtest/gtest.h>, made by the first suite.
 function(mvcnet_test_suite name)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
   add_executable(${name} ${sources})
-  target_link_libraries(${name} PRIVATE mvcnet GTest::gtest_main mvcnet_warnings)
+  target_link_libraries(${name} PRIVATE ${ARGN} ${TORCH_LIBRARIES} OpenMP::OpenMP_CXX
+                        GTest::gtest_main mvcnet_warnings)
   target_compile_definitions(${name} PRIVATE MVCNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  get_property(pch_owner GLOBAL PROPERTY MVCNET_TEST_PCH)
+  if(pch_owner)
+    target_precompile_headers(${name} REUSE_FROM ${pch_owner})
+  else()
+    target_precompile_headers(${name} PRIVATE <torch/torch.h> <gtest/gtest.h>)
+    set_property(GLOBAL PROPERTY MVCNET_TEST_PCH ${name})
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endfunction()
 

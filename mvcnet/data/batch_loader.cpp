@@ -9,7 +9,7 @@
 
 namespace mvcnet::data {
 
-model::MultiViewBatch assemble_batch(const SequenceDataset& dataset, const BatchPlan& plan,
+MultiViewBatch assemble_batch(const SequenceDataset& dataset, const BatchPlan& plan,
                                      const LoaderOptions& options, uint64_t augment_seed) {
   std::vector<torch::Tensor> key_rgb, key_depth, key_labels, key_K, frame_rgb, frame_depth, T,
       frame_K;
@@ -41,7 +41,7 @@ model::MultiViewBatch assemble_batch(const SequenceDataset& dataset, const Batch
     T.push_back(torch::stack(poses));
     frame_K.push_back(torch::stack(Ks));
   }
-  model::MultiViewBatch b;
+  MultiViewBatch b;
   b.key_rgb = torch::stack(key_rgb);
   b.key_depth = torch::stack(key_depth);
   b.key_labels = torch::stack(key_labels);
@@ -116,7 +116,7 @@ void BatchLoader::work() {
   }
 }
 
-model::MultiViewBatch BatchLoader::next() {
+MultiViewBatch BatchLoader::next() {
   std::unique_lock<std::mutex> lock(mutex_);
   const int64_t index = consumed_;
   cv_.wait(lock, [&] { return ready_.count(index) > 0; });

@@ -13,7 +13,7 @@
 
 #include "mvcnet/data/augmentation.h"
 #include "mvcnet/data/frame_sampler.h"
-#include "mvcnet/model/multiview_batch.h"
+#include "mvcnet/data/multiview_batch.h"
 
 namespace mvcnet::data {
 
@@ -26,7 +26,7 @@ struct LoaderOptions {
 };
 
 // Assembles the batch of one plan (used by the workers; also handy in tests).
-model::MultiViewBatch assemble_batch(const SequenceDataset& dataset, const BatchPlan& plan,
+MultiViewBatch assemble_batch(const SequenceDataset& dataset, const BatchPlan& plan,
                                      const LoaderOptions& options, uint64_t augment_seed);
 
 class BatchLoader {
@@ -39,7 +39,7 @@ class BatchLoader {
   BatchLoader& operator=(const BatchLoader&) = delete;
 
   // The next batch in order; rethrows a worker's error (which names the file).
-  model::MultiViewBatch next();
+  MultiViewBatch next();
   // Position of the batch next() returns next (for checkpoints).
   int64_t epoch() const;
   int64_t batch() const;
@@ -55,7 +55,7 @@ class BatchLoader {
   int64_t consumed_ = 0, claimed_ = 0;
   bool stop_ = false;
   struct Slot {
-    model::MultiViewBatch batch;
+    MultiViewBatch batch;
     std::exception_ptr error;
   };
   std::map<int64_t, Slot> ready_;

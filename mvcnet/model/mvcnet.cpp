@@ -46,7 +46,7 @@ torch::Tensor coarse_grid_coordinates(const torch::Tensor& pooled, const torch::
   return torch::where(valid.unsqueeze(3), g, torch::full({}, -2.0, g.options()));
 }
 
-ScaleGrids keyframe_grids(const MultiViewBatch& b, double occlusion_tol) {
+ScaleGrids keyframe_grids(const data::MultiViewBatch& b, double occlusion_tol) {
   const int64_t S = b.sequences(), F = b.frames(), H = b.key_rgb.size(2), W = b.key_rgb.size(3);
   auto depth_key = b.key_depth.repeat_interleave(F, 0);
   auto K_key = b.key_K.repeat_interleave(F, 0);
@@ -68,23 +68,23 @@ ScaleGrids keyframe_grids(const MultiViewBatch& b, double occlusion_tol) {
   return out;
 }
 
-MVCNetImpl::MVCNetImpl(FuseNet net, Variant variant, train::LossOptions loss, double occlusion_tol)
+MVCNetImpl::MVCNetImpl(FuseNet net, Variant variant, LossOptions loss, double occlusion_tol)
     : net_(register_module("net", std::move(net))),
       variant_(variant),
       loss_(std::move(loss)),
       occlusion_tol_(occlusion_tol) {}
 
-VariantOutput MVCNetImpl::forward(const MultiViewBatch& batch) {
+VariantOutput MVCNetImpl::forward(const data::MultiViewBatch& batch) {
   batch.validate();
   const int64_t S = batch.sequences(), F = batch.frames();
   TORCH_CHECK(variant_ == Variant::kMono || F > 0, "MVCNet ", to_string(variant_),
               ": the batch has no tracked frames");
   VariantOutput out;
-  out.labels = train::labels_per_scale(batch.key_labels, loss_.label_seed);
+  out.labels = labels_per_scale(batch.key_labels, loss_.label_seed);
 
   if (variant_ == Variant::kMono) {
     auto net_out = net_->forward(batch.key_rgb, batch.key_depth);
-    auto losses = train::deep_supervision_loss(net_out.scores, out.labels, loss_);
+    auto losses = deep_supervision_loss(net_out.scores, out.labels, loss_);
     out.loss = losses.total;
     out.scale_losses = losses.scales;
     out.predictions = net_out.scores;
@@ -142,7 +142,7 @@ VariantOutput MVCNetImpl::forward(const MultiViewBatch& batch) {
         break;
     }
   }
-  auto losses = train::deep_supervision_loss(supervised_scores, supervised_labels, loss_);
+  auto losses = deep_supervision_loss(supervised_scores, supervised_labels, loss_);
   out.loss = losses.total;
   out.scale_losses = losses.scales;
   return out;

@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "mvcnet/model/fusenet.h"
-#include "mvcnet/model/multiview_batch.h"
-#include "mvcnet/train/deep_supervision_loss.h"
+#include "mvcnet/data/multiview_batch.h"
+#include "mvcnet/model/deep_supervision_loss.h"
 
 namespace mvcnet::model {
 
@@ -37,7 +37,7 @@ struct VariantOutput {
 struct ScaleGrids {
   std::vector<torch::Tensor> grid, valid;  // per scale: [S*F,h,w,2], [S*F,h,w]
 };
-ScaleGrids keyframe_grids(const MultiViewBatch& batch, double occlusion_tol);
+ScaleGrids keyframe_grids(const data::MultiViewBatch& batch, double occlusion_tol);
 
 // A pool_grid result (block means of a grid normalised for an H x W source) expressed
 // in the normalised coordinates of the source's ceil(H/f) x ceil(W/f) scale.
@@ -46,9 +46,9 @@ torch::Tensor coarse_grid_coordinates(const torch::Tensor& pooled, const torch::
 
 class MVCNetImpl : public torch::nn::Module {
  public:
-  MVCNetImpl(FuseNet net, Variant variant, train::LossOptions loss = {},
+  MVCNetImpl(FuseNet net, Variant variant, LossOptions loss = {},
              double occlusion_tol = 0.05);
-  VariantOutput forward(const MultiViewBatch& batch);
+  VariantOutput forward(const data::MultiViewBatch& batch);
 
   FuseNet& net() { return net_; }
   Variant variant() const { return variant_; }
@@ -56,7 +56,7 @@ class MVCNetImpl : public torch::nn::Module {
  private:
   FuseNet net_;
   Variant variant_;
-  train::LossOptions loss_;
+  LossOptions loss_;
   double occlusion_tol_;
 };
 TORCH_MODULE(MVCNet);

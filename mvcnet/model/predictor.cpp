@@ -3,7 +3,7 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include "mvcnet/train/model_checkpoint.h"
+#include "mvcnet/model/model_checkpoint.h"
 
 namespace mvcnet::model {
 namespace {
@@ -67,10 +67,10 @@ class ScriptPredictor : public Predictor {
 std::unique_ptr<Predictor> Predictor::load(const std::string& path, const torch::Device& device) {
   // Both kinds are TorchScript-format archives; a checkpoint has mvcnet's info keys.
   {
-    auto a = train::open_archive(path);
+    auto a = open_archive(path);
     c10::IValue version;
     if (a.try_read("info.format_version", version)) {
-      auto [net, info] = train::read_model(a, path);
+      auto [net, info] = read_model(a, path);
       return std::make_unique<CheckpointPredictor>(net, info, device);
     }
   }

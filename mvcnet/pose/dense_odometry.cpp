@@ -11,7 +11,7 @@
 #include <mutex>
 #include <stdexcept>
 
-#include "mvcnet_ops/cpu_features.h"
+#include "mvcnet_cpu/cpu_features.h"
 
 namespace mvcnet::pose {
 namespace {
@@ -338,7 +338,7 @@ __attribute__((always_inline)) inline Accumulation accumulate_points(const PassI
 }
 
 // The same loop compiled for AVX2 + FMA too, taken where the processor has them and the
-// ops' switch allows (MVCNET_OPS_SIMD=0 or ops::set_cpu_simd_enabled(false) force the
+// ops' switch allows (MVCNET_OPS_SIMD=0 or cpu::set_simd_enabled(false) force the
 // portable loop; Debian builds for plain x86-64): a quarter less time per frame pair.
 #if defined(__x86_64__) && defined(__GNUC__)
 __attribute__((target("avx2,fma"))) Accumulation accumulate_points_avx2(const PassInput& in,
@@ -347,7 +347,7 @@ __attribute__((target("avx2,fma"))) Accumulation accumulate_points_avx2(const Pa
   return accumulate_points(in, k, b, e);
 }
 Accumulation accumulate_range(const PassInput& in, const PassConstants& k, int64_t b, int64_t e) {
-  return ops::cpu_simd_enabled() ? accumulate_points_avx2(in, k, b, e)
+  return cpu::simd_enabled() ? accumulate_points_avx2(in, k, b, e)
                                  : accumulate_points(in, k, b, e);
 }
 #else

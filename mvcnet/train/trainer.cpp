@@ -25,7 +25,7 @@
 #include "mvcnet/model/mvcnet.h"
 #include "mvcnet/model/torchscript_export.h"
 #include "mvcnet/model/vgg16_import.h"
-#include "mvcnet/train/model_checkpoint.h"
+#include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/train/training_checkpoint.h"
 #include "mvcnet/train/validation.h"
 
@@ -73,7 +73,7 @@ torch::Device device_of(const TrainConfig& c) {
   return torch::Device(torch::kCPU);
 }
 
-model::MultiViewBatch to_device(model::MultiViewBatch b, const torch::Device& dev) {
+data::MultiViewBatch to_device(data::MultiViewBatch b, const torch::Device& dev) {
   for (auto* t : {&b.key_rgb, &b.key_depth, &b.key_labels, &b.key_K, &b.frame_rgb, &b.frame_depth,
                   &b.T_frame_key, &b.frame_K})
     if (t->defined()) *t = t->to(dev);

@@ -4,7 +4,7 @@
 #include <stdexcept>
 
 #include "mvcnet/io/atomic_file.h"
-#include "mvcnet/train/model_checkpoint.h"
+#include "mvcnet/model/model_checkpoint.h"
 
 namespace mvcnet::train {
 namespace {

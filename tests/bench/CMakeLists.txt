@@ -4,15 +4,15 @@ target_link_libraries(mvcnet_bench_ops PRIVATE mvcnet_ops_registered mvcnet_warn
 target_compile_options(mvcnet_bench_ops PRIVATE -O2)
 
 add_executable(mvcnet_bench_train bench_train.cpp)
-target_link_libraries(mvcnet_bench_train PRIVATE mvcnet mvcnet_warnings)
+target_link_libraries(mvcnet_bench_train PRIVATE mvcnet_model mvcnet_warnings)
 
 add_executable(mvcnet_bench_data bench_data.cpp)
-target_link_libraries(mvcnet_bench_data PRIVATE mvcnet mvcnet_warnings)
+target_link_libraries(mvcnet_bench_data PRIVATE mvcnet_data mvcnet_warnings)
 
 # The odometry peers (OpenCV contrib's rgbd module) are linked into this benchmark only.
 find_package(OpenCV REQUIRED COMPONENTS rgbd)
 add_executable(mvcnet_bench_odometry bench_odometry.cpp)
-target_link_libraries(mvcnet_bench_odometry PRIVATE mvcnet opencv_rgbd mvcnet_warnings)
+target_link_libraries(mvcnet_bench_odometry PRIVATE mvcnet_pose opencv_rgbd mvcnet_warnings)
 
 add_executable(mvcnet_bench_fuse bench_fuse.cpp)
-target_link_libraries(mvcnet_bench_fuse PRIVATE mvcnet mvcnet_warnings)
+target_link_libraries(mvcnet_bench_fuse PRIVATE mvcnet_fusion mvcnet_warnings)

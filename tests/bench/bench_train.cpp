@@ -75,7 +75,7 @@ int main(int argc, char** argv) {
   auto u = torch::arange(W, torch::kFloat).view({1, 1, 1, W});
   auto r = torch::arange(H, torch::kFloat).view({1, 1, H, 1});
   auto depth = (2.0 + 0.8 * r / H + 0.3 * torch::sin(u / 25.0)).expand({S, 1, H, W}).contiguous();
-  model::MultiViewBatch b;
+  data::MultiViewBatch b;
   b.key_rgb = torch::rand({S, 3, H, W});
   b.key_depth = depth;
   b.key_labels = torch::randint(0, 14, {S, H, W}, torch::kLong);

@@ -1,1 +1,1 @@
-mvcnet_test_suite(mvcnet_config_tests)
+mvcnet_test_suite(mvcnet_config_tests mvcnet_config mvcnet_pose)

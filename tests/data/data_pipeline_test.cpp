@@ -123,7 +123,7 @@ TEST(DataPipeline, SamplerShufflesAndGrowsTheFramePool) {
 TEST(DataPipeline, LoaderOrderIsIndependentOfWorkersAndResumes) {
   auto ds = make_dataset(40, 30);
   data::FrameSampler sampler(ds, {2, 2, 10, 10, 5, 7});
-  std::vector<model::MultiViewBatch> one, three;
+  std::vector<data::MultiViewBatch> one, three;
   {
     data::BatchLoader loader(ds, sampler, {1, 2, false, {}, 0});
     for (int i = 0; i < 6; ++i) one.push_back(loader.next());

@@ -1,1 +1,1 @@
-mvcnet_test_suite(mvcnet_eval_tests)
+mvcnet_test_suite(mvcnet_eval_tests mvcnet_eval)

@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
-#include "mvcnet/train/deep_supervision_loss.h"
+#include "mvcnet/model/deep_supervision_loss.h"
 
 namespace mvcnet::test {
 namespace {
@@ -12,43 +12,43 @@ TEST(DeepSupervisionLoss, MaskedCrossEntropyIgnoresVoidAndAveragesValidPixels) {
   auto labels = torch::tensor({1, 2, 0}, torch::kLong).view({1, 1, 3});
   const double l0 = -std::log(std::exp(2.0) / (std::exp(2.0) + std::exp(0.0)));
   const double l1 = -std::log(std::exp(1.0) / (std::exp(0.0) + std::exp(1.0)));
-  EXPECT_NEAR(train::masked_cross_entropy(scores, labels).item<double>(), (l0 + l1) / 2, 1e-6);
+  EXPECT_NEAR(model::masked_cross_entropy(scores, labels).item<double>(), (l0 + l1) / 2, 1e-6);
   auto w = torch::tensor({1.0f, 3.0f});
-  EXPECT_NEAR(train::masked_cross_entropy(scores, labels, w).item<double>(), (l0 + 3 * l1) / 4,
+  EXPECT_NEAR(model::masked_cross_entropy(scores, labels, w).item<double>(), (l0 + 3 * l1) / 4,
               1e-6);
   auto all_void = torch::zeros({1, 1, 3}, torch::kLong);
   auto s = scores.clone().set_requires_grad(true);
-  auto zero = train::masked_cross_entropy(s, all_void);
+  auto zero = model::masked_cross_entropy(s, all_void);
   EXPECT_EQ(zero.item<double>(), 0.0);
   zero.backward();  // still part of the graph
   EXPECT_TRUE(s.grad().defined());
-  EXPECT_THROW(train::masked_cross_entropy(scores, torch::full({1, 1, 3}, 3, torch::kLong)),
+  EXPECT_THROW(model::masked_cross_entropy(scores, torch::full({1, 1, 3}, 3, torch::kLong)),
                c10::Error);
 }
 
 TEST(DeepSupervisionLoss, WeightedSumOverScalesWithPooledLabels) {
   auto labels = torch::randint(0, 4, {2, 32, 48}, torch::kLong);
-  auto per_scale = train::labels_per_scale(labels, 1);
+  auto per_scale = model::labels_per_scale(labels, 1);
   ASSERT_EQ(per_scale.size(), 5u);
   EXPECT_EQ(per_scale[0].sizes(), torch::IntArrayRef({2, 2, 3}));
   EXPECT_TRUE(torch::equal(per_scale[4], labels));
   std::vector<torch::Tensor> scores;
   for (const auto& l : per_scale) scores.push_back(torch::randn({2, 3, l.size(1), l.size(2)}));
-  train::LossOptions o;
+  model::LossOptions o;
   o.scale_weights = {0.5, 1, 1, 2, 1};
-  auto loss = train::deep_supervision_loss(scores, per_scale, o);
+  auto loss = model::deep_supervision_loss(scores, per_scale, o);
   double expected = 0;
   for (int s = 0; s < 5; ++s)
     expected +=
-        o.scale_weights[s] * train::masked_cross_entropy(scores[s], per_scale[s]).item<double>();
+        o.scale_weights[s] * model::masked_cross_entropy(scores[s], per_scale[s]).item<double>();
   EXPECT_NEAR(loss.total.item<double>(), expected, 1e-5);
 }
 
 TEST(DeepSupervisionLoss, MedianFrequencyWeights) {
   // freq = {100/1000, 50/1000, 10/500} = {0.1, 0.05, 0.02}; class 4 absent; median 0.05.
-  auto w = train::median_frequency_weights({100, 50, 10, 0}, {1000, 1000, 500, 0});
+  auto w = model::median_frequency_weights({100, 50, 10, 0}, {1000, 1000, 500, 0});
   EXPECT_TRUE(torch::allclose(w, torch::tensor({0.5f, 1.0f, 2.5f, 0.0f})));
-  EXPECT_THROW(train::median_frequency_weights({0, 0}, {0, 0}), std::invalid_argument);
+  EXPECT_THROW(model::median_frequency_weights({0, 0}, {0, 0}), std::invalid_argument);
 }
 
 }  // namespace

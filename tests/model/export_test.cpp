@@ -9,7 +9,7 @@
 #include "model_fixtures.h"
 #include "mvcnet/fusion/bayesian_fusion.h"
 #include "mvcnet/model/torchscript_export.h"
-#include "mvcnet/train/model_checkpoint.h"
+#include "mvcnet/model/model_checkpoint.h"
 
 namespace mvcnet::test {
 namespace {
@@ -101,8 +101,8 @@ TEST(ModelCheckpoint, RoundTripAndExportTool) {
   const auto dir = fs::temp_directory_path() / "mvcnet_checkpoint_test";
   fs::create_directories(dir);
   const auto ckpt = dir / "model.ckpt";
-  train::save_model_checkpoint(ckpt.string(), net, info);
-  auto [loaded, loaded_info] = train::load_model_checkpoint(ckpt.string());
+  model::save_model_checkpoint(ckpt.string(), net, info);
+  auto [loaded, loaded_info] = model::load_model_checkpoint(ckpt.string());
   loaded->eval();
   EXPECT_EQ(loaded_info.class_names, info.class_names);
   EXPECT_EQ(loaded_info.variant, "maxpool");
@@ -124,7 +124,7 @@ TEST(ModelCheckpoint, RoundTripAndExportTool) {
   const auto bad = dir / "corrupt.ckpt";
   std::ofstream(bad) << "garbage";
   try {
-    train::load_model_checkpoint(bad.string());
+    model::load_model_checkpoint(bad.string());
     ADD_FAILURE() << "accepted a corrupt checkpoint";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("corrupt.ckpt"), std::string::npos);

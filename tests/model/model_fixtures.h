@@ -4,7 +4,7 @@
 #include <torch/torch.h>
 
 #include "mvcnet/model/fusenet.h"
-#include "mvcnet/model/multiview_batch.h"
+#include "mvcnet/data/multiview_batch.h"
 
 namespace mvcnet::test {
 
@@ -32,10 +32,10 @@ inline torch::Tensor smooth_depth(int64_t N, int64_t H, int64_t W) {
 // S sequences of F frames. identical = true: every frame is its keyframe with the
 // identity pose; otherwise frames are the keyframe's images under a small motion
 // (the images are not re-rendered: geometry is only approximately consistent).
-inline model::MultiViewBatch make_batch(int64_t S, int64_t F, int64_t H, int64_t W, int64_t classes,
+inline data::MultiViewBatch make_batch(int64_t S, int64_t F, int64_t H, int64_t W, int64_t classes,
                                         bool identical, uint64_t seed = 1) {
   auto gen = at::detail::createCPUGenerator(seed);
-  model::MultiViewBatch b;
+  data::MultiViewBatch b;
   b.key_rgb = torch::rand({S, 3, H, W}, gen);
   b.key_depth = smooth_depth(S, H, W);
   b.key_labels = torch::randint(0, classes + 1, {S, H, W}, gen, torch::kLong);

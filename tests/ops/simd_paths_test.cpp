@@ -6,7 +6,7 @@
 #include <torch/torch.h>
 
 #include "../reference/aten_reference.h"
-#include "mvcnet_ops/cpu_features.h"
+#include "mvcnet_cpu/cpu_features.h"
 #include "mvcnet_ops/ops.h"
 
 namespace mvcnet::test {
@@ -15,8 +15,8 @@ namespace {
 namespace ops = mvcnet::ops;
 
 struct SimdMode {
-  explicit SimdMode(bool on) : saved(ops::cpu_simd_enabled()) { ops::set_cpu_simd_enabled(on); }
-  ~SimdMode() { ops::set_cpu_simd_enabled(saved); }
+  explicit SimdMode(bool on) : saved(cpu::simd_enabled()) { cpu::set_simd_enabled(on); }
+  ~SimdMode() { cpu::set_simd_enabled(saved); }
   bool saved;
 };
 
@@ -33,7 +33,7 @@ WarpResult warp_with_grads(const torch::Tensor& src, const torch::Tensor& grid,
 }
 
 TEST(SimdPaths, WarpBilinearAgreesWithPortablePathAndAten) {
-  if (!ops::cpu_simd_available())
+  if (!cpu::simd_available())
     GTEST_SKIP() << "this CPU has no AVX2: only the portable path exists";
   auto gen = at::detail::createCPUGenerator(21);
   const std::vector<std::array<int64_t, 6>> shapes = {// B, C, Hs, Ws, H, W
@@ -66,7 +66,7 @@ TEST(SimdPaths, WarpBilinearAgreesWithPortablePathAndAten) {
 }
 
 TEST(SimdPaths, ViewMaxPoolAgreesWithPortablePath) {
-  if (!ops::cpu_simd_available())
+  if (!cpu::simd_available())
     GTEST_SKIP() << "this CPU has no AVX2: only the portable path exists";
   auto feats = torch::randn({5, 2, 3, 7, 11});
   feats[1][0][0][0][0] = std::nanf("");

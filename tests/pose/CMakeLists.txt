@@ -1,7 +1,1 @@
-file(GLOB MVCNET_POSE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-add_executable(mvcnet_pose_tests ${MVCNET_POSE_TEST_SOURCES})
-target_link_libraries(mvcnet_pose_tests PRIVATE mvcnet GTest::gtest_main mvcnet_warnings)
-target_compile_definitions(mvcnet_pose_tests PRIVATE MVCNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_precompile_headers(mvcnet_pose_tests PRIVATE <torch/torch.h> <gtest/gtest.h>)
-include(GoogleTest)
-gtest_discover_tests(mvcnet_pose_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+mvcnet_test_suite(mvcnet_pose_tests mvcnet_pose mvcnet_cpu_features)

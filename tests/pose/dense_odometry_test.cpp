@@ -9,7 +9,7 @@
 #include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/pose/dense_odometry.h"
-#include "mvcnet_ops/cpu_features.h"
+#include "mvcnet_cpu/cpu_features.h"
 
 namespace mvcnet::test {
 namespace {
@@ -86,12 +86,12 @@ TEST(DenseOdometry, IdentityForIdenticalFramesAndConvergenceFromAPerturbedStart)
 // The odometry's inner loop has an AVX2 + FMA build and a portable one: the same
 // estimate up to rounding, both within the accuracy bound.
 TEST(DenseOdometry, PortableAndAvx2LoopsAgree) {
-  if (!ops::cpu_simd_available()) GTEST_SKIP() << "this processor has no AVX2 + FMA";
+  if (!cpu::simd_available()) GTEST_SKIP() << "this processor has no AVX2 + FMA";
   const auto p = synth_pair(6, 30, 32, 320, 240, true);
   geometry::Pose estimate[2];
-  const bool saved = ops::cpu_simd_enabled();
+  const bool saved = cpu::simd_enabled();
   for (const bool simd : {false, true}) {
-    ops::set_cpu_simd_enabled(simd);
+    cpu::set_simd_enabled(simd);
     pose::DenseOdometry dvo;
     dvo.set_reference(p.ref);
     const auto r = dvo.track(p.cur);
@@ -102,7 +102,7 @@ TEST(DenseOdometry, PortableAndAvx2LoopsAgree) {
     EXPECT_LT(e.t_mm, 2.0);
     EXPECT_LT(e.r_deg, 0.1);
   }
-  ops::set_cpu_simd_enabled(saved);
+  cpu::set_simd_enabled(saved);
   const auto d = errors(estimate[0], estimate[1]);
   EXPECT_LT(d.t_mm, 0.05);
   EXPECT_LT(d.r_deg, 0.002);

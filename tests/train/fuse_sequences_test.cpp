@@ -14,7 +14,7 @@
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/model/predictor.h"
-#include "mvcnet/train/model_checkpoint.h"
+#include "mvcnet/model/model_checkpoint.h"
 #include "train_fixture.h"
 
 namespace mvcnet::test {
@@ -39,7 +39,7 @@ class FuseTest : public ::testing::Test {
     for (int i = 0; i < 2; ++i)
       net->forward(torch::rand({2, 3, 48, 64}), torch::rand({2, 1, 48, 64}) * 3 + 0.5);
     ckpt_ = (dir_ / "model.pt").string();
-    train::save_model_checkpoint(ckpt_, net, info);
+    model::save_model_checkpoint(ckpt_, net, info);
   }
   void TearDown() override { fs::remove_all(dir_); }
   fs::path dir_;

@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "mvcnet/model/predictor.h"
-#include "mvcnet/train/model_checkpoint.h"
+#include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/train/trainer.h"
 #include "train_fixture.h"
 
@@ -34,8 +34,8 @@ train::TrainResult run(const train::TrainConfig& c, const std::string& yaml, boo
 
 // Every parameter and buffer of two checkpoints, bit for bit.
 void expect_same_weights(const fs::path& a, const fs::path& b) {
-  auto [na, ia] = train::load_model_checkpoint(a.string());
-  auto [nb, ib] = train::load_model_checkpoint(b.string());
+  auto [na, ia] = model::load_model_checkpoint(a.string());
+  auto [nb, ib] = model::load_model_checkpoint(b.string());
   const auto pa = na->named_parameters(), pb = nb->named_parameters();
   ASSERT_EQ(pa.size(), pb.size());
   for (const auto& p : pa) EXPECT_TRUE(torch::equal(p.value(), pb[p.key()])) << p.key();
@@ -160,7 +160,7 @@ TEST(Trainer, DivergenceStopsTrainingAndKeepsTheLastGoodCheckpoint) {
     EXPECT_NE(m.find("last.pt"), std::string::npos) << m;
   }
   // The last checkpoint holds finite weights.
-  auto [net, info] = train::load_model_checkpoint((out / "checkpoints/last.pt").string());
+  auto [net, info] = model::load_model_checkpoint((out / "checkpoints/last.pt").string());
   for (const auto& p : net->parameters()) EXPECT_TRUE(torch::isfinite(p).all().item<bool>());
 }
 

@@ -1,7 +1,7 @@
 // AVX2 versions of the float32 view max-pooling loops. (Bilinear warping stays scalar:
 // hardware gathers were slower than scalar loads on the machines we measured.) Defined in
 // simd_avx2.cpp with per-function target attributes, so nothing else in the library needs AVX2;
-// callers check mvcnet::ops::cpu_simd_enabled() first.
+// callers check mvcnet::cpu::simd_enabled() first.
 #pragma once
 
 #include <cstdint>

@@ -8,7 +8,7 @@
 #include "../checks.h"
 #include "../view_max_pool.h"
 #include "huge_pages.h"
-#include "mvcnet_ops/cpu_features.h"
+#include "mvcnet_cpu/cpu_features.h"
 #include "simd_avx2.h"
 
 namespace mvcnet::ops::detail {
@@ -22,7 +22,7 @@ void view_max_chunk(const scalar_t* fv, int64_t view_stride, const bool* mv, int
                     int64_t V, int64_t n, scalar_t* best, int64_t* arg) {
   int64_t k = 0;
   if constexpr (std::is_same_v<scalar_t, float>) {
-    if (cpu_simd_enabled()) k = avx2::view_max(fv, view_stride, mv, mask_stride, V, n, best, arg);
+    if (cpu::simd_enabled()) k = avx2::view_max(fv, view_stride, mv, mask_stride, V, n, best, arg);
   }
   for (; k < n; ++k) {
     scalar_t top = 0;
@@ -42,7 +42,7 @@ void view_max_backward_range(const scalar_t* g, const int64_t* idx, int64_t n, i
                              int64_t stride, scalar_t* out) {
   int64_t i = 0;
   if constexpr (std::is_same_v<scalar_t, float>) {
-    if (cpu_simd_enabled()) i = avx2::view_max_backward(g, idx, n, V, stride, out);
+    if (cpu::simd_enabled()) i = avx2::view_max_backward(g, idx, n, V, stride, out);
   }
   for (; i < n; ++i)
     for (int64_t v = 0; v < V; ++v) out[v * stride + i] = idx[i] == v ? g[i] : scalar_t(0);

@@ -10,7 +10,7 @@
 #include "../warp_bilinear.h"
 #include "bilinear_taps.h"
 #include "huge_pages.h"
-#include "mvcnet_ops/cpu_features.h"
+#include "mvcnet_cpu/cpu_features.h"
 #include "warp_bilinear_avx2.h"
 
 namespace mvcnet::ops::detail {
@@ -68,7 +68,7 @@ void for_each_channel_block(const Dims& d, Fn&& fn) {
 
 bool use_simd(const Dims& d) {
   // The padded scratch offsets are int32 as well.
-  return cpu_simd_enabled() && (d.Hs + 2) * (d.Ws + 2) < (int64_t(1) << 31);
+  return cpu::simd_enabled() && (d.Hs + 2) * (d.Ws + 2) < (int64_t(1) << 31);
 }
 
 void forward_avx2(const Dims& d, const float* src, const float* grid, const bool* valid,

@@ -10,12 +10,12 @@
 #include "mvcnet/model/fusenet.h"
 #include "mvcnet/model/model_info.h"
 
-namespace mvcnet::train {
+namespace mvcnet::model {
 
-void write_model(torch::serialize::OutputArchive& archive, model::FuseNet& net,
-                 const model::ModelInfo& info);
+void write_model(torch::serialize::OutputArchive& archive, FuseNet& net,
+                 const ModelInfo& info);
 // Builds the network from the archive's ModelInfo and loads its weights.
-std::pair<model::FuseNet, model::ModelInfo> read_model(torch::serialize::InputArchive& archive,
+std::pair<FuseNet, ModelInfo> read_model(torch::serialize::InputArchive& archive,
                                                        const std::string& source);
 
 // Opens a torch::serialize archive (checkpoints and TorchScript files both are);
@@ -23,8 +23,8 @@ std::pair<model::FuseNet, model::ModelInfo> read_model(torch::serialize::InputAr
 torch::serialize::InputArchive open_archive(const std::string& path);
 
 // Atomic file write / read of just the model. Errors name the file and the key.
-void save_model_checkpoint(const std::string& path, model::FuseNet& net,
-                           const model::ModelInfo& info);
-std::pair<model::FuseNet, model::ModelInfo> load_model_checkpoint(const std::string& path);
+void save_model_checkpoint(const std::string& path, FuseNet& net,
+                           const ModelInfo& info);
+std::pair<FuseNet, ModelInfo> load_model_checkpoint(const std::string& path);
 
-}  // namespace mvcnet::train
+}  // namespace mvcnet::model

@@ -2,7 +2,7 @@
 
 #include <torch/torch.h>
 
-namespace mvcnet::model {
+namespace mvcnet::data {
 
 // S sequences, each a labelled keyframe and F tracked frames. Images are RGB in [0, 1]
 // and depth in metres (0 = missing); T_frame_key maps keyframe-camera points into the
@@ -23,4 +23,4 @@ struct MultiViewBatch {
   void validate() const;
 };
 
-}  // namespace mvcnet::model
+}  // namespace mvcnet::data

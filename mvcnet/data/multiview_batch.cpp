@@ -1,6 +1,6 @@
-#include "mvcnet/model/multiview_batch.h"
+#include "mvcnet/data/multiview_batch.h"
 
-namespace mvcnet::model {
+namespace mvcnet::data {
 
 namespace {
 void expect(const torch::Tensor& t, const char* name, std::vector<int64_t> shape,
@@ -30,4 +30,4 @@ void MultiViewBatch::validate() const {
   expect(frame_K, "frame_K", {S, F, 3, 3}, torch::kFloat);
 }
 
-}  // namespace mvcnet::model
+}  // namespace mvcnet::data

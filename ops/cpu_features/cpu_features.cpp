@@ -1,10 +1,10 @@
-#include "mvcnet_ops/cpu_features.h"
+#include "mvcnet_cpu/cpu_features.h"
 
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
 
-namespace mvcnet::ops {
+namespace mvcnet::cpu {
 namespace {
 
 bool detect() { return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"); }
@@ -19,8 +19,8 @@ std::atomic<bool>& enabled_flag() {
 
 }  // namespace
 
-bool cpu_simd_available() { return detect(); }
-bool cpu_simd_enabled() { return enabled_flag().load(std::memory_order_relaxed); }
-void set_cpu_simd_enabled(bool enabled) { enabled_flag() = enabled && detect(); }
+bool simd_available() { return detect(); }
+bool simd_enabled() { return enabled_flag().load(std::memory_order_relaxed); }
+void set_simd_enabled(bool enabled) { enabled_flag() = enabled && detect(); }
 
-}  // namespace mvcnet::ops
+}  // namespace mvcnet::cpu

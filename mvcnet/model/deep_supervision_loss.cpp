@@ -1,4 +1,4 @@
-#include "mvcnet/train/deep_supervision_loss.h"
+#include "mvcnet/model/deep_supervision_loss.h"
 
 #include <algorithm>
 #include <stdexcept>
@@ -6,12 +6,12 @@
 #include "mvcnet/model/fusenet_options.h"
 #include "mvcnet_ops/ops.h"
 
-namespace mvcnet::train {
+namespace mvcnet::model {
 
 std::vector<torch::Tensor> labels_per_scale(const torch::Tensor& labels, int64_t seed) {
   std::vector<torch::Tensor> out;
-  for (int64_t s = 0; s < model::kNumScales; ++s) {
-    const int64_t f = model::scale_factor(s);
+  for (int64_t s = 0; s < kNumScales; ++s) {
+    const int64_t f = scale_factor(s);
     // Distinct seeds per scale, so scales are not drawn from the same stream.
     const int64_t scale_seed = seed < 0 ? -1 : seed * 8 + s;
     out.push_back(f == 1 ? labels : ops::stochastic_label_pool(labels, f, 0, scale_seed));
@@ -73,4 +73,4 @@ torch::Tensor median_frequency_weights(const std::vector<double>& pixel_counts,
   return w;
 }
 
-}  // namespace mvcnet::train
+}  // namespace mvcnet::model

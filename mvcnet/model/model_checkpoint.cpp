@@ -1,11 +1,11 @@
-#include "mvcnet/train/model_checkpoint.h"
+#include "mvcnet/model/model_checkpoint.h"
 
 #include <filesystem>
 #include <stdexcept>
 
 #include "mvcnet/io/atomic_file.h"
 
-namespace mvcnet::train {
+namespace mvcnet::model {
 namespace {
 
 constexpr int64_t kFormatVersion = 1;
@@ -19,8 +19,8 @@ c10::IValue read_value(torch::serialize::InputArchive& a, const std::string& key
 
 }  // namespace
 
-void write_model(torch::serialize::OutputArchive& archive, model::FuseNet& net,
-                 const model::ModelInfo& info) {
+void write_model(torch::serialize::OutputArchive& archive, FuseNet& net,
+                 const ModelInfo& info) {
   info.validate();
   const auto& o = info.options;
   archive.write("info.format_version", c10::IValue(kFormatVersion));
@@ -32,7 +32,7 @@ void write_model(torch::serialize::OutputArchive& archive, model::FuseNet& net,
                 c10::IValue(std::vector<double>(o.rgb_mean.begin(), o.rgb_mean.end())));
   archive.write("info.rgb_std",
                 c10::IValue(std::vector<double>(o.rgb_std.begin(), o.rgb_std.end())));
-  archive.write("info.depth_normalization", c10::IValue(model::to_string(o.depth_normalization)));
+  archive.write("info.depth_normalization", c10::IValue(to_string(o.depth_normalization)));
   archive.write("info.max_depth", c10::IValue(o.max_depth));
   archive.write("info.class_names", c10::IValue(c10::List<std::string>(info.class_names)));
   archive.write("info.height", c10::IValue(info.height));
@@ -44,13 +44,13 @@ void write_model(torch::serialize::OutputArchive& archive, model::FuseNet& net,
   archive.write("model", weights);
 }
 
-std::pair<model::FuseNet, model::ModelInfo> read_model(torch::serialize::InputArchive& a,
+std::pair<FuseNet, ModelInfo> read_model(torch::serialize::InputArchive& a,
                                                        const std::string& source) {
   const int64_t version = read_value(a, "info.format_version", source).toInt();
   if (version != kFormatVersion)
     throw std::runtime_error(source + ": checkpoint format version " + std::to_string(version) +
                              ", this build reads version " + std::to_string(kFormatVersion));
-  model::ModelInfo info;
+  ModelInfo info;
   auto& o = info.options;
   o.num_classes = read_value(a, "info.num_classes", source).toInt();
   o.width = read_value(a, "info.width_multiplier", source).toDouble();
@@ -62,7 +62,7 @@ std::pair<model::FuseNet, model::ModelInfo> read_model(torch::serialize::InputAr
     throw std::runtime_error(source + ": 'info.rgb_mean' and 'info.rgb_std' need 3 values");
   std::copy(mean.begin(), mean.end(), o.rgb_mean.begin());
   std::copy(stdv.begin(), stdv.end(), o.rgb_std.begin());
-  o.depth_normalization = model::depth_normalization_from_string(
+  o.depth_normalization = depth_normalization_from_string(
       read_value(a, "info.depth_normalization", source).toStringRef());
   o.max_depth = read_value(a, "info.max_depth", source).toDouble();
   for (const auto& n : read_value(a, "info.class_names", source).toList())
@@ -76,7 +76,7 @@ std::pair<model::FuseNet, model::ModelInfo> read_model(torch::serialize::InputAr
   } catch (const std::exception& e) {
     throw std::runtime_error(source + ": " + e.what());
   }
-  model::FuseNet net(info.options);
+  FuseNet net(info.options);
   torch::serialize::InputArchive weights;
   if (!a.try_read("model", weights))
     throw std::runtime_error(source + ": checkpoint has no 'model'");
@@ -89,8 +89,8 @@ std::pair<model::FuseNet, model::ModelInfo> read_model(torch::serialize::InputAr
   return {net, info};
 }
 
-void save_model_checkpoint(const std::string& path, model::FuseNet& net,
-                           const model::ModelInfo& info) {
+void save_model_checkpoint(const std::string& path, FuseNet& net,
+                           const ModelInfo& info) {
   torch::serialize::OutputArchive archive;
   write_model(archive, net, info);
   io::write_atomically(path, [&](const std::string& tmp) { archive.save_to(tmp); });
@@ -109,9 +109,9 @@ torch::serialize::InputArchive open_archive(const std::string& path) {
   return archive;
 }
 
-std::pair<model::FuseNet, model::ModelInfo> load_model_checkpoint(const std::string& path) {
+std::pair<FuseNet, ModelInfo> load_model_checkpoint(const std::string& path) {
   auto archive = open_archive(path);
   return read_model(archive, path);
 }
 
-}  // namespace mvcnet::train
+}  // namespace mvcnet::model

@@ -6,7 +6,7 @@
 
 #include <vector>
 
-namespace mvcnet::train {
+namespace mvcnet::model {
 
 struct LossOptions {
   std::vector<double> scale_weights{1, 1, 1, 1,
@@ -40,4 +40,4 @@ ScaleLosses deep_supervision_loss(const std::vector<torch::Tensor>& scores,
 torch::Tensor median_frequency_weights(const std::vector<double>& pixel_counts,
                                        const std::vector<double>& image_pixels);
 
-}  // namespace mvcnet::train
+}  // namespace mvcnet::model
