@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "backend.h"
 #include "checks.h"
 #include "mvcnet_ops/ops.h"
 
@@ -25,7 +26,6 @@ void check_depth_warp_grid_args(const at::Tensor& depth_key, const at::Tensor& T
   check_size(op, "T_src_key", T_src_key, 1, 4, "[B,4,4]", "4x4 rigid transform");
   check_size(op, "T_src_key", T_src_key, 2, 4, "[B,4,4]", "4x4 rigid transform");
   check_floating(op, "T_src_key", T_src_key);
-  check_same_device(op, "T_src_key", T_src_key, "depth_key", depth_key);
   for (auto [name, K] : {std::pair<const char*, const at::Tensor*>{"K_key", &K_key},
                          std::pair<const char*, const at::Tensor*>{"K_src", &K_src}}) {
     check_dim(op, name, *K, 3, "[B,3,3]");
@@ -33,7 +33,6 @@ void check_depth_warp_grid_args(const at::Tensor& depth_key, const at::Tensor& T
     check_size(op, name, *K, 1, 3, "[B,3,3]", "3x3 intrinsics");
     check_size(op, name, *K, 2, 3, "[B,3,3]", "3x3 intrinsics");
     check_floating(op, name, *K);
-    check_same_device(op, name, *K, "depth_key", depth_key);
   }
   check_positive(op, "src_height", src_height);
   check_positive(op, "src_width", src_width);
@@ -47,8 +46,19 @@ void check_depth_warp_grid_args(const at::Tensor& depth_key, const at::Tensor& T
     check_size(op, "depth_src", d, 2, src_height, "[B,1,src_height,src_width]", "src_height");
     check_size(op, "depth_src", d, 3, src_width, "[B,1,src_height,src_width]", "src_width");
     check_floating(op, "depth_src", d);
-    check_same_device(op, "depth_src", d, "depth_key", depth_key);
   }
+}
+
+void check_depth_warp_grid_devices(const at::Tensor& depth_key, const at::Tensor& T_src_key,
+                                   const at::Tensor& K_key, const at::Tensor& K_src,
+                                   const c10::optional<at::Tensor>& depth_src) {
+  constexpr const char* op = "mvcnet::depth_warp_grid";
+  check_same_device(op, "T_src_key", T_src_key, "depth_key", depth_key);
+  check_same_device(op, "K_key", K_key, "depth_key", depth_key);
+  check_same_device(op, "K_src", K_src, "depth_key", depth_key);
+  if (depth_src.has_value() && depth_src->defined())
+    check_same_device(op, "depth_src", *depth_src, "depth_key", depth_key);
+  check_backend(op, "depth_key", depth_key);
 }
 
 }  // namespace detail

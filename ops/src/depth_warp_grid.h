@@ -4,11 +4,18 @@
 
 namespace mvcnet::ops::detail {
 
-// Shapes, dtypes and devices; values of the small pose and intrinsics tensors are
-// checked by the backend kernels, which can read them cheaply.
+// Shapes, dtypes and scalar arguments, called by the autograd kernel and by every
+// backend kernel (which InferenceMode reaches directly). Values of the small pose and
+// intrinsics tensors are checked by the backend kernels, which can read them cheaply.
 void check_depth_warp_grid_args(const at::Tensor& depth_key, const at::Tensor& T_src_key,
                                 const at::Tensor& K_key, const at::Tensor& K_src,
                                 int64_t src_height, int64_t src_width,
                                 const c10::optional<at::Tensor>& depth_src, double occlusion_tol);
+
+// Devices (backend.h): every tensor on depth_key's device, one with a backend. Called
+// by the autograd kernel only, after check_depth_warp_grid_args.
+void check_depth_warp_grid_devices(const at::Tensor& depth_key, const at::Tensor& T_src_key,
+                                   const at::Tensor& K_key, const at::Tensor& K_src,
+                                   const c10::optional<at::Tensor>& depth_src);
 
 }  // namespace mvcnet::ops::detail

@@ -3,6 +3,7 @@
 #include <ATen/core/dispatch/Dispatcher.h>
 #include <torch/library.h>
 
+#include "backend.h"
 #include "checks.h"
 #include "mvcnet_ops/ops.h"
 
@@ -18,8 +19,13 @@ void check_pool_grid_args(const at::Tensor& grid, const at::Tensor& valid, int64
   for (int64_t d = 0; d < 3; ++d)
     check_size(op, "valid", valid, d, grid.size(d), "[B,H,W]", "the leading sizes of grid");
   check_dtype(op, "valid", valid, at::kBool, "a mask");
-  check_same_device(op, "valid", valid, "grid", grid);
   check_positive(op, "factor", factor);
+}
+
+void check_pool_grid_devices(const at::Tensor& grid, const at::Tensor& valid) {
+  constexpr const char* op = "mvcnet::pool_grid";
+  check_same_device(op, "valid", valid, "grid", grid);
+  check_backend(op, "grid", grid);
 }
 
 at::Tensor pool_grid_backward(const at::Tensor& grad_coarse, const at::Tensor& valid_coarse,

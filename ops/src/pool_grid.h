@@ -4,7 +4,13 @@
 
 namespace mvcnet::ops::detail {
 
+// Shapes, dtypes and factor, called by the autograd kernel and by every backend kernel
+// (which InferenceMode reaches directly).
 void check_pool_grid_args(const at::Tensor& grid, const at::Tensor& valid, int64_t factor);
+
+// Devices (backend.h): valid on grid's device, one with a backend. Called by the
+// autograd kernel only, after check_pool_grid_args.
+void check_pool_grid_devices(const at::Tensor& grid, const at::Tensor& valid);
 
 // mvcnet::_pool_grid_backward: d coarse grid / d fine grid (each fine cell of a valid
 // coarse cell receives 1/count of its gradient).

@@ -3,6 +3,7 @@
 #include <ATen/core/dispatch/Dispatcher.h>
 #include <torch/library.h>
 
+#include "backend.h"
 #include "checks.h"
 #include "mvcnet_ops/ops.h"
 
@@ -16,6 +17,10 @@ void check_stochastic_label_pool_args(const at::Tensor& labels, int64_t factor, 
   check_positive(op, "factor", factor);
   TORCH_CHECK(seed >= -1, op,
               ": argument 'seed' must be >= 0, or -1 for the default generator, got ", seed);
+}
+
+void check_stochastic_label_pool_devices(const at::Tensor& labels) {
+  check_backend("mvcnet::stochastic_label_pool", "labels", labels);
 }
 
 }  // namespace detail

@@ -4,6 +4,12 @@
 
 namespace mvcnet::ops::detail {
 
+// Shape, dtype and scalar arguments, called by the autograd kernel and by every backend
+// kernel (which InferenceMode reaches directly).
 void check_stochastic_label_pool_args(const at::Tensor& labels, int64_t factor, int64_t seed);
+
+// Device (backend.h): labels on a device with a backend. Called by the autograd kernel
+// only, after check_stochastic_label_pool_args.
+void check_stochastic_label_pool_devices(const at::Tensor& labels);
 
 }  // namespace mvcnet::ops::detail

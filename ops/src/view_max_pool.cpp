@@ -3,6 +3,7 @@
 #include <ATen/core/dispatch/Dispatcher.h>
 #include <torch/library.h>
 
+#include "backend.h"
 #include "checks.h"
 #include "mvcnet_ops/ops.h"
 
@@ -19,7 +20,12 @@ void check_view_max_pool_args(const at::Tensor& feats, const at::Tensor& valid) 
   check_size(op, "valid", valid, 2, feats.size(3), "[V,B,H,W]", "height of feats");
   check_size(op, "valid", valid, 3, feats.size(4), "[V,B,H,W]", "width of feats");
   check_dtype(op, "valid", valid, at::kBool, "a mask");
+}
+
+void check_view_max_pool_devices(const at::Tensor& feats, const at::Tensor& valid) {
+  constexpr const char* op = "mvcnet::view_max_pool";
   check_same_device(op, "valid", valid, "feats", feats);
+  check_backend(op, "feats", feats);
 }
 
 at::Tensor view_max_pool_backward(const at::Tensor& grad_pooled, const at::Tensor& view_index,

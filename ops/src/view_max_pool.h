@@ -4,7 +4,13 @@
 
 namespace mvcnet::ops::detail {
 
+// Shapes and dtypes, called by the autograd kernel and by every backend kernel (which
+// InferenceMode reaches directly).
 void check_view_max_pool_args(const at::Tensor& feats, const at::Tensor& valid);
+
+// Devices (backend.h): valid on feats' device, one with a backend. Called by the
+// autograd kernel only, after check_view_max_pool_args.
+void check_view_max_pool_devices(const at::Tensor& feats, const at::Tensor& valid);
 
 // mvcnet::_view_max_pool_backward: [V,B,C,H,W] gradient, grad_pooled at the winning
 // view of every element, 0 elsewhere.

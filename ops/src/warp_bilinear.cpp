@@ -3,6 +3,7 @@
 #include <ATen/core/dispatch/Dispatcher.h>
 #include <torch/library.h>
 
+#include "backend.h"
 #include "checks.h"
 #include "mvcnet_ops/ops.h"
 
@@ -18,12 +19,18 @@ void check_warp_bilinear_args(const at::Tensor& src, const at::Tensor& grid,
   check_size(op, "grid", grid, 0, src.size(0), "[B,H,W,2]", "batch size of src");
   check_size(op, "grid", grid, 3, 2, "[B,H,W,2]", "x and y");
   check_dtype(op, "grid", grid, src.scalar_type(), "the dtype of src");
-  check_same_device(op, "grid", grid, "src", src);
   check_dim(op, "valid", valid, 3, "[B,H,W]");
   for (int64_t d = 0; d < 3; ++d)
     check_size(op, "valid", valid, d, grid.size(d), "[B,H,W]", "the leading sizes of grid");
   check_dtype(op, "valid", valid, at::kBool, "a mask");
+}
+
+void check_warp_bilinear_devices(const at::Tensor& src, const at::Tensor& grid,
+                                 const at::Tensor& valid) {
+  constexpr const char* op = "mvcnet::warp_bilinear";
+  check_same_device(op, "grid", grid, "src", src);
   check_same_device(op, "valid", valid, "src", src);
+  check_backend(op, "src", src);
 }
 
 std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward(const at::Tensor& grad_out,

@@ -88,6 +88,8 @@ TEST(BadInput, WarpBilinear) {
   EXPECT_OP_ERROR(
       ops::warp_bilinear(src.to(torch::kMeta), grid.to(torch::kMeta), valid.to(torch::kMeta)),
       HasSubstr("'src'"), HasSubstr("CPU tensor"));
+  EXPECT_OP_ERROR(ops::warp_bilinear(src, grid, valid.to(torch::kMeta)), HasSubstr("'valid'"),
+                  HasSubstr("same device"));
 }
 
 TEST(BadInput, PoolGridViewMaxPoolAndLabelPool) {
@@ -116,6 +118,57 @@ TEST(BadInput, PoolGridViewMaxPoolAndLabelPool) {
                   HasSubstr("[B,H,W]"));
   EXPECT_OP_ERROR(ops::stochastic_label_pool(labels, -1), HasSubstr("'factor'"));
   EXPECT_OP_ERROR(ops::stochastic_label_pool(labels, 2, 0, -5), HasSubstr("'seed'"));
+}
+
+// Devices are checked once per op, before the backend kernels; every op names the
+// argument on a device without kernels, or on another device than the first tensor.
+TEST(BadInput, DevicesOfEveryOp) {
+  auto grid = torch::zeros({1, 4, 4, 2});
+  auto valid = torch::ones({1, 4, 4}, torch::kBool);
+  EXPECT_OP_ERROR(ops::pool_grid(grid.to(torch::kMeta), valid.to(torch::kMeta), 2),
+                  HasSubstr("mvcnet::pool_grid"), HasSubstr("'grid'"), HasSubstr("CPU tensor"));
+  EXPECT_OP_ERROR(ops::pool_grid(grid, valid.to(torch::kMeta), 2), HasSubstr("'valid'"),
+                  HasSubstr("same device"));
+
+  auto feats = torch::rand({3, 2, 4, 5, 6});
+  auto fv = torch::ones({3, 2, 5, 6}, torch::kBool);
+  EXPECT_OP_ERROR(ops::view_max_pool(feats.to(torch::kMeta), fv.to(torch::kMeta)),
+                  HasSubstr("mvcnet::view_max_pool"), HasSubstr("'feats'"),
+                  HasSubstr("CPU tensor"));
+  EXPECT_OP_ERROR(ops::view_max_pool(feats, fv.to(torch::kMeta)), HasSubstr("'valid'"),
+                  HasSubstr("same device"));
+
+  auto labels = torch::zeros({1, 4, 4}, torch::kLong);
+  EXPECT_OP_ERROR(ops::stochastic_label_pool(labels.to(torch::kMeta), 2),
+                  HasSubstr("mvcnet::stochastic_label_pool"), HasSubstr("'labels'"),
+                  HasSubstr("CPU tensor"));
+
+  WarpArgs a;
+  EXPECT_OP_ERROR(ops::depth_warp_grid(a.depth, a.T, a.K, a.K.to(torch::kMeta), 4, 5),
+                  HasSubstr("'K_src'"), HasSubstr("same device"));
+  EXPECT_OP_ERROR(
+      ops::depth_warp_grid(a.depth, a.T, a.K, a.K, 4, 5, torch::ones({2, 1, 4, 5}, torch::kMeta)),
+      HasSubstr("'depth_src'"), HasSubstr("same device"));
+}
+
+// Calls that skip autograd reach the backend kernels directly: those still check
+// shapes, dtypes and scalar arguments themselves.
+TEST(BadInput, BackendKernelsCheckArgumentsUnderInferenceMode) {
+  c10::InferenceMode guard;
+  WarpArgs a;
+  EXPECT_OP_ERROR(ops::depth_warp_grid(a.depth[0], a.T, a.K, a.K, 4, 5), HasSubstr("'depth_key'"),
+                  HasSubstr("4-D"));
+  EXPECT_OP_ERROR(ops::warp_bilinear(torch::rand({2, 3, 4, 5}), torch::zeros({2, 6, 7, 2}),
+                                     torch::ones({2, 6, 6}, torch::kBool)),
+                  HasSubstr("'valid'"), HasSubstr("leading sizes of grid"));
+  EXPECT_OP_ERROR(
+      ops::pool_grid(torch::zeros({1, 4, 4, 2}), torch::ones({1, 4, 4}, torch::kBool), 0),
+      HasSubstr("'factor'"), HasSubstr("positive"));
+  EXPECT_OP_ERROR(
+      ops::view_max_pool(torch::rand({3, 2, 4, 5, 6}), torch::ones({2, 2, 5, 6}, torch::kBool)),
+      HasSubstr("'valid'"), HasSubstr("number of views"));
+  EXPECT_OP_ERROR(ops::stochastic_label_pool(torch::zeros({1, 4, 4}, torch::kInt), 2),
+                  HasSubstr("'labels'"), HasSubstr("Long"));
 }
 
 }  // namespace

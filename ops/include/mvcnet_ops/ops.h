@@ -1,7 +1,7 @@
 // Typed C++ entry points of the mvcnet custom ops. Each call goes through the
 // dispatcher, so autograd, TorchScript and Python (torch.ops.mvcnet.*) all run the
-// same kernels. Conventions (DESIGN.md): images [B,C,H,W], depth in metres with
-// 0 or NaN = missing, T_a_b maps camera-b points into camera a.
+// same kernels. Conventions: images [B,C,H,W], depth in metres with 0 or NaN =
+// missing, T_a_b maps camera-b points into camera a.
 #pragma once
 
 #include <ATen/ATen.h>
@@ -15,7 +15,7 @@ namespace mvcnet::ops {
 // (-1 = centre of the first source pixel, +1 = centre of the last; -2 where invalid)
 // and valid [B,H,W] bool. A pixel is invalid where its depth is missing, the point is
 // behind the source camera, x_w falls outside [0, W-1] x [0, H-1], or, when depth_src
-// is given, the point is occluded (see README: Ops). Not differentiable.
+// is given, the point is occluded (see README, "Custom ops"). Not differentiable.
 std::tuple<at::Tensor, at::Tensor> depth_warp_grid(
     const at::Tensor& depth_key, const at::Tensor& T_src_key, const at::Tensor& K_key,
     const at::Tensor& K_src, int64_t src_height, int64_t src_width,

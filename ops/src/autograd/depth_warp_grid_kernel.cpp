@@ -5,7 +5,6 @@
 #include <torch/autograd.h>
 #include <torch/library.h>
 
-#include "../backend.h"
 #include "../depth_warp_grid.h"
 #include "mvcnet_ops/ops.h"
 
@@ -18,7 +17,7 @@ std::tuple<at::Tensor, at::Tensor> depth_warp_grid_autograd(
     const c10::optional<at::Tensor>& depth_src, double occlusion_tol) {
   check_depth_warp_grid_args(depth_key, T_src_key, K_key, K_src, src_height, src_width, depth_src,
                              occlusion_tol);
-  check_backend("mvcnet::depth_warp_grid", "depth_key", depth_key);
+  check_depth_warp_grid_devices(depth_key, T_src_key, K_key, K_src, depth_src);
   at::AutoDispatchBelowADInplaceOrView guard;
   return mvcnet::ops::depth_warp_grid(depth_key, T_src_key, K_key, K_src, src_height, src_width,
                                       depth_src, occlusion_tol);

@@ -1,7 +1,6 @@
 #include <torch/autograd.h>
 #include <torch/library.h>
 
-#include "../backend.h"
 #include "../pool_grid.h"
 #include "mvcnet_ops/ops.h"
 
@@ -37,7 +36,7 @@ class PoolGridFunction : public torch::autograd::Function<PoolGridFunction> {
 std::tuple<at::Tensor, at::Tensor> pool_grid_autograd(const at::Tensor& grid,
                                                       const at::Tensor& valid, int64_t factor) {
   check_pool_grid_args(grid, valid, factor);
-  check_backend("mvcnet::pool_grid", "grid", grid);
+  check_pool_grid_devices(grid, valid);
   auto out = PoolGridFunction::apply(grid, valid, factor);
   return {out[0], out[1]};
 }

@@ -2,7 +2,6 @@
 // backend are reported with the argument's name.
 #include <torch/library.h>
 
-#include "../backend.h"
 #include "../stochastic_label_pool.h"
 #include "mvcnet_ops/ops.h"
 
@@ -12,7 +11,7 @@ namespace {
 at::Tensor stochastic_label_pool_autograd(const at::Tensor& labels, int64_t factor,
                                           int64_t void_label, int64_t seed) {
   check_stochastic_label_pool_args(labels, factor, seed);
-  check_backend("mvcnet::stochastic_label_pool", "labels", labels);
+  check_stochastic_label_pool_devices(labels);
   at::AutoDispatchBelowADInplaceOrView guard;
   return mvcnet::ops::stochastic_label_pool(labels, factor, void_label, seed);
 }

@@ -1,7 +1,6 @@
 #include <torch/autograd.h>
 #include <torch/library.h>
 
-#include "../backend.h"
 #include "../view_max_pool.h"
 #include "mvcnet_ops/ops.h"
 
@@ -33,7 +32,7 @@ class ViewMaxPoolFunction : public torch::autograd::Function<ViewMaxPoolFunction
 std::tuple<at::Tensor, at::Tensor> view_max_pool_autograd(const at::Tensor& feats,
                                                           const at::Tensor& valid) {
   check_view_max_pool_args(feats, valid);
-  check_backend("mvcnet::view_max_pool", "feats", feats);
+  check_view_max_pool_devices(feats, valid);
   auto out = ViewMaxPoolFunction::apply(feats, valid);
   return {out[0], out[1]};
 }

@@ -1,7 +1,6 @@
 #include <torch/autograd.h>
 #include <torch/library.h>
 
-#include "../backend.h"
 #include "../warp_bilinear.h"
 #include "mvcnet_ops/ops.h"
 
@@ -32,7 +31,7 @@ class WarpBilinearFunction : public torch::autograd::Function<WarpBilinearFuncti
 at::Tensor warp_bilinear_autograd(const at::Tensor& src, const at::Tensor& grid,
                                   const at::Tensor& valid) {
   check_warp_bilinear_args(src, grid, valid);
-  check_backend("mvcnet::warp_bilinear", "src", src);
+  check_warp_bilinear_devices(src, grid, valid);
   return WarpBilinearFunction::apply(src, grid, valid);
 }
 

@@ -4,9 +4,9 @@
 #include <array>
 #include <cmath>
 
-#include "../backend.h"
 #include "../depth_warp_grid.h"
-#include "grid_math.h"
+#include "../math/depth_projection.h"
+#include "../math/grid_math.h"
 
 namespace mvcnet::ops::detail {
 namespace {
@@ -14,14 +14,6 @@ namespace {
 constexpr const char* kOp = "mvcnet::depth_warp_grid";
 
 using Mat3 = std::array<double, 9>;
-
-// Per batch element: points are mapped as X_src = Z * A [u v 1]^T + t, with
-// A = R_src_key * K_key^-1, then projected with K_src.
-struct Projection {
-  Mat3 A;
-  std::array<double, 3> t;
-  Mat3 K;
-};
 
 Mat3 read3x3(const at::Tensor& m) {  // m: [3,3] (any stride, any float dtype)
   auto a = m.to(at::kDouble).contiguous();
@@ -67,9 +59,10 @@ Projection make_projection(const at::Tensor& T, const at::Tensor& K_key, const a
               ": argument 'T_src_key' at batch ", b, " must have last row [0, 0, 0, 1], got [",
               tp[12], ", ", tp[13], ", ", tp[14], ", ", tp[15], "]");
   const Mat3 Kinv = inverse_intrinsics(read3x3(K_key), b, "K_key");
+  const Mat3 K = read3x3(K_src);
+  inverse_intrinsics(K, b, "K_src");  // validates K_src the same way
   Projection p;
-  p.K = read3x3(K_src);
-  inverse_intrinsics(p.K, b, "K_src");  // validates K_src the same way
+  for (int i = 0; i < 9; ++i) p.K[i] = K[i];
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) {
       double s = 0;
@@ -81,30 +74,6 @@ Projection make_projection(const at::Tensor& T, const at::Tensor& K_key, const a
   return p;
 }
 
-inline bool depth_ok(double z) { return std::isfinite(z) && z > 0; }
-
-// Occluded when the source depth map has a measurement around x_w and none of the
-// (up to four) measured neighbours agrees with the point's depth. Missing source depth
-// cannot prove an occlusion, so it keeps the point valid.
-template <typename scalar_t>
-bool occluded(const scalar_t* dsrc, int64_t Hs, int64_t Ws, double us, double vs, double z,
-              double tol) {
-  const int64_t x0 = static_cast<int64_t>(std::floor(us)),
-                y0 = static_cast<int64_t>(std::floor(vs));
-  bool any = false;
-  for (int64_t y = y0; y <= y0 + 1; ++y) {
-    if (y < 0 || y >= Hs) continue;
-    for (int64_t x = x0; x <= x0 + 1; ++x) {
-      if (x < 0 || x >= Ws) continue;
-      const double d = static_cast<double>(dsrc[y * Ws + x]);
-      if (!depth_ok(d)) continue;
-      if (std::abs(z - d) <= tol * z) return false;
-      any = true;
-    }
-  }
-  return any;
-}
-
 // Projection of one row, written branch-free so that the compiler vectorises it; the
 // occlusion test (branchy, only with depth_src) runs afterwards on the valid pixels.
 template <typename scalar_t>
@@ -112,8 +81,6 @@ void warp_grid_rows(const scalar_t* depth, const scalar_t* dsrc, const Projectio
                     int64_t W, int64_t Hs, int64_t Ws, double tol, int64_t row_begin,
                     int64_t row_end, scalar_t* grid, bool* valid) {
   constexpr double kEps = 1e-6;  // pixels: a projection this close to the border is inside
-  const auto& A = P.A;
-  const auto& K = P.K;
   const double umax = double(Ws - 1), vmax = double(Hs - 1);
   const double sx = Ws > 1 ? 2.0 / umax : 0.0, ox = Ws > 1 ? -1.0 : 0.0;
   const double sy = Hs > 1 ? 2.0 / vmax : 0.0, oy = Hs > 1 ? -1.0 : 0.0;
@@ -121,20 +88,11 @@ void warp_grid_rows(const scalar_t* depth, const scalar_t* dsrc, const Projectio
     const scalar_t* z_row = depth + v * W;
     scalar_t* g_row = grid + 2 * v * W;
     bool* m_row = valid + v * W;
-    const double bx = A[1] * v + A[2], by = A[4] * v + A[5], bz = A[7] * v + A[8];
-    const auto project = [&](double Z, int64_t u, double& us, double& vs) {
-      const double X = Z * (A[0] * u + bx) + P.t[0];
-      const double Y = Z * (A[3] * u + by) + P.t[1];
-      const double Zs = Z * (A[6] * u + bz) + P.t[2];
-      const double inv = 1.0 / Zs;
-      us = (K[0] * X + K[1] * Y) * inv + K[2];
-      vs = (K[3] * X + K[4] * Y) * inv + K[5];
-      return Zs;
-    };
+    const RowRay ray = row_ray(P, v);
     for (int64_t u = 0; u < W; ++u) {
       const double Z = static_cast<double>(z_row[u]);
       double us, vs;
-      const double Zs = project(Z, u, us, vs);
+      const double Zs = project_to_source(P, ray, u, Z, us, vs);
       // Comparisons are false for NaN, so missing (0 or NaN) and infinite depth fail here.
       const bool ok = Z > 0 && Z < HUGE_VAL && Zs > 0 && us >= -kEps && us <= umax + kEps &&
                       vs >= -kEps && vs <= vmax + kEps;
@@ -147,7 +105,7 @@ void warp_grid_rows(const scalar_t* depth, const scalar_t* dsrc, const Projectio
     for (int64_t u = 0; u < W; ++u) {
       if (!m_row[u]) continue;
       double us, vs;
-      const double Zs = project(static_cast<double>(z_row[u]), u, us, vs);
+      const double Zs = project_to_source(P, ray, u, static_cast<double>(z_row[u]), us, vs);
       if (occluded(dsrc, Hs, Ws, us, vs, Zs, tol)) {
         m_row[u] = false;
         g_row[2 * u] = g_row[2 * u + 1] = static_cast<scalar_t>(kInvalidGrid);
@@ -162,7 +120,6 @@ std::tuple<at::Tensor, at::Tensor> depth_warp_grid_cpu(
     const c10::optional<at::Tensor>& depth_src, double occlusion_tol) {
   check_depth_warp_grid_args(depth_key, T_src_key, K_key, K_src, src_height, src_width, depth_src,
                              occlusion_tol);
-  check_backend(kOp, "depth_key", depth_key);
   const int64_t B = depth_key.size(0), H = depth_key.size(2), W = depth_key.size(3);
   auto depth = depth_key.contiguous();
   at::Tensor dsrc;

@@ -1,21 +1,17 @@
 #include <ATen/Parallel.h>
 #include <torch/library.h>
 
-#include "../backend.h"
+#include "../math/grid_math.h"
 #include "../pool_grid.h"
-#include "grid_math.h"
 
 namespace mvcnet::ops::detail {
 namespace {
-
-constexpr const char* kOp = "mvcnet::pool_grid";
 
 inline int64_t ceil_div(int64_t a, int64_t b) { return (a + b - 1) / b; }
 
 std::tuple<at::Tensor, at::Tensor> pool_grid_cpu(const at::Tensor& grid_in,
                                                  const at::Tensor& valid_in, int64_t f) {
   check_pool_grid_args(grid_in, valid_in, f);
-  check_backend(kOp, "grid", grid_in);
   auto grid = grid_in.contiguous();
   auto valid = valid_in.contiguous();
   const int64_t B = grid.size(0), H = grid.size(1), W = grid.size(2);

@@ -4,22 +4,11 @@
 
 #include <mutex>
 
-#include "../backend.h"
+#include "../math/counter_hash.h"
 #include "../stochastic_label_pool.h"
 
 namespace mvcnet::ops::detail {
 namespace {
-
-// SplitMix64 finaliser: a counter-based generator, so every block's draw depends on
-// (seed, block) only and the result is the same for any thread count.
-__extension__ using uint128 = unsigned __int128;
-
-inline uint64_t mix(uint64_t z) {
-  z += 0x9e3779b97f4a7c15ULL;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
 
 uint64_t draw_seed(int64_t seed) {
   if (seed >= 0) return static_cast<uint64_t>(seed);
@@ -31,13 +20,13 @@ uint64_t draw_seed(int64_t seed) {
 at::Tensor stochastic_label_pool_cpu(const at::Tensor& labels_in, int64_t f, int64_t void_label,
                                      int64_t seed) {
   check_stochastic_label_pool_args(labels_in, f, seed);
-  check_backend("mvcnet::stochastic_label_pool", "labels", labels_in);
   auto labels = labels_in.contiguous();
   const int64_t B = labels.size(0), H = labels.size(1), W = labels.size(2);
   const int64_t Hc = (H + f - 1) / f, Wc = (W + f - 1) / f;
   auto out = at::empty({B, Hc, Wc}, labels.options());
   if (out.numel() == 0) return out;
-  const uint64_t key = mix(draw_seed(seed));
+  // Block i draws splitmix64(key ^ i): the same for any thread count.
+  const uint64_t key = splitmix64(draw_seed(seed));
   const int64_t* in = labels.data_ptr<int64_t>();
   int64_t* o = out.data_ptr<int64_t>();
   at::parallel_for(0, B * Hc * Wc, 256, [&](int64_t begin, int64_t end) {
@@ -52,9 +41,7 @@ at::Tensor stochastic_label_pool_cpu(const at::Tensor& labels_in, int64_t f, int
         o[i] = void_label;
         continue;
       }
-      // Multiply-shift maps the 64-bit draw uniformly onto [0, n).
-      uint64_t k = static_cast<uint64_t>(
-          (static_cast<uint128>(mix(key ^ static_cast<uint64_t>(i))) * n) >> 64);
+      uint64_t k = uniform_below(splitmix64(key ^ static_cast<uint64_t>(i)), n);
       int64_t label = void_label;
       for (int64_t y = y0; y < y1 && label == void_label; ++y)
         for (int64_t x = x0; x < x1; ++x) {

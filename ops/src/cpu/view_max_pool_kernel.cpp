@@ -4,7 +4,6 @@
 #include <cmath>
 #include <type_traits>
 
-#include "../backend.h"
 #include "../checks.h"
 #include "../view_max_pool.h"
 #include "huge_pages.h"
@@ -14,7 +13,6 @@
 namespace mvcnet::ops::detail {
 namespace {
 
-constexpr const char* kOp = "mvcnet::view_max_pool";
 constexpr int64_t kChunk = 2048;  // pixels of one plane processed together
 
 template <typename scalar_t>
@@ -51,7 +49,6 @@ void view_max_backward_range(const scalar_t* g, const int64_t* idx, int64_t n, i
 std::tuple<at::Tensor, at::Tensor> view_max_pool_cpu(const at::Tensor& feats_in,
                                                      const at::Tensor& valid_in) {
   check_view_max_pool_args(feats_in, valid_in);
-  check_backend(kOp, "feats", feats_in);
   auto feats = feats_in.contiguous();
   auto valid = valid_in.contiguous();
   const int64_t V = feats.size(0), B = feats.size(1), C = feats.size(2);

@@ -6,9 +6,9 @@
 #include <type_traits>
 #include <vector>
 
-#include "../backend.h"
+#include "../checks.h"
+#include "../math/bilinear_taps.h"
 #include "../warp_bilinear.h"
-#include "bilinear_taps.h"
 #include "huge_pages.h"
 #include "mvcnet_cpu/cpu_features.h"
 #include "warp_bilinear_avx2.h"
@@ -176,7 +176,6 @@ void grad_grid_impl(const Dims& d, const scalar_t* grad_out, const scalar_t* src
 at::Tensor warp_bilinear_cpu(const at::Tensor& src_in, const at::Tensor& grid_in,
                              const at::Tensor& valid_in) {
   check_warp_bilinear_args(src_in, grid_in, valid_in);
-  check_backend(kOp, "src", src_in);
   auto src = src_in.contiguous();
   auto grid = grid_in.contiguous();
   auto valid = valid_in.contiguous();
@@ -198,7 +197,6 @@ std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward_cpu(const at::Tensor& 
                                                               const at::Tensor& valid_in,
                                                               std::array<bool, 2> output_mask) {
   check_warp_bilinear_args(src_in, grid_in, valid_in);
-  check_backend(kOp, "src", src_in);
   auto src = src_in.contiguous();
   auto grid = grid_in.contiguous();
   auto valid = valid_in.contiguous();

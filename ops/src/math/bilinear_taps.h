@@ -1,14 +1,17 @@
 // The bilinear taps of a tile of output pixels, computed once and shared by all
-// channels. Pixels whose four taps lie inside the source (almost all valid ones) are
-// described by their top-left tap and the fractional offsets, and interpolated with
-// branch-free lerps; the few valid pixels at the border (some tap outside, or a source
-// narrower than 2 pixels) carry four explicit taps with zero weight outside.
+// channels. The taps are grid_sampler_2d's (bilinear, zeros padding, align_corners=True):
+// a point reads the source when unnormalize_coord puts it inside (-1, Ws) x (-1, Hs),
+// its top-left tap is the floor, and taps outside the source read 0. Pixels whose four
+// taps lie inside the source (almost all valid ones) are described by their top-left
+// tap and the fractional offsets, and interpolated with branch-free lerps; the few
+// valid pixels at the border (some tap outside, or a source narrower than 2 pixels)
+// carry four explicit taps with zero weight outside.
 #pragma once
 
-#include <cmath>
 #include <cstdint>
 
 #include "grid_math.h"
+#include "host_device.h"
 
 namespace mvcnet::ops::detail {
 
@@ -30,7 +33,8 @@ struct BilinearTaps {
   scalar_t border_weight[4][kTile];
 
   // grid: [n,2] of the tile, valid: [n].
-  void compute(const scalar_t* grid, const bool* valid, int64_t n_pixels, int64_t Hs, int64_t Ws) {
+  MVCNET_HOST_DEVICE void compute(const scalar_t* grid, const bool* valid, int64_t n_pixels,
+                                  int64_t Hs, int64_t Ws) {
     n = n_pixels;
     n_interior = n_border = 0;
     const bool lerp_ok = Hs >= 2 && Ws >= 2;  // so that corner + Ws + 1 stays inside
@@ -44,7 +48,7 @@ struct BilinearTaps {
       if (!(valid[k] && ix > scalar_t(-1) && ix < scalar_t(Ws) && iy > scalar_t(-1) &&
             iy < scalar_t(Hs)))
         continue;
-      const scalar_t flx = std::floor(ix), fly = std::floor(iy);
+      const scalar_t flx = ::floor(ix), fly = ::floor(iy);
       const int64_t x0 = static_cast<int64_t>(flx), y0 = static_cast<int64_t>(fly);
       const scalar_t e = ix - flx, s = iy - fly;
       if (lerp_ok && x0 >= 0 && x0 + 1 < Ws && y0 >= 0 && y0 + 1 < Hs) {
@@ -73,7 +77,7 @@ struct BilinearTaps {
   }
 
   // out[k] for every pixel of the tile from one source channel plane.
-  void gather(const scalar_t* src, int64_t Ws, scalar_t* out) const {
+  MVCNET_HOST_DEVICE void gather(const scalar_t* src, int64_t Ws, scalar_t* out) const {
     for (int64_t k = 0; k < n; ++k) {
       const scalar_t* p = src + corner[k];
       const scalar_t top = p[0] + fx[k] * (p[1] - p[0]);
@@ -91,7 +95,7 @@ struct BilinearTaps {
   // grad_src += the transpose of gather, for one channel. One pass per tap: neighbouring
   // pixels share taps (the north-east tap of one is the north-west tap of the next),
   // and interleaving the four updates would chain each on the previous store.
-  void scatter(const scalar_t* grad, int64_t Ws, scalar_t* grad_src) const {
+  MVCNET_HOST_DEVICE void scatter(const scalar_t* grad, int64_t Ws, scalar_t* grad_src) const {
     const int32_t* ks = interior_pixel;
     for (int64_t j = 0; j < n_interior; ++j) {
       const int32_t k = ks[j];

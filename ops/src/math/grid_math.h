@@ -5,6 +5,8 @@
 
 #include <cstdint>
 
+#include "host_device.h"
+
 namespace mvcnet::ops::detail {
 
 // Grid value written where a pixel is invalid: outside [-1, 1], so grid_sampler_2d
@@ -12,12 +14,12 @@ namespace mvcnet::ops::detail {
 constexpr double kInvalidGrid = -2.0;
 
 template <typename T>
-inline T normalize_coord(T pixel, int64_t size) {
+MVCNET_HOST_DEVICE inline T normalize_coord(T pixel, int64_t size) {
   return size > 1 ? pixel * T(2) / T(size - 1) - T(1) : T(0);
 }
 
 template <typename T>
-inline T unnormalize_coord(T coord, int64_t size) {
+MVCNET_HOST_DEVICE inline T unnormalize_coord(T coord, int64_t size) {
   return (coord + T(1)) / T(2) * T(size - 1);
 }
 
