@@ -1,9 +1,10 @@
 # Shared by every variant: the paper's optimisation and input (Sec. V-A). A variant's
 # config names this file under `base:` and overrides keys. Every key of mvcnet-train is
-# listed here or in the variant files, with its default; unknown keys are errors.
+# listed here with the value it takes when no file sets it (the code's default: a test
+# checks that the two agree key by key); unknown keys are errors.
 run:
   name: run
-  output: runs/run            # run folder: config.resolved.yaml, checkpoints/, metrics.jsonl, ...
+  output: ""                  # run folder (empty: runs/<name>): config.resolved.yaml, checkpoints/, ...
 model:
   variant: mono               # mono | augment | bayesian | maxpool
   width: 1.0                  # channel multiplier (1 = VGG16)
@@ -47,5 +48,5 @@ train:
   log_every: 20
   val_every: 1000
   checkpoint_every: 1000
-  device: cpu                 # cpu | cuda
+  device: cpu                 # cpu (the custom ops have CPU kernels only so far)
   threads: 0                  # 0 = all cores

@@ -34,6 +34,9 @@ function(mvcnet_layer target folder)
   target_link_libraries(${target} PRIVATE mvcnet_warnings)
   # A call into a layer the target does not link fails here, not in a later program.
   target_link_options(${target} PRIVATE -Wl,--no-undefined)
+  # One symbol for all (not CMake's <target>_EXPORTS): the reused precompiled header must
+  # see the same macros in every layer.
+  set_target_properties(${target} PROPERTIES DEFINE_SYMBOL MVCNET_BUILDING_LIBRARY)
 endfunction()
 
 # The torch headers dominate compile time: every layer that uses LibTorch reuses the one

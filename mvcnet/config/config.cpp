@@ -201,8 +201,9 @@ bool Section::has(const std::string& key) const {
   return map.IsMap() && map[key].IsDefined() && !map[key].IsNull();
 }
 
-YAML::Node Section::lookup(const std::string& key) {
+YAML::Node Section::lookup(const std::string& key, const YAML::Node* fallback) {
   state_->known[path_].insert(key);
+  if (fallback) state_->fallbacks[join(path_, key)] = *fallback;
   if (!node_.IsMap()) return YAML::Node();
   const YAML::Node& map = node_;  // const access: a lookup must not insert the key
   YAML::Node n = map[key];
@@ -222,7 +223,7 @@ void Section::fail(const std::string& key, const std::string& expected,
 }
 
 double Section::number(const std::string& key, double fallback, double lo, double hi) {
-  const YAML::Node n = lookup(key);
+  const YAML::Node given(fallback), n = lookup(key, &given);
   if (!n.IsDefined() || n.IsNull()) return fallback;
   double v;
   if (!convert(n, v) || !std::isfinite(v) || v < lo || v > hi)
@@ -231,7 +232,7 @@ double Section::number(const std::string& key, double fallback, double lo, doubl
 }
 
 int Section::integer(const std::string& key, int fallback, int lo, int hi) {
-  const YAML::Node n = lookup(key);
+  const YAML::Node given(fallback), n = lookup(key, &given);
   if (!n.IsDefined() || n.IsNull()) return fallback;
   long long v;
   if (!convert(n, v) || v < lo || v > hi) fail(key, "an integer in " + range_text(lo, hi), n);
@@ -239,7 +240,7 @@ int Section::integer(const std::string& key, int fallback, int lo, int hi) {
 }
 
 bool Section::boolean(const std::string& key, bool fallback) {
-  const YAML::Node n = lookup(key);
+  const YAML::Node given(fallback), n = lookup(key, &given);
   if (!n.IsDefined() || n.IsNull()) return fallback;
   bool v;
   if (!convert(n, v)) fail(key, "true or false", n);
@@ -247,7 +248,7 @@ bool Section::boolean(const std::string& key, bool fallback) {
 }
 
 std::string Section::text(const std::string& key, const std::string& fallback) {
-  const YAML::Node n = lookup(key);
+  const YAML::Node given(fallback), n = lookup(key, &given);
   if (!n.IsDefined() || n.IsNull()) return fallback;
   if (!n.IsScalar()) fail(key, "a string", n);
   return n.Scalar();
@@ -265,7 +266,7 @@ std::string Section::choice(const std::string& key, const std::string& fallback,
 
 std::vector<int> Section::integers(const std::string& key, const std::vector<int>& fallback, int lo,
                                    int hi) {
-  const YAML::Node n = lookup(key);
+  const YAML::Node given(fallback), n = lookup(key, &given);
   if (!n.IsDefined() || n.IsNull()) return fallback;
   const std::string expected = "a list of integers in " + range_text(lo, hi);
   if (!n.IsSequence() || n.size() == 0) fail(key, expected, n);
@@ -280,7 +281,7 @@ std::vector<int> Section::integers(const std::string& key, const std::vector<int
 
 std::vector<double> Section::numbers(const std::string& key, const std::vector<double>& fallback,
                                      double lo, double hi) {
-  const YAML::Node n = lookup(key);
+  const YAML::Node given(fallback), n = lookup(key, &given);
   if (!n.IsDefined() || n.IsNull()) return fallback;
   const std::string expected = "a list of numbers in " + range_text(lo, hi);
   if (!n.IsSequence() || n.size() == 0) fail(key, expected, n);
@@ -295,7 +296,7 @@ std::vector<double> Section::numbers(const std::string& key, const std::vector<d
 
 std::vector<std::string> Section::texts(const std::string& key,
                                         const std::vector<std::string>& fallback) {
-  const YAML::Node n = lookup(key);
+  const YAML::Node given(fallback), n = lookup(key, &given);
   if (!n.IsDefined() || n.IsNull()) return fallback;
   if (!n.IsSequence()) fail(key, "a list of strings", n);
   std::vector<std::string> out;
@@ -307,7 +308,7 @@ std::vector<std::string> Section::texts(const std::string& key,
 }
 
 Section Section::section(const std::string& key) {
-  YAML::Node n = lookup(key);
+  YAML::Node n = lookup(key, nullptr);
   if (!n.IsDefined() || n.IsNull()) return Section(state_, YAML::Node(), join(path_, key));
   if (!n.IsMap()) fail(key, "a mapping of keys", n);
   return Section(state_, n, join(path_, key));

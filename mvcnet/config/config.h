@@ -43,6 +43,9 @@ class Config {
   void check_all_read() const;
   // The merged configuration as YAML (what a run records as config.resolved.yaml).
   std::string to_yaml() const;
+  // The fallback each reader gave for each key it asked for (dotted path -> value): the
+  // code's defaults, which a documenting file such as configs/base.yaml must repeat.
+  const std::map<std::string, YAML::Node>& fallbacks() const { return state_->fallbacks; }
 
  private:
   friend class Section;
@@ -52,6 +55,7 @@ class Config {
     std::map<std::string, std::string> origin;           // dotted path -> file or "--set ..."
     std::set<std::string> read;                          // dotted paths asked for and present
     std::map<std::string, std::set<std::string>> known;  // parent path -> keys asked for
+    std::map<std::string, YAML::Node> fallbacks;         // dotted path -> the reader's default
   };
   std::shared_ptr<State> state_;
 };
@@ -81,7 +85,9 @@ class Section {
  private:
   friend class Config;
   Section(std::shared_ptr<Config::State> state, YAML::Node node, std::string path);
-  YAML::Node lookup(const std::string& key);  // marks the key known and, when present, read
+  // Marks the key known (with the reader's fallback; none for sections) and, when
+  // present, read.
+  YAML::Node lookup(const std::string& key, const YAML::Node* fallback);
   [[noreturn]] void fail(const std::string& key, const std::string& expected,
                          const YAML::Node& got) const;
   std::shared_ptr<Config::State> state_;

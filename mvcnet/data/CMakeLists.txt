@@ -16,5 +16,5 @@ configure_file(nyu/class_tables.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/nyu_class_tab
 add_library(mvcnet_data SHARED ${sources} ${CMAKE_CURRENT_BINARY_DIR}/nyu_class_tables.cpp)
 mvcnet_layer(mvcnet_data data)
 mvcnet_torch_layer(mvcnet_data)
-target_link_libraries(mvcnet_data PUBLIC mvcnet_io PRIVATE spdlog::spdlog ${HDF5_C_LIBRARIES})
+target_link_libraries(mvcnet_data PUBLIC mvcnet_io PRIVATE ${HDF5_C_LIBRARIES})
 target_include_directories(mvcnet_data PRIVATE ${HDF5_INCLUDE_DIRS})

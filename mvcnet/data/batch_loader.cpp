@@ -10,7 +10,7 @@
 namespace mvcnet::data {
 
 MultiViewBatch assemble_batch(const SequenceDataset& dataset, const BatchPlan& plan,
-                                     const LoaderOptions& options, uint64_t augment_seed) {
+                              const LoaderOptions& options, uint64_t augment_seed) {
   std::vector<torch::Tensor> key_rgb, key_depth, key_labels, key_K, frame_rgb, frame_depth, T,
       frame_K;
   const bool multi_view = !plan.items.empty() && !plan.items[0].frames.empty();

@@ -27,7 +27,7 @@ struct LoaderOptions {
 
 // Assembles the batch of one plan (used by the workers; also handy in tests).
 MultiViewBatch assemble_batch(const SequenceDataset& dataset, const BatchPlan& plan,
-                                     const LoaderOptions& options, uint64_t augment_seed);
+                              const LoaderOptions& options, uint64_t augment_seed);
 
 class BatchLoader {
  public:

@@ -1,4 +1,4 @@
-// OpenCV images <-> the tensors the network takes (DESIGN.md conventions), with the
+// OpenCV images <-> the tensors the network takes (docs/conventions.md), with the
 // resizing rules of the data pipeline: colour bicubic, depth and labels nearest.
 #pragma once
 

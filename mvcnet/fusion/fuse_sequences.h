@@ -1,8 +1,9 @@
-// mvcnet-fuse's job (paper Sec. V-C): for every keyframe, N frames sampled uniformly
-// over its sequence are predicted, their class scores warped into the keyframe with the
-// sequence's poses and depths and summed with the keyframe's own (Bayesian fusion: the
-// softmax of the sum is the normalised product of the views' probabilities; pixels no
-// frame sees keep the keyframe's prediction).
+// mvcnet-fuse's job (paper Sec. V-C), in stages load -> choose views -> predict -> fuse
+// -> write: for every keyframe, N frames sampled uniformly over its sequence are
+// predicted, their class scores warped into the keyframe with the sequence's poses and
+// depths and summed with the keyframe's own (Bayesian fusion, model/bayesian_fusion.h:
+// the softmax of the sum is the normalised product of the views' probabilities; pixels
+// no frame sees keep the keyframe's prediction).
 #pragma once
 
 #include <string>

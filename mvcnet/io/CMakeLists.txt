@@ -4,5 +4,6 @@ file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(mvcnet_io SHARED ${sources})
 mvcnet_layer(mvcnet_io io)
 mvcnet_torch_layer(mvcnet_io)
-target_link_libraries(mvcnet_io PUBLIC mvcnet_geometry ${OpenCV_LIBS} yaml-cpp PRIVATE spdlog::spdlog)
+# spdlog is public: its compile definitions must reach every layer that reuses the PCH.
+target_link_libraries(mvcnet_io PUBLIC mvcnet_geometry ${OpenCV_LIBS} yaml-cpp spdlog::spdlog)
 target_include_directories(mvcnet_io PUBLIC ${OpenCV_INCLUDE_DIRS})

@@ -7,7 +7,7 @@
 namespace mvcnet::io {
 
 const std::array<cv::Vec3b, 14>& nyu13_palette_rgb() {
-  // Paper colours by class name (REFERENCE.md): bed FDE728, objects C8E64C, chair
+  // The paper's colours (Table III, Fig. 4) by class name: bed FDE728, objects C8E64C, chair
   // 8CD446, furniture 4DC742, ceiling 45D2B0, floor 438CCB, decoration/picture 4262FE,
   // sofa 5240C3, table 7C3FC0, wall D145C1, window FF5454, books FF8000, TV FFA054.
   static const std::array<cv::Vec3b, 14> p{

@@ -1,25 +1,33 @@
+// Bayesian fusion of views into a keyframe (paper eq. 8), written once: the keyframe's
+// class scores plus the other views' scores warped into it (softmax of the sum = the
+// normalised product of the views' probabilities). Pixels a view does not see (no
+// depth, outside, occluded) get nothing from it. The Bayesian training variant, the
+// fusion of sequences and the exported model's fuse() all use this rule (the export's
+// TorchScript copy is tested against bayesian_fuse).
 #pragma once
 
-#include <torch/torch.h>
+#include <ATen/ATen.h>
 
-namespace mvcnet::fusion {
+namespace mvcnet::model {
 
-// Bayesian fusion of N views into view 0 (the keyframe), paper eq. 8: the fused
-// scores are view 0's scores plus the other views' scores warped into it with the
-// keyframe depth and poses (softmax of the sum = normalised product of the views'
-// probabilities). Pixels that a view does not see (no depth, outside, occluded) get
-// nothing from it. scores [N,K,H,W], depth [N,1,H,W] metres, T_frame_key [N,4,4]
-// (entry 0 unused), K [3,3] shared intrinsics -> [1,K,H,W].
-torch::Tensor bayesian_fuse(const torch::Tensor& scores, const torch::Tensor& depth,
-                            const torch::Tensor& T_frame_key, const torch::Tensor& K,
-                            double occlusion_tol = 0.05);
+// The frames' part of the fused scores: frame_scores [S*F,K,h,w] (F frames per keyframe,
+// keyframe-major) warped with grid [S*F,h,w,2] / valid [S*F,h,w] and summed per
+// keyframe -> [S,K,h,w].
+at::Tensor warped_score_sum(const at::Tensor& frame_scores, const at::Tensor& grid,
+                            const at::Tensor& valid, int64_t frames_per_keyframe);
 
-// The other views' part of the fused scores: frame scores [F,K,H,W] warped into the
-// keyframe (its depth [1,1,H,W]) with frame depths [F,1,H,W], T_frame_key [F,4,4] and
-// shared intrinsics K [3,3], summed over the views -> [1,K,H,W]. Fusing many views in
+// The same for F frames of one keyframe with the warp computed from depth: frame scores
+// [F,K,H,W], keyframe depth [1,1,H,W], frame depths [F,1,H,W] (occlusion test),
+// T_frame_key [F,4,4], shared intrinsics K [3,3] -> [1,K,H,W]. Fusing many views in
 // chunks adds these sums to the keyframe's scores.
-torch::Tensor warped_score_sum(const torch::Tensor& frame_scores, const torch::Tensor& key_depth,
-                               const torch::Tensor& frame_depth, const torch::Tensor& T_frame_key,
-                               const torch::Tensor& K, double occlusion_tol = 0.05);
+at::Tensor warped_score_sum(const at::Tensor& frame_scores, const at::Tensor& key_depth,
+                            const at::Tensor& frame_depth, const at::Tensor& T_frame_key,
+                            const at::Tensor& K, double occlusion_tol = 0.05);
 
-}  // namespace mvcnet::fusion
+// N views fused into view 0 (the keyframe): scores [N,K,H,W], depth [N,1,H,W] metres,
+// T_frame_key [N,4,4] (entry 0 unused), K [3,3] shared intrinsics -> [1,K,H,W].
+at::Tensor bayesian_fuse(const at::Tensor& scores, const at::Tensor& depth,
+                         const at::Tensor& T_frame_key, const at::Tensor& K,
+                         double occlusion_tol = 0.05);
+
+}  // namespace mvcnet::model

@@ -19,8 +19,7 @@ c10::IValue read_value(torch::serialize::InputArchive& a, const std::string& key
 
 }  // namespace
 
-void write_model(torch::serialize::OutputArchive& archive, FuseNet& net,
-                 const ModelInfo& info) {
+void write_model(torch::serialize::OutputArchive& archive, FuseNet& net, const ModelInfo& info) {
   info.validate();
   const auto& o = info.options;
   archive.write("info.format_version", c10::IValue(kFormatVersion));
@@ -45,7 +44,7 @@ void write_model(torch::serialize::OutputArchive& archive, FuseNet& net,
 }
 
 std::pair<FuseNet, ModelInfo> read_model(torch::serialize::InputArchive& a,
-                                                       const std::string& source) {
+                                         const std::string& source) {
   const int64_t version = read_value(a, "info.format_version", source).toInt();
   if (version != kFormatVersion)
     throw std::runtime_error(source + ": checkpoint format version " + std::to_string(version) +
@@ -89,8 +88,7 @@ std::pair<FuseNet, ModelInfo> read_model(torch::serialize::InputArchive& a,
   return {net, info};
 }
 
-void save_model_checkpoint(const std::string& path, FuseNet& net,
-                           const ModelInfo& info) {
+void save_model_checkpoint(const std::string& path, FuseNet& net, const ModelInfo& info) {
   torch::serialize::OutputArchive archive;
   write_model(archive, net, info);
   io::write_atomically(path, [&](const std::string& tmp) { archive.save_to(tmp); });

@@ -12,19 +12,17 @@
 
 namespace mvcnet::model {
 
-void write_model(torch::serialize::OutputArchive& archive, FuseNet& net,
-                 const ModelInfo& info);
+void write_model(torch::serialize::OutputArchive& archive, FuseNet& net, const ModelInfo& info);
 // Builds the network from the archive's ModelInfo and loads its weights.
 std::pair<FuseNet, ModelInfo> read_model(torch::serialize::InputArchive& archive,
-                                                       const std::string& source);
+                                         const std::string& source);
 
 // Opens a torch::serialize archive (checkpoints and TorchScript files both are);
 // errors name the file: missing, or not such an archive.
 torch::serialize::InputArchive open_archive(const std::string& path);
 
 // Atomic file write / read of just the model. Errors name the file and the key.
-void save_model_checkpoint(const std::string& path, FuseNet& net,
-                           const ModelInfo& info);
+void save_model_checkpoint(const std::string& path, FuseNet& net, const ModelInfo& info);
 std::pair<FuseNet, ModelInfo> load_model_checkpoint(const std::string& path);
 
 }  // namespace mvcnet::model

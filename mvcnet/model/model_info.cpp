@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "mvcnet/model/variants.h"
+
 namespace mvcnet::model {
 
 void ModelInfo::validate() const {
@@ -13,6 +15,11 @@ void ModelInfo::validate() const {
     throw std::invalid_argument("ModelInfo.height/width must be positive, got " +
                                 std::to_string(height) + "x" + std::to_string(width));
   if (!(occlusion_tol >= 0)) throw std::invalid_argument("ModelInfo.occlusion_tol must be >= 0");
+  try {
+    model::variant(variant);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("ModelInfo.variant: ") + e.what());
+  }
 }
 
 const std::vector<std::string>& nyu13_class_names() {

@@ -14,7 +14,7 @@ struct ModelInfo {
   std::vector<std::string> class_names;  // K names, for scores 0..K-1 (labels 1..K)
   int64_t height = 240, width = 320;
   double occlusion_tol = 0.05;
-  std::string variant = "mono";
+  std::string variant = "mono";  // the name of a row of model::variants() it was trained as
 
   void validate() const;  // throws std::invalid_argument naming the field
 };

@@ -6,27 +6,6 @@
 
 namespace mvcnet::model {
 
-std::string to_string(Variant v) {
-  switch (v) {
-    case Variant::kMono:
-      return "mono";
-    case Variant::kAugment:
-      return "augment";
-    case Variant::kBayesian:
-      return "bayesian";
-    case Variant::kMaxPool:
-      return "maxpool";
-  }
-  return "?";
-}
-
-Variant variant_from_string(const std::string& s) {
-  for (auto v : {Variant::kMono, Variant::kAugment, Variant::kBayesian, Variant::kMaxPool})
-    if (to_string(v) == s) return v;
-  throw std::invalid_argument("variant must be one of mono, augment, bayesian, maxpool; got '" + s +
-                              "'");
-}
-
 // pool_grid averages the fine normalised coordinates, i.e. it gives the fine-resolution
 // position of each block's centre. With align_corners=True normalisation that is not
 // the same number as the coarse map's position of that point (coarse pixel i is centred
@@ -68,7 +47,8 @@ ScaleGrids keyframe_grids(const data::MultiViewBatch& b, double occlusion_tol) {
   return out;
 }
 
-MVCNetImpl::MVCNetImpl(FuseNet net, Variant variant, LossOptions loss, double occlusion_tol)
+MVCNetImpl::MVCNetImpl(FuseNet net, const VariantSpec& variant, LossOptions loss,
+                       double occlusion_tol)
     : net_(register_module("net", std::move(net))),
       variant_(variant),
       loss_(std::move(loss)),
@@ -76,71 +56,45 @@ MVCNetImpl::MVCNetImpl(FuseNet net, Variant variant, LossOptions loss, double oc
 
 VariantOutput MVCNetImpl::forward(const data::MultiViewBatch& batch) {
   batch.validate();
-  const int64_t S = batch.sequences(), F = batch.frames();
-  TORCH_CHECK(variant_ == Variant::kMono || F > 0, "MVCNet ", to_string(variant_),
+  const int64_t S = batch.sequences(), F = variant_.needs_frames ? batch.frames() : 0;
+  TORCH_CHECK(!variant_.needs_frames || F > 0, "MVCNet ", variant_.name,
               ": the batch has no tracked frames");
   VariantOutput out;
   out.labels = labels_per_scale(batch.key_labels, loss_.label_seed);
 
-  if (variant_ == Variant::kMono) {
-    auto net_out = net_->forward(batch.key_rgb, batch.key_depth);
-    auto losses = deep_supervision_loss(net_out.scores, out.labels, loss_);
-    out.loss = losses.total;
-    out.scale_losses = losses.scales;
-    out.predictions = net_out.scores;
-    return out;
-  }
-
   // All views through the shared network in one batch: keyframes first, then frames.
-  const int64_t H = batch.key_rgb.size(2), W = batch.key_rgb.size(3);
-  auto rgb = torch::cat({batch.key_rgb, batch.frame_rgb.reshape({S * F, 3, H, W})});
-  auto depth = torch::cat({batch.key_depth, batch.frame_depth.reshape({S * F, 1, H, W})});
-  auto net_out = net_->forward(rgb, depth);
-  const auto grids = keyframe_grids(batch, occlusion_tol_);
+  FuseNetOutput net_out;
+  ScaleGrids grids;
+  if (F == 0) {
+    net_out = net_->forward(batch.key_rgb, batch.key_depth);
+  } else {
+    const int64_t H = batch.key_rgb.size(2), W = batch.key_rgb.size(3);
+    net_out =
+        net_->forward(torch::cat({batch.key_rgb, batch.frame_rgb.reshape({S * F, 3, H, W})}),
+                      torch::cat({batch.key_depth, batch.frame_depth.reshape({S * F, 1, H, W})}));
+    grids = keyframe_grids(batch, occlusion_tol_);
+  }
 
   std::vector<torch::Tensor> supervised_scores, supervised_labels;
   for (int64_t s = 0; s < kNumScales; ++s) {
-    const auto& grid = grids.grid[s];
-    const auto& valid = grids.valid[s];
-    const int64_t h = valid.size(1), w = valid.size(2);
-    auto key_scores = net_out.scores[s].slice(0, 0, S);
-    switch (variant_) {
-      case Variant::kAugment: {
-        auto warped = ops::warp_bilinear(net_out.scores[s].slice(0, S), grid, valid);
-        // Keyframe labels where the warp is valid, void elsewhere.
-        auto frame_labels = out.labels[s].repeat_interleave(F, 0).masked_fill(~valid, 0);
-        supervised_scores.push_back(torch::cat({key_scores, warped}));
-        supervised_labels.push_back(torch::cat({out.labels[s], frame_labels}));
-        out.predictions.push_back(key_scores);
-        break;
-      }
-      case Variant::kBayesian: {
-        auto warped = ops::warp_bilinear(net_out.scores[s].slice(0, S), grid, valid);
-        // Sum of log-likelihoods; warped scores are 0 where a frame does not see the pixel.
-        auto fused = key_scores + warped.view({S, F, -1, h, w}).sum(1);
-        supervised_scores.push_back(fused);
-        supervised_labels.push_back(out.labels[s]);
-        out.predictions.push_back(fused);
-        break;
-      }
-      case Variant::kMaxPool: {
-        const auto& feats = net_out.features[s];
-        const int64_t C = feats.size(1);
-        auto warped = ops::warp_bilinear(feats.slice(0, S), grid, valid);
-        auto views = torch::cat(
-            {feats.slice(0, 0, S).unsqueeze(0), warped.view({S, F, C, h, w}).transpose(0, 1)});
-        auto masks = torch::cat(
-            {torch::ones({1, S, h, w}, valid.options()), valid.view({S, F, h, w}).transpose(0, 1)});
-        auto pooled = std::get<0>(ops::view_max_pool(views, masks));
-        auto scores = net_->classify(s, pooled);
-        supervised_scores.push_back(scores);
-        supervised_labels.push_back(out.labels[s]);
-        out.predictions.push_back(scores);
-        break;
-      }
-      case Variant::kMono:
-        break;
+    ScaleViews views;
+    views.scale = s;
+    views.S = S;
+    views.F = F;
+    views.key_scores = net_out.scores[s].slice(0, 0, S);
+    views.key_features = net_out.features[s].slice(0, 0, S);
+    views.key_labels = out.labels[s];
+    views.net = net_.ptr();
+    if (F > 0) {
+      views.frame_scores = net_out.scores[s].slice(0, S);
+      views.frame_features = net_out.features[s].slice(0, S);
+      views.grid = grids.grid[s];
+      views.valid = grids.valid[s];
     }
+    auto supervision = variant_.supervise(views);
+    supervised_scores.push_back(std::move(supervision.scores));
+    supervised_labels.push_back(std::move(supervision.labels));
+    out.predictions.push_back(std::move(supervision.prediction));
   }
   auto losses = deep_supervision_loss(supervised_scores, supervised_labels, loss_);
   out.loss = losses.total;

@@ -1,27 +1,20 @@
-// The MVCNet training variants (paper Sec. IV): one FuseNet shared by all views, the
-// frames' outputs warped into the keyframe at every decoder scale.
+// MVCNet (paper Sec. IV): one FuseNet shared by all views of a multi-view batch, the
+// frames' outputs warped into the keyframe at every decoder scale and supervised by the
+// variant's rule (mvcnet/model/variants.h).
 #pragma once
 
-#include <torch/torch.h>
+#include <torch/nn/module.h>
+#include <torch/nn/pimpl.h>
 
 #include <string>
 #include <vector>
 
-#include "mvcnet/model/fusenet.h"
 #include "mvcnet/data/multiview_batch.h"
 #include "mvcnet/model/deep_supervision_loss.h"
+#include "mvcnet/model/fusenet.h"
+#include "mvcnet/model/variants.h"
 
 namespace mvcnet::model {
-
-enum class Variant {
-  kMono,      // deep supervision on keyframes only (the single-view baseline)
-  kAugment,   // + each frame's warped scores supervised by the keyframe labels
-  kBayesian,  // keyframe + warped frame scores summed, then supervised (paper eq. 8)
-  kMaxPool,   // keyframe + warped frame features max-pooled, classified, supervised
-};
-
-std::string to_string(Variant v);
-Variant variant_from_string(const std::string& s);  // "mono", "augment", "bayesian", "maxpool"
 
 struct VariantOutput {
   torch::Tensor loss;
@@ -46,16 +39,16 @@ torch::Tensor coarse_grid_coordinates(const torch::Tensor& pooled, const torch::
 
 class MVCNetImpl : public torch::nn::Module {
  public:
-  MVCNetImpl(FuseNet net, Variant variant, LossOptions loss = {},
+  MVCNetImpl(FuseNet net, const VariantSpec& variant, LossOptions loss = {},
              double occlusion_tol = 0.05);
   VariantOutput forward(const data::MultiViewBatch& batch);
 
   FuseNet& net() { return net_; }
-  Variant variant() const { return variant_; }
+  const VariantSpec& variant() const { return variant_; }
 
  private:
   FuseNet net_;
-  Variant variant_;
+  const VariantSpec& variant_;
   LossOptions loss_;
   double occlusion_tol_;
 };

@@ -17,7 +17,7 @@ namespace mvcnet::model {
 //   forward(rgb [B,3,H,W], depth [B,1,H,W]) -> finest-scale class scores [B,K,H,W]
 //   fuse(rgb [N,3,H,W], depth [N,1,H,W], T_frame_key [N,4,4], K [3,3]) -> [1,K,H,W]:
 //     view 0 is the keyframe; the other views' scores are warped into it and summed
-//     (Bayesian fusion, the same rule as fusion::bayesian_fuse)
+//     (Bayesian fusion, the same rule as model::bayesian_fuse, tested against it)
 // Attributes: class_names, num_classes, height, width, input_rgb_mean, input_rgb_std,
 // depth_normalization, max_depth, occlusion_tol, variant.
 // Loading needs libmvcnet_ops (torch.ops.load_library in Python).

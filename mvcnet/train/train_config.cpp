@@ -3,87 +3,99 @@
 #include <cmath>
 
 #include "mvcnet/eval/class_names.h"
-#include "mvcnet/model/mvcnet.h"
+#include "mvcnet/model/variants.h"
 
 namespace mvcnet::train {
 
+// Every key's fallback is the struct's default (so configs/base.yaml can be checked
+// against them); ranges guard against values no run means.
 TrainConfig read_train_config(config::Section root) {
   TrainConfig c;
   auto run = root.section("run");
-  c.name = run.text("name", "run");
-  c.output = run.text("output", "runs/" + c.name);
-  if (c.output.empty()) throw config::ConfigError(run.where("output") + " must not be empty");
+  c.name = run.text("name", c.name);
+  c.output = run.text("output", c.output);
+  if (c.output.empty()) c.output = "runs/" + c.name;
 
   auto m = root.section("model");
   auto& o = c.info.options;
-  c.info.variant = m.choice("variant", "mono", {"mono", "augment", "bayesian", "maxpool"});
-  o.width = m.number("width", 1.0, 1e-3, 4.0);
-  o.fused_blocks = m.integer("fused_blocks", 3, 1, 5);
-  o.dropout = m.number("dropout", 0.5, 0, 0.99);
-  o.depth_normalization = model::depth_normalization_from_string(
-      m.choice("depth_normalization", "scale", {"scale", "minmax"}));
-  o.max_depth = m.number("max_depth", 10.0, 1e-3, 1e4);
-  c.info.occlusion_tol = m.number("occlusion_tol", 0.05, 0, 10);
-  c.vgg16 = m.text("vgg16", "");
+  c.info.variant = m.choice("variant", c.info.variant, model::variant_names());
+  o.width = m.number("width", o.width, 1e-3, 4.0);
+  o.fused_blocks = m.integer("fused_blocks", int(o.fused_blocks), 1, 5);
+  o.dropout = m.number("dropout", o.dropout, 0, 0.99);
+  o.depth_normalization = model::depth_normalization_from_string(m.choice(
+      "depth_normalization", model::to_string(o.depth_normalization), {"scale", "minmax"}));
+  o.max_depth = m.number("max_depth", o.max_depth, 1e-3, 1e4);
+  c.info.occlusion_tol = m.number("occlusion_tol", c.info.occlusion_tol, 0, 10);
+  c.vgg16 = m.text("vgg16", c.vgg16);
   if (!c.vgg16.empty() && o.width != 1.0)
     throw config::ConfigError(m.where("vgg16") + " needs model.width 1 (VGG16's channels)");
 
   auto d = root.section("data");
-  const std::string classes = d.text("classes", "nyu13");
+  c.classes = d.text("classes", c.classes);
   try {
-    c.info.class_names = eval::class_names_from(classes);
+    c.info.class_names = eval::class_names_from(c.classes);
   } catch (const std::exception& e) {
     throw config::ConfigError(d.where("classes") + ": " + e.what());
   }
   o.num_classes = int64_t(c.info.class_names.size());
-  c.info.width = d.integer("width", 320, 16, 8192);
-  c.info.height = d.integer("height", 240, 16, 8192);
-  c.train = d.texts("train", {});
+  c.info.width = d.integer("width", int(c.info.width), 16, 8192);
+  c.info.height = d.integer("height", int(c.info.height), 16, 8192);
+  c.train = d.texts("train", c.train);
   if (c.train.empty()) throw config::ConfigError(d.where("train") + " must list sequence folders");
-  c.val = d.texts("val", {});
-  c.train_split = d.text("train_split", "");
-  c.val_split = d.text("val_split", "");
-  c.val_limit = d.integer("val_limit", 0, 0, 1000000);
+  c.val = d.texts("val", c.val);
+  c.train_split = d.text("train_split", c.train_split);
+  c.val_split = d.text("val_split", c.val_split);
+  c.val_limit = d.integer("val_limit", int(c.val_limit), 0, 1000000);
   auto& s = c.sampler;
-  s.sequences_per_batch = d.integer("sequences_per_batch", 2, 1, 1024);
-  s.frames_per_sequence = d.integer("frames_per_sequence", 2, 0, 64);
-  s.initial_pool = d.integer("initial_pool", 10, 1, 100000);
-  s.pool_growth = d.integer("pool_growth", 10, 0, 100000);
-  s.growth_every = d.integer("growth_every", 5, 1, 100000);
-  c.loader.workers = d.integer("workers", 2, 1, 64);
-  c.loader.prefetch = d.integer("prefetch", 4, 1, 256);
-  c.loader.augment = d.boolean("augment", false);
-  c.loader.augment_options.scale_min = d.number("augment_scale_min", 0.8, 0.1, 1.0);
-  c.loader.augment_options.scale_max = d.number("augment_scale_max", 1.2, 1.0, 10.0);
-  c.loader.augment_options.mirror = d.boolean("augment_mirror", true);
-  if (c.loader.augment && s.frames_per_sequence > 0)
+  s.sequences_per_batch = d.integer("sequences_per_batch", int(s.sequences_per_batch), 1, 1024);
+  s.frames_per_sequence = d.integer("frames_per_sequence", int(s.frames_per_sequence), 0, 64);
+  s.initial_pool = d.integer("initial_pool", int(s.initial_pool), 1, 100000);
+  s.pool_growth = d.integer("pool_growth", int(s.pool_growth), 0, 100000);
+  s.growth_every = d.integer("growth_every", int(s.growth_every), 1, 100000);
+  auto& l = c.loader;
+  l.workers = d.integer("workers", l.workers, 1, 64);
+  l.prefetch = d.integer("prefetch", l.prefetch, 1, 256);
+  l.augment = d.boolean("augment", l.augment);
+  l.augment_options.scale_min =
+      d.number("augment_scale_min", l.augment_options.scale_min, 0.1, 1.0);
+  l.augment_options.scale_max =
+      d.number("augment_scale_max", l.augment_options.scale_max, 1.0, 10.0);
+  l.augment_options.mirror = d.boolean("augment_mirror", l.augment_options.mirror);
+  if (l.augment && s.frames_per_sequence > 0)
     throw config::ConfigError(d.where("augment") +
                               " is for single-view training (frames_per_sequence 0): multi-view "
                               "batches need the true geometry");
-  const bool multi = c.info.variant != "mono";
-  if (multi && s.frames_per_sequence == 0)
+  if (model::variant(c.info.variant).needs_frames && s.frames_per_sequence == 0)
     throw config::ConfigError(d.where("frames_per_sequence") + " must be at least 1 for variant '" +
                               c.info.variant + "'");
 
   auto t = root.section("train");
-  c.iterations = t.integer("iterations", 1000, 1, 1000000000);
-  c.optimizer = t.choice("optimizer", "sgd", {"sgd", "adam"});
-  c.lr = t.number("lr", 1e-3, 1e-12, 1e6);
-  c.momentum = t.number("momentum", 0.9, 0, 0.9999);
-  c.weight_decay = t.number("weight_decay", 5e-4, 0, 1);
-  c.lr_decay = t.number("lr_decay", 0.9, 1e-6, 1);
-  c.lr_step = t.integer("lr_step", 30000, 1, 1000000000);
+  c.iterations = t.integer("iterations", int(c.iterations), 1, 1000000000);
+  c.optimizer = t.choice("optimizer", c.optimizer, {"sgd", "adam"});
+  c.lr = t.number("lr", c.lr, 1e-12, 1e6);
+  c.momentum = t.number("momentum", c.momentum, 0, 0.9999);
+  c.weight_decay = t.number("weight_decay", c.weight_decay, 0, 1);
+  c.lr_decay = t.number("lr_decay", c.lr_decay, 1e-6, 1);
+  c.lr_step = t.integer("lr_step", int(c.lr_step), 1, 1000000000);
   c.scale_weights = t.numbers("scale_weights", c.scale_weights, 0, 1e3);
   if (c.scale_weights.size() != 5)
     throw config::ConfigError(t.where("scale_weights") + " needs 5 weights (coarse to fine), got " +
                               std::to_string(c.scale_weights.size()));
-  c.class_weights = t.choice("class_weights", "none", {"none", "median_frequency"});
-  c.seed = uint64_t(t.integer("seed", 0, 0, 2147483647));
-  c.log_every = t.integer("log_every", 20, 1, 1000000000);
-  c.val_every = t.integer("val_every", 1000, 1, 1000000000);
-  c.checkpoint_every = t.integer("checkpoint_every", 1000, 1, 1000000000);
-  c.device = t.choice("device", "cpu", {"cpu", "cuda"});
-  c.threads = t.integer("threads", 0, 0, 1024);
+  c.class_weights = t.choice("class_weights", c.class_weights, {"none", "median_frequency"});
+  c.seed = uint64_t(t.integer("seed", int(c.seed), 0, 2147483647));
+  c.log_every = t.integer("log_every", int(c.log_every), 1, 1000000000);
+  c.val_every = t.integer("val_every", int(c.val_every), 1, 1000000000);
+  c.checkpoint_every = t.integer("checkpoint_every", int(c.checkpoint_every), 1, 1000000000);
+  // The custom ops have CPU kernels only, and every variant runs one in its loss (label
+  // pooling) or forward (warping, view pooling): refused here, naming the key, rather
+  // than at the first step.
+  c.device = t.text("device", c.device);
+  if (c.device != "cpu")
+    throw config::ConfigError(t.where("device") + " must be cpu, got '" + c.device +
+                              "': the custom ops (stochastic_label_pool, depth_warp_grid, "
+                              "warp_bilinear, view_max_pool) have CPU kernels only in this build "
+                              "(mvcnet-fuse --device cuda runs the network on CUDA)");
+  c.threads = t.integer("threads", c.threads, 0, 1024);
   c.sampler.seed = c.seed;
   c.loader.seed = c.seed;
   c.info.validate();

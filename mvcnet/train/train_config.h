@@ -1,4 +1,6 @@
-// A training run's settings, read strictly from YAML (configs/*.yaml document every key).
+// A training run's settings, read strictly from YAML. The defaults below are the
+// fallbacks of the reader, and configs/base.yaml documents exactly these values (a test
+// compares the two key by key).
 #pragma once
 
 #include <cstdint>
@@ -13,12 +15,13 @@
 namespace mvcnet::train {
 
 struct TrainConfig {
-  std::string name;    // run name, for logs and reports
-  std::string output;  // run folder
+  std::string name = "run";  // run name, for logs and reports
+  std::string output;        // run folder; empty: runs/<name>
   // model
   model::ModelInfo info;  // architecture, classes, resolution, variant, occlusion tolerance
   std::string vgg16;      // optional ImageNet VGG16 weights (torchvision layout) for the encoders
   // data
+  std::string classes = "nyu13";  // nyu13 | nyu40 | a file of class names (-> info.class_names)
   std::vector<std::string> train, val;  // folders of */sequences/*.yaml, or sequence files
   std::string train_split,
       val_split;          // with splits.yaml in those folders: its scenes of this split
@@ -26,7 +29,7 @@ struct TrainConfig {
   data::SamplerOptions sampler;
   data::LoaderOptions loader;
   // optimisation (paper Sec. V-A)
-  int64_t iterations = 0;
+  int64_t iterations = 100000;    // the paper's runs: 80k-290k
   std::string optimizer = "sgd";  // "sgd" (the paper's, with momentum) or "adam"
   double lr = 1e-3, momentum = 0.9, weight_decay = 5e-4;
   double lr_decay = 0.9;                             // lr x lr_decay ...

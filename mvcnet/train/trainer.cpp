@@ -3,30 +3,22 @@
 #include <ATen/Parallel.h>
 #include <spdlog/spdlog.h>
 
-#include <yaml-cpp/yaml.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <functional>
-#include <set>
 #include <thread>
 
-#include "mvcnet/data/batch_loader.h"
-#include "mvcnet/data/image_tensor.h"
 #include "mvcnet/data/splits.h"
 #include "mvcnet/io/atomic_file.h"
-#include "mvcnet/io/image_io.h"
 #include "mvcnet/io/json.h"
-#include "mvcnet/io/plot_curves.h"
 #include "mvcnet/io/progress.h"
-#include "mvcnet/model/mvcnet.h"
+#include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/model/torchscript_export.h"
 #include "mvcnet/model/vgg16_import.h"
-#include "mvcnet/model/model_checkpoint.h"
-#include "mvcnet/train/training_checkpoint.h"
+#include "mvcnet/train/config_difference.h"
+#include "mvcnet/train/training_curves.h"
 #include "mvcnet/train/validation.h"
 
 namespace mvcnet::train {
@@ -36,6 +28,12 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 const char* kScaleNames[] = {"1/16", "1/8", "1/4", "1/2", "1/1"};
+// Keyframes per validation batch: small enough for full-width models on a laptop.
+constexpr int64_t kValidationBatch = 4;
+
+double since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
 torch::Tensor rng_state() {
   auto gen = at::detail::getDefaultCPUGenerator();
@@ -59,18 +57,7 @@ torch::Tensor class_weights_of(const data::SequenceDataset& d, int64_t K) {
     for (int64_t k = 1; k <= K; ++k)
       if (c[k] > 0) pixels[k - 1] += double(c[k]), image_pixels[k - 1] += total;
   }
-  return median_frequency_weights(pixels, image_pixels);
-}
-
-torch::Device device_of(const TrainConfig& c) {
-  // Every variant runs a custom op in its loss (label pooling) or forward (warping, view
-  // pooling), and those have CPU kernels only so far.
-  if (c.device == "cuda")
-    throw std::runtime_error(
-        "train.device 'cuda': the custom ops (stochastic_label_pool, depth_warp_grid, "
-        "warp_bilinear, view_max_pool) have no CUDA kernels yet; train on the CPU "
-        "(mvcnet-fuse can run the network on CUDA)");
-  return torch::Device(torch::kCPU);
+  return model::median_frequency_weights(pixels, image_pixels);
 }
 
 data::MultiViewBatch to_device(data::MultiViewBatch b, const torch::Device& dev) {
@@ -80,51 +67,28 @@ data::MultiViewBatch to_device(data::MultiViewBatch b, const torch::Device& dev)
   return b;
 }
 
-void write_curves(const TrainerState& s, const std::string& path) {
-  io::Curve loss{"loss", {}}, acc{"train pixel acc", {}}, vpix{"val pixel acc", {}},
-      vcls{"val class acc", {}}, viou{"val mIoU", {}};
-  for (size_t i = 0; i + 2 < s.train_curve.size(); i += 3) {
-    loss.points.emplace_back(s.train_curve[i], s.train_curve[i + 1]);
-    acc.points.emplace_back(s.train_curve[i], s.train_curve[i + 2]);
-  }
-  for (size_t i = 0; i + 3 < s.val_curve.size(); i += 4) {
-    vpix.points.emplace_back(s.val_curve[i], s.val_curve[i + 1]);
-    vcls.points.emplace_back(s.val_curve[i], s.val_curve[i + 2]);
-    viou.points.emplace_back(s.val_curve[i], s.val_curve[i + 3]);
-  }
-  const cv::Mat img =
-      io::plot_panels({{"training loss (deep supervision, sum over scales)", {loss}},
-                       {"accuracy", {acc, vpix, vcls, viou}}},
-                      "iteration");
-  io::write_png(path, img);
-}
-
-// The first key (dotted) whose value differs between two resolved configs, ignoring
-// train.iterations; empty when they agree.
-std::string config_difference(const std::string& a, const std::string& b) {
-  std::function<std::string(const YAML::Node&, const YAML::Node&, const std::string&)> diff =
-      [&](const YAML::Node& x, const YAML::Node& y, const std::string& path) -> std::string {
-    if (path == "train.iterations") return "";
-    if (x.IsMap() && y.IsMap()) {
-      std::set<std::string> keys;
-      for (const auto& kv : x) keys.insert(kv.first.Scalar());
-      for (const auto& kv : y) keys.insert(kv.first.Scalar());
-      for (const auto& k : keys) {
-        const std::string d = diff(x[k], y[k], path.empty() ? k : path + "." + k);
-        if (!d.empty()) return d;
-      }
-      return "";
-    }
-    YAML::Emitter ex, ey;
-    ex << x;
-    ey << y;
-    return std::string(ex.c_str()) == ey.c_str() ? "" : "key '" + path + "'";
-  };
-  const YAML::Node x = YAML::Load(a), y = YAML::Load(b);
-  return diff(x, y, "");
+std::unique_ptr<data::SequenceDataset> dataset_of(const std::vector<std::string>& folders,
+                                                  const std::string& split, const char* key,
+                                                  const model::ModelInfo& info) {
+  const auto files = data::split_sequence_files(folders, split);
+  if (files.empty())
+    throw std::runtime_error(std::string(key) + ": no sequence files found (split '" + split +
+                             "')");
+  return std::make_unique<data::SequenceDataset>(files, info.width, info.height);
 }
 
 }  // namespace
+
+void StepStats::add(const StepStats& step) {
+  steps += step.steps;
+  loss += step.loss;
+  scale_losses.resize(std::max(scale_losses.size(), step.scale_losses.size()), 0);
+  for (size_t k = 0; k < step.scale_losses.size(); ++k) scale_losses[k] += step.scale_losses[k];
+  correct += step.correct;
+  labelled += step.labelled;
+  images += step.images;
+  seconds += step.seconds;
+}
 
 void check_finite_losses(int64_t iteration, const std::vector<double>& scale_losses,
                          const std::string& last_checkpoint) {
@@ -137,230 +101,263 @@ void check_finite_losses(int64_t iteration, const std::vector<double>& scale_los
                              last_checkpoint + " (lower train.lr?)");
 }
 
-TrainResult train(const TrainConfig& c, const TrainOptions& o) {
-  const auto t_start = Clock::now();
-  at::set_num_threads(c.threads > 0 ? c.threads
-                                    : int(std::max(1u, std::thread::hardware_concurrency())));
-  const fs::path out(c.output), ckpt_dir = out / "checkpoints";
-  const std::string last_path = (ckpt_dir / "last.pt").string(),
-                    best_path = (ckpt_dir / "best.pt").string();
-  if (!o.resume && fs::exists(last_path))
-    throw std::runtime_error(c.output + ": holds a run already (" + last_path +
+Trainer::Trainer(const TrainConfig& config, const TrainOptions& options)
+    : config_(config), options_(options), device_(config.device) {
+  at::set_num_threads(config_.threads > 0 ? config_.threads
+                                          : int(std::max(1u, std::thread::hardware_concurrency())));
+  prepare_run_folder();
+  load_data();
+  build();
+}
+
+Trainer::~Trainer() = default;
+
+// Refuses to overwrite a run (or to resume a missing one); creates the folders.
+void Trainer::prepare_run_folder() {
+  const fs::path out(config_.output), checkpoints = out / "checkpoints";
+  out_ = out.string();
+  last_path_ = (checkpoints / "last.pt").string();
+  best_path_ = (checkpoints / "best.pt").string();
+  if (!options_.resume && fs::exists(last_path_))
+    throw std::runtime_error(config_.output + ": holds a run already (" + last_path_ +
                              "); pass --resume to continue it or choose another run.output");
-  if (o.resume && !fs::exists(last_path))
-    throw std::runtime_error(c.output + ": nothing to resume (no " + last_path + ")");
-  fs::create_directories(ckpt_dir);
-  const torch::Device device = device_of(c);
+  if (options_.resume && !fs::exists(last_path_))
+    throw std::runtime_error(config_.output + ": nothing to resume (no " + last_path_ + ")");
+  fs::create_directories(checkpoints);
+}
 
-  // Data.
-  const auto train_files = data::split_sequence_files(c.train, c.train_split);
-  if (train_files.empty())
-    throw std::runtime_error("data.train: no sequence files found (split '" + c.train_split + "')");
-  const data::SequenceDataset train_set(train_files, c.info.width, c.info.height);
-  std::unique_ptr<data::SequenceDataset> val_set;
-  if (!c.val.empty()) {
-    const auto val_files = data::split_sequence_files(c.val, c.val_split);
-    if (val_files.empty())
-      throw std::runtime_error("data.val: no sequence files found (split '" + c.val_split + "')");
-    val_set = std::make_unique<data::SequenceDataset>(val_files, c.info.width, c.info.height);
-  }
-  for (int64_t i = 0; i < train_set.size(); ++i)
-    if (train_set.sequence(i).keyframe_labels.empty())
-      throw std::runtime_error(train_set.file(i) +
+void Trainer::load_data() {
+  train_set_ = dataset_of(config_.train, config_.train_split, "data.train", config_.info);
+  if (!config_.val.empty())
+    val_set_ = dataset_of(config_.val, config_.val_split, "data.val", config_.info);
+  for (int64_t i = 0; i < train_set_->size(); ++i)
+    if (train_set_->sequence(i).keyframe_labels.empty())
+      throw std::runtime_error(train_set_->file(i) +
                                ": keyframe has no labels (training needs them)");
-  const data::FrameSampler sampler(train_set, c.sampler);
-  if (sampler.batches_per_epoch() < 1)
-    throw std::runtime_error("data: " + std::to_string(train_set.size()) +
+  sampler_ = std::make_unique<data::FrameSampler>(*train_set_, config_.sampler);
+  if (sampler_->batches_per_epoch() < 1)
+    throw std::runtime_error("data: " + std::to_string(train_set_->size()) +
                              " training sequences, fewer than data.sequences_per_batch (" +
-                             std::to_string(c.sampler.sequences_per_batch) + ")");
+                             std::to_string(config_.sampler.sequences_per_batch) + ")");
+}
 
-  // Model, optimiser, state.
-  LossOptions loss;
-  loss.scale_weights = c.scale_weights;
-  if (c.class_weights == "median_frequency")
-    loss.class_weights = class_weights_of(train_set, c.info.options.num_classes).to(device);
-  TrainerState state;
-  model::FuseNet net{nullptr};
-  std::unique_ptr<torch::optim::Optimizer> optimizer;
+// The model and optimiser, fresh (seeded) or from the last checkpoint; then the loader
+// at the restored sampler position.
+void Trainer::build() {
+  const auto& c = config_;
   auto make_optimizer = [&](model::FuseNet& n) -> torch::optim::Optimizer& {
-    n->to(device);
+    n->to(device_);
     if (c.optimizer == "adam")
-      optimizer = std::make_unique<torch::optim::Adam>(
+      state_.optimizer = std::make_unique<torch::optim::Adam>(
           n->parameters(), torch::optim::AdamOptions(c.lr).weight_decay(c.weight_decay));
     else
-      optimizer = std::make_unique<torch::optim::SGD>(
+      state_.optimizer = std::make_unique<torch::optim::SGD>(
           n->parameters(),
           torch::optim::SGDOptions(c.lr).momentum(c.momentum).weight_decay(c.weight_decay));
-    return *optimizer;
+    return *state_.optimizer;
   };
-  if (o.resume) {
-    auto loaded = load_training_checkpoint(last_path, make_optimizer);
-    const std::string differs = config_difference(loaded.state.config, o.config_yaml);
+  model::LossOptions loss;
+  loss.scale_weights = c.scale_weights;
+  if (c.class_weights == "median_frequency")
+    loss.class_weights = class_weights_of(*train_set_, c.info.options.num_classes).to(device_);
+  const fs::path out(out_);
+  std::string metrics;
+  if (options_.resume) {
+    auto loaded = load_training_checkpoint(last_path_, make_optimizer);
+    const std::string differs = config_difference(loaded.progress.config, options_.config_yaml);
     if (!differs.empty())
-      throw std::runtime_error(last_path + ": the run was configured differently (" + differs +
+      throw std::runtime_error(last_path_ + ": the run was configured differently (" + differs +
                                "); only train.iterations may change on --resume");
-    net = loaded.net;
-    state = std::move(loaded.state);
-    state.config = o.config_yaml;
-    io::write_text_atomically((out / "config.resolved.yaml").string(), o.config_yaml);
-    set_rng_state(state.rng);
-    std::string lines;
-    for (const auto& h : state.history) lines += h + "\n";
-    io::write_text_atomically((out / "metrics.jsonl").string(), lines);
-    spdlog::info("resuming {} at iteration {} (epoch {}, batch {})", c.output, state.iteration,
-                 state.epoch, state.batch);
+    state_.net = loaded.net;
+    state_.progress = std::move(loaded.progress);
+    set_rng_state(state_.progress.rng);
+    for (const auto& h : state_.progress.history) metrics += h + "\n";
+    spdlog::info("resuming {} at iteration {} (epoch {}, batch {})", c.output,
+                 state_.progress.iteration, state_.progress.epoch, state_.progress.batch);
   } else {
     torch::manual_seed(int64_t(c.seed));
-    net = model::FuseNet(c.info.options);
-    if (!c.vgg16.empty()) model::load_vgg16(net, c.vgg16);
-    make_optimizer(net);
-    state.config = o.config_yaml;
-    io::write_text_atomically((out / "config.resolved.yaml").string(), o.config_yaml);
-    io::write_text_atomically((out / "metrics.jsonl").string(), "");
+    state_.net = model::FuseNet(c.info.options);
+    if (!c.vgg16.empty()) model::load_vgg16(state_.net, c.vgg16);
+    make_optimizer(state_.net);
   }
-  model::MVCNet mvc(net, model::variant_from_string(c.info.variant), loss, c.info.occlusion_tol);
-  mvc->train();
+  state_.progress.config = options_.config_yaml;
+  io::write_text_atomically((out / "config.resolved.yaml").string(), options_.config_yaml);
+  io::write_text_atomically((out / "metrics.jsonl").string(), metrics);
+  mvcnet_ = model::MVCNet(state_.net, model::variant(c.info.variant), loss, c.info.occlusion_tol);
+  mvcnet_->train();
+  loader_ = std::make_unique<data::BatchLoader>(*train_set_, *sampler_, c.loader,
+                                                state_.progress.epoch, state_.progress.batch);
+}
 
-  data::BatchLoader loader(train_set, sampler, c.loader, state.epoch, state.batch);
-  std::ofstream metrics(out / "metrics.jsonl", std::ios::app);
-  auto log_line = [&](const io::Json& j) {
-    const std::string line = j.dump();
-    state.history.push_back(line);
-    metrics << line << "\n";
-    metrics.flush();
-  };
-  auto checkpoint = [&](const std::string& path) {
-    state.epoch = loader.epoch();
-    state.batch = loader.batch();
-    state.rng = rng_state();
-    save_training_checkpoint(path, net, c.info, *optimizer, state);
-  };
+std::string Trainer::last_good_checkpoint() const {
+  return fs::exists(last_path_) ? last_path_ : std::string("(none yet)");
+}
 
-  auto last_good = [&] { return fs::exists(last_path) ? last_path : std::string("(none yet)"); };
-  const int64_t first = state.iteration + 1;
-  const int64_t last =
-      o.stop_after > 0 ? std::min(c.iterations, state.iteration + o.stop_after) : c.iterations;
-  io::Progress progress("training " + c.name, last - state.iteration, "it", o.progress);
-  std::string note;  // the progress bar's last metrics
-  double sum_loss = 0, interval_s = 0;
-  std::vector<double> sum_scales(model::kNumScales, 0);
-  int64_t correct = 0, counted = 0, images = 0, steps = 0;
-  spdlog::info("{}: {} {} training sequences{}, {}x{}, width {}, {} iterations", c.name,
-               train_set.size(), c.info.variant,
-               val_set ? ", " + std::to_string(val_set->size()) + " validation" : "", c.info.width,
-               c.info.height, c.info.options.width, c.iterations);
+StepStats Trainer::step(int64_t it) {
+  const auto t0 = Clock::now();
+  const double lr = learning_rate(config_, it);
+  auto& optimizer = *state_.optimizer;
+  for (auto& g : optimizer.param_groups()) g.options().set_lr(lr);
+  const auto batch = to_device(loader_->next(), device_);
+  auto result = mvcnet_->forward(batch);
+  StepStats s;
+  for (const auto& l : result.scale_losses) s.scale_losses.push_back(l.item<double>());
+  if (!std::all_of(s.scale_losses.begin(), s.scale_losses.end(),
+                   [](double v) { return std::isfinite(v); }))
+    check_finite_losses(it, s.scale_losses, last_good_checkpoint());  // throws, naming the scale
+  optimizer.zero_grad();
+  result.loss.backward();
+  optimizer.step();
+  // A finite loss can still give an overflowing update; such weights never reach a
+  // checkpoint.
+  for (const auto& p : state_.net->named_parameters())
+    if (!torch::isfinite(p.value()).all().item<bool>())
+      throw TrainingDiverged(
+          "training diverged at iteration " + std::to_string(it) + ": parameter '" + p.key() +
+          "' is not finite after the update (loss " + std::to_string(result.loss.item<double>()) +
+          "); the last good checkpoint is " + last_good_checkpoint() + " (lower train.lr?)");
+  {
+    torch::NoGradGuard no_grad;
+    const auto& labels = result.labels.back();
+    const auto pred = result.predictions.back().argmax(1) + 1;
+    const auto valid = labels > 0;
+    s.correct = (pred.eq(labels) & valid).sum().item<int64_t>();
+    s.labelled = valid.sum().item<int64_t>();
+  }
+  s.loss = result.loss.item<double>();
+  s.images = batch.sequences() * (1 + batch.frames());
+  s.steps = 1;
+  s.seconds = since(t0);
+  state_.progress.elapsed_s += s.seconds;
+  state_.progress.iteration = it;
+  return s;
+}
+
+void Trainer::append_metrics(const std::string& line) {
+  state_.progress.history.push_back(line);
+  std::ofstream(fs::path(out_) / "metrics.jsonl", std::ios::app) << line << "\n";
+}
+
+// One metrics line for the interval since the last log; resets the interval.
+void Trainer::log(int64_t it, double lr) {
+  const double acc = interval_.labelled ? double(interval_.correct) / interval_.labelled : 0;
+  const double mean_loss = interval_.loss / double(interval_.steps);
+  const double images_per_s = interval_.images / std::max(interval_.seconds, 1e-9);
+  std::vector<double> scales;
+  for (double v : interval_.scale_losses) scales.push_back(v / double(interval_.steps));
+  append_metrics(io::Json::object()
+                     .set("iteration", it)
+                     .set("epoch", loader_->epoch())
+                     .set("loss", mean_loss)
+                     .set("scale_losses", scales)
+                     .set("pixel_accuracy", acc)
+                     .set("lr", lr)
+                     .set("images_per_s", images_per_s)
+                     .set("elapsed_s", state_.progress.elapsed_s)
+                     .dump());
+  state_.progress.train_curve.insert(state_.progress.train_curve.end(),
+                                     {double(it), mean_loss, acc});
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "loss %.3f, acc %.1f%%, %.1f img/s", mean_loss, 100 * acc,
+                images_per_s);
+  note_ = buf;
+  interval_ = StepStats{};
+}
+
+bool Trainer::validate(int64_t it) {
+  auto& p = state_.progress;
+  const auto v =
+      validate_keyframes(state_.net, *val_set_, config_.val_limit, kValidationBatch, device_)
+          .scores();
+  const bool best = v.mean_iou > p.best_miou;
+  if (best) p.best_miou = v.mean_iou, p.best_iteration = it;
+  append_metrics(io::Json::object()
+                     .set("iteration", it)
+                     .set("val_pixel_accuracy", v.pixel_accuracy)
+                     .set("val_class_accuracy", v.class_accuracy)
+                     .set("val_mean_iou", v.mean_iou)
+                     .set("best", best)
+                     .dump());
+  p.val_curve.insert(p.val_curve.end(),
+                     {double(it), v.pixel_accuracy, v.class_accuracy, v.mean_iou});
+  spdlog::info("iteration {}: validation pixel acc {:.2f}%, class acc {:.2f}%, mIoU {:.2f}%{}", it,
+               100 * v.pixel_accuracy, 100 * v.class_accuracy, 100 * v.mean_iou,
+               best ? " (best)" : "");
+  write_training_curves(p, (fs::path(out_) / "curves.png").string());
+  return best;
+}
+
+// best.pt when validation just improved; last.pt every checkpoint_every iterations and
+// where this process stops.
+void Trainer::checkpoint(int64_t it, bool best, int64_t last_iteration) {
+  auto save = [&](const std::string& path) {
+    state_.progress.epoch = loader_->epoch();
+    state_.progress.batch = loader_->batch();
+    state_.progress.rng = rng_state();
+    save_training_checkpoint(path, state_.net, config_.info, *state_.optimizer, state_.progress);
+  };
+  if (best) save(best_path_);
+  if (it % config_.checkpoint_every == 0 || it == last_iteration) save(last_path_);
+}
+
+// model.pt from the best validated checkpoint (else the last), curves and summary.json.
+void Trainer::export_model() {
+  const fs::path out(out_);
+  const auto& p = state_.progress;
+  write_training_curves(p, (out / "curves.png").string());
+  const bool validated = fs::exists(best_path_);
+  auto [export_net, info] = model::load_model_checkpoint(validated ? best_path_ : last_path_);
+  export_net->eval();
+  model::save_torchscript(export_net, info, (out / "model.pt").string());
+  io::write_text_atomically(
+      (out / "summary.json").string(),
+      io::Json::object()
+              .set("name", config_.name)
+              .set("variant", config_.info.variant)
+              .set("iterations", p.iteration)
+              .set("best_val_mean_iou", p.best_miou >= 0 ? io::Json(p.best_miou) : io::Json())
+              .set("best_iteration", p.best_iteration)
+              .set("model", (out / "model.pt").string())
+              .set("exported_from", validated ? "checkpoints/best.pt" : "checkpoints/last.pt")
+              .set("training_seconds", p.elapsed_s)
+              .dump(2) +
+          "\n");
+}
+
+TrainResult Trainer::run() {
+  const auto& c = config_;
+  auto& p = state_.progress;
+  const int64_t first = p.iteration + 1;
+  const int64_t last = options_.stop_after > 0
+                           ? std::min(c.iterations, p.iteration + options_.stop_after)
+                           : c.iterations;
+  io::Progress progress("training " + c.name, last - p.iteration, "it", options_.progress);
+  spdlog::info("{}: {} {} training sequences{}, {}x{}, width {}, {} iterations on {}", c.name,
+               train_set_->size(), c.info.variant,
+               val_set_ ? ", " + std::to_string(val_set_->size()) + " validation" : "",
+               c.info.width, c.info.height, c.info.options.width, c.iterations, device_.str());
   for (int64_t it = first; it <= last; ++it) {
-    const auto t0 = Clock::now();
-    const double lr = learning_rate(c, it);
-    for (auto& g : optimizer->param_groups()) g.options().set_lr(lr);
-    const auto batch = to_device(loader.next(), device);
-    auto result = mvc->forward(batch);
-    std::vector<double> scale_values;
-    for (const auto& l : result.scale_losses) scale_values.push_back(l.item<double>());
-    if (!std::all_of(scale_values.begin(), scale_values.end(),
-                     [](double v) { return std::isfinite(v); }))
-      check_finite_losses(it, scale_values, last_good());  // throws, naming the scale
-    optimizer->zero_grad();
-    result.loss.backward();
-    optimizer->step();
-    // A finite loss can still give an overflowing update; such weights never reach a
-    // checkpoint.
-    for (const auto& p : net->named_parameters())
-      if (!torch::isfinite(p.value()).all().item<bool>())
-        throw TrainingDiverged(
-            "training diverged at iteration " + std::to_string(it) + ": parameter '" + p.key() +
-            "' is not finite after the update (loss " + std::to_string(result.loss.item<double>()) +
-            "); the last good checkpoint is " + last_good() + " (lower train.lr?)");
-    {
-      torch::NoGradGuard ng;
-      const auto& labels = result.labels.back();
-      const auto pred = result.predictions.back().argmax(1) + 1;
-      const auto valid = labels > 0;
-      correct += (pred.eq(labels) & valid).sum().item<int64_t>();
-      counted += valid.sum().item<int64_t>();
-    }
-    sum_loss += result.loss.item<double>();
-    for (size_t s = 0; s < scale_values.size(); ++s) sum_scales[s] += scale_values[s];
-    images += batch.sequences() * (1 + batch.frames());
-    ++steps;
-    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
-    interval_s += dt;
-    state.elapsed_s += dt;
-    state.iteration = it;
-
-    if (it % c.log_every == 0 || it == c.iterations) {
-      const double acc = counted ? double(correct) / counted : 0, mean_loss = sum_loss / steps;
-      std::vector<double> scales;
-      for (double v : sum_scales) scales.push_back(v / steps);
-      log_line(io::Json::object()
-                   .set("iteration", it)
-                   .set("epoch", loader.epoch())
-                   .set("loss", mean_loss)
-                   .set("scale_losses", scales)
-                   .set("pixel_accuracy", acc)
-                   .set("lr", lr)
-                   .set("images_per_s", images / std::max(interval_s, 1e-9))
-                   .set("elapsed_s", state.elapsed_s));
-      state.train_curve.insert(state.train_curve.end(), {double(it), mean_loss, acc});
-      char buf[96];
-      std::snprintf(buf, sizeof buf, "loss %.3f, acc %.1f%%, %.1f img/s", mean_loss, 100 * acc,
-                    images / std::max(interval_s, 1e-9));
-      note = buf;
-      sum_loss = 0, interval_s = 0, correct = counted = images = steps = 0;
-      std::fill(sum_scales.begin(), sum_scales.end(), 0);
-    }
-    if (val_set && (it % c.val_every == 0 || it == c.iterations)) {
-      const auto v = validate_keyframes(net, *val_set, c.val_limit, 4, device).scores();
-      const bool best = v.mean_iou > state.best_miou;
-      if (best) state.best_miou = v.mean_iou, state.best_iteration = it;
-      log_line(io::Json::object()
-                   .set("iteration", it)
-                   .set("val_pixel_accuracy", v.pixel_accuracy)
-                   .set("val_class_accuracy", v.class_accuracy)
-                   .set("val_mean_iou", v.mean_iou)
-                   .set("best", best));
-      state.val_curve.insert(state.val_curve.end(),
-                             {double(it), v.pixel_accuracy, v.class_accuracy, v.mean_iou});
-      spdlog::info("iteration {}: validation pixel acc {:.2f}%, class acc {:.2f}%, mIoU {:.2f}%{}",
-                   it, 100 * v.pixel_accuracy, 100 * v.class_accuracy, 100 * v.mean_iou,
-                   best ? " (best)" : "");
-      if (best) checkpoint(best_path);
-      write_curves(state, (out / "curves.png").string());
-    }
-    if (it % c.checkpoint_every == 0 || it == last) checkpoint(last_path);
-    progress.advance(1, note);
+    const StepStats s = step(it);
+    interval_.add(s);
+    if (it % c.log_every == 0 || it == c.iterations) log(it, learning_rate(c, it));
+    const bool best = val_set_ && (it % c.val_every == 0 || it == c.iterations) && validate(it);
+    checkpoint(it, best, last);
+    progress.advance(1, note_);
   }
   progress.finish();
 
   TrainResult r;
-  r.iteration = state.iteration;
-  r.finished = state.iteration >= c.iterations;
-  r.best_miou = state.best_miou;
-  r.best_iteration = state.best_iteration;
-  if (r.finished) {
-    write_curves(state, (out / "curves.png").string());
-    // The exported model: the best validated one, else the last.
-    auto [export_net, info] = load_model_checkpoint(fs::exists(best_path) ? best_path : last_path);
-    export_net->eval();
-    model::save_torchscript(export_net, info, (out / "model.pt").string());
-    io::write_text_atomically(
-        (out / "summary.json").string(),
-        io::Json::object()
-                .set("name", c.name)
-                .set("variant", c.info.variant)
-                .set("iterations", state.iteration)
-                .set("best_val_mean_iou",
-                     state.best_miou >= 0 ? io::Json(state.best_miou) : io::Json())
-                .set("best_iteration", state.best_iteration)
-                .set("model", (out / "model.pt").string())
-                .set("exported_from",
-                     fs::exists(best_path) ? "checkpoints/best.pt" : "checkpoints/last.pt")
-                .set("training_seconds", state.elapsed_s)
-                .dump(2) +
-            "\n");
-  }
-  r.seconds = std::chrono::duration<double>(Clock::now() - t_start).count();
+  r.iteration = p.iteration;
+  r.finished = p.iteration >= c.iterations;
+  r.best_miou = p.best_miou;
+  r.best_iteration = p.best_iteration;
+  if (r.finished) export_model();
+  r.seconds = since(started_);
   return r;
+}
+
+TrainResult train(const TrainConfig& config, const TrainOptions& options) {
+  return Trainer(config, options).run();
 }
 
 }  // namespace mvcnet::train

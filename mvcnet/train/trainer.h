@@ -5,11 +5,18 @@
 //   last one when nothing was validated).
 #pragma once
 
+#include <torch/optim/optimizer.h>
+
+#include <chrono>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "mvcnet/data/batch_loader.h"
+#include "mvcnet/model/mvcnet.h"
 #include "mvcnet/train/train_config.h"
+#include "mvcnet/train/training_checkpoint.h"
 
 namespace mvcnet::train {
 
@@ -33,6 +40,59 @@ struct TrainResult {
 // A non-finite loss: training stops, the last checkpoint written before stays.
 struct TrainingDiverged : std::runtime_error {
   using std::runtime_error::runtime_error;
+};
+
+// Everything a run carries from one step to the next; a checkpoint restores all of it.
+struct TrainerState {
+  model::FuseNet net{nullptr};
+  std::unique_ptr<torch::optim::Optimizer> optimizer;
+  TrainingProgress progress;  // iteration, sampler position, RNG, best score, history
+};
+
+// One optimisation step's numbers, or their sums over a log interval.
+struct StepStats {
+  int64_t steps = 0;
+  double loss = 0;
+  std::vector<double> scale_losses;   // coarse to fine
+  int64_t correct = 0, labelled = 0;  // finest-scale keyframe pixels
+  int64_t images = 0;
+  double seconds = 0;
+  void add(const StepStats& step);
+};
+
+// The run as named duties. Logging, validation, checkpoints and export each happen in
+// one function, so a multi-process run restricts each to one process in one place; the
+// device is decided once (from train.device) and passed down.
+class Trainer {
+ public:
+  Trainer(const TrainConfig& config, const TrainOptions& options);
+  ~Trainer();
+  TrainResult run();
+
+ private:
+  void prepare_run_folder();
+  void load_data();
+  void build();
+  StepStats step(int64_t iteration);
+  void log(int64_t iteration, double lr);
+  bool validate(int64_t iteration);  // true when this is the best score so far
+  void checkpoint(int64_t iteration, bool best, int64_t last_iteration);
+  void export_model();
+  void append_metrics(const std::string& json_line);
+  std::string last_good_checkpoint() const;
+
+  const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  const TrainConfig config_;
+  const TrainOptions options_;
+  const torch::Device device_;
+  std::string out_, last_path_, best_path_;
+  std::unique_ptr<data::SequenceDataset> train_set_, val_set_;
+  std::unique_ptr<data::FrameSampler> sampler_;
+  std::unique_ptr<data::BatchLoader> loader_;
+  model::MVCNet mvcnet_{nullptr};
+  TrainerState state_;
+  StepStats interval_;  // summed since the last log
+  std::string note_;    // the progress bar's last metrics
 };
 
 TrainResult train(const TrainConfig& config, const TrainOptions& options);

@@ -30,9 +30,9 @@ std::vector<double> from_tensor(const torch::Tensor& t) {
 
 void save_training_checkpoint(const std::string& path, model::FuseNet& net,
                               const model::ModelInfo& info, torch::optim::Optimizer& optimizer,
-                              const TrainerState& s) {
+                              const TrainingProgress& s) {
   torch::serialize::OutputArchive a;
-  write_model(a, net, info);
+  model::write_model(a, net, info);
   torch::serialize::OutputArchive opt;
   optimizer.save(opt);
   a.write("optimizer", opt);
@@ -53,9 +53,9 @@ void save_training_checkpoint(const std::string& path, model::FuseNet& net,
 LoadedCheckpoint load_training_checkpoint(
     const std::string& path,
     const std::function<torch::optim::Optimizer&(model::FuseNet&)>& optimizer_for) {
-  auto a = open_archive(path);
+  auto a = model::open_archive(path);
   LoadedCheckpoint c;
-  auto& s = c.state;
+  auto& s = c.progress;
   s.iteration = need(a, "trainer.iteration", path).toInt();
   s.epoch = need(a, "trainer.epoch", path).toInt();
   s.batch = need(a, "trainer.batch", path).toInt();
@@ -68,7 +68,7 @@ LoadedCheckpoint load_training_checkpoint(
   s.val_curve = from_tensor(need(a, "trainer.val_curve", path).toTensor());
   s.config = need(a, "trainer.config", path).toStringRef();
   s.rng = need(a, "trainer.rng", path).toTensor();
-  std::tie(c.net, c.info) = read_model(a, path);
+  std::tie(c.net, c.info) = model::read_model(a, path);
   torch::serialize::InputArchive opt;
   if (!a.try_read("optimizer", opt))
     throw std::runtime_error(path + ": not a training checkpoint (no 'optimizer')");
@@ -82,7 +82,7 @@ LoadedCheckpoint load_training_checkpoint(
 }
 
 std::string checkpoint_config(const std::string& path) {
-  auto a = open_archive(path);
+  auto a = model::open_archive(path);
   return need(a, "trainer.config", path).toStringRef();
 }
 

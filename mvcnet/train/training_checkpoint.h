@@ -14,7 +14,8 @@
 
 namespace mvcnet::train {
 
-struct TrainerState {
+// What a run has done so far, besides the weights and the optimiser: checkpointed.
+struct TrainingProgress {
   int64_t iteration = 0;         // iterations done
   int64_t epoch = 0, batch = 0;  // the sampler position of the next batch
   double best_miou = -1;         // best validation mIoU so far (-1: none yet)
@@ -29,12 +30,12 @@ struct TrainerState {
 
 void save_training_checkpoint(const std::string& path, model::FuseNet& net,
                               const model::ModelInfo& info, torch::optim::Optimizer& optimizer,
-                              const TrainerState& state);
+                              const TrainingProgress& state);
 
 struct LoadedCheckpoint {
   model::FuseNet net{nullptr};
   model::ModelInfo info;
-  TrainerState state;
+  TrainingProgress progress;
 };
 // Loads model and trainer state; `optimizer_for` is called with the loaded network
 // and returns the optimiser whose state is then restored. Errors name the file.

@@ -10,8 +10,8 @@
 #include <fstream>
 #include <string>
 
+#include "../common/synthetic_world.h"
 #include "mvcnet/data/batch_loader.h"
-#include "mvcnet/data/synth/dataset_writer.h"
 
 int main(int argc, char** argv) {
   int threads = 2;
@@ -31,13 +31,8 @@ int main(int argc, char** argv) {
   const fs::path base = fs::temp_directory_path() / "mvcnet_bench_data";
   fs::remove_all(base);
   auto synth = [&](int W, int H, int frames) {
-    data::synth::DatasetOptions o;
+    auto o = test::world_options(2, frames, W, H, /*seed=*/0);
     o.out = (base / (std::to_string(W) + "x" + std::to_string(H))).string();
-    o.scenes = 2;
-    o.frames = frames;
-    o.width = W;
-    o.height = H;
-    o.progress = false;
     const auto s = data::synth::write_dataset(o);
     return s.frames / s.seconds;
   };

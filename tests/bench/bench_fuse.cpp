@@ -8,8 +8,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "../common/synthetic_world.h"
 #include "mvcnet/data/sequence_dataset.h"
-#include "mvcnet/data/synth/dataset_writer.h"
 #include "mvcnet/fusion/fuse_sequences.h"
 #include "mvcnet/io/json.h"
 #include "mvcnet/model/predictor.h"
@@ -25,17 +25,13 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--json")) json = argv[i + 1];
   }
   at::set_num_threads(threads);
-  const fs::path dir = fs::temp_directory_path() / "mvcnet_bench_fuse";
-  fs::remove_all(dir);
-  data::synth::DatasetOptions so;
-  so.out = (dir / "world").string();
-  so.scenes = 1;
-  so.frames = 120;
+  auto so = test::world_options(1, 120, 320, 240, /*seed=*/0);
   so.keyframe_every = 60;  // keyframes at 30 and 90, each with more than 50 frames
   so.radius = 60;
-  so.progress = false;
-  data::synth::write_dataset(so);
-  const auto files = data::SequenceDataset::find_sequence_files({so.out});
+  const auto world = test::synthetic_world("bench_fuse", so);
+  const fs::path dir = world.parent_path() / (world.filename().string() + "_runs");
+  fs::create_directories(dir);
+  const auto files = data::SequenceDataset::find_sequence_files({world.string()});
 
   io::Json rows = io::Json::array();
   std::printf("\n%-28s %10s %12s %12s %12s %14s\n", "model (320x240, 50 views)", "keyframes",

@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "mvcnet/data/synth/dataset_writer.h"
+#include "../common/synthetic_world.h"
 #include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/pose/dense_odometry.h"
@@ -106,17 +106,8 @@ int main(int argc, char** argv) {
     if (fs::is_directory(fs::path(data_dir) / s))
       sequences.push_back((fs::path(data_dir) / s).string());
   // A synthetic sequence with true poses, at the same resolution.
-  const fs::path synth = fs::temp_directory_path() / "mvcnet_bench_odometry_synth";
-  fs::remove_all(synth);
-  data::synth::DatasetOptions so;
-  so.out = synth.string();
-  so.scenes = 1;
-  so.frames = 60;
-  so.width = 640;
-  so.height = 480;
-  so.seed = 3;
-  so.progress = false;
-  data::synth::write_dataset(so);
+  const auto synth =
+      test::synthetic_world("bench_odometry", test::world_options(1, 60, 640, 480, /*seed=*/3));
   sequences.push_back((synth / "scene_000").string());
 
   std::vector<Row> rows;

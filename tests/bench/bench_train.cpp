@@ -62,13 +62,13 @@ int main(int argc, char** argv) {
   using namespace mvcnet;
   model::FuseNetOptions options;
   options.width = width;
-  const auto v = model::variant_from_string(variant);
+  const auto& v = model::variant(variant);
   model::MVCNet net(model::FuseNet(options), v);
   net->train();
   torch::optim::SGD sgd(net->parameters(),
                         torch::optim::SGDOptions(1e-3).momentum(0.9).weight_decay(5e-4));
 
-  const int64_t S = v == model::Variant::kMono ? 6 : 2, F = v == model::Variant::kMono ? 0 : 2;
+  const int64_t S = v.needs_frames ? 2 : 6, F = v.needs_frames ? 2 : 0;
   auto K = torch::tensor({0.8 * W, 0.0, (W - 1) / 2.0, 0.0, 0.8 * W, (H - 1) / 2.0, 0.0, 0.0, 1.0},
                          torch::kFloat)
                .view({3, 3});

@@ -1,10 +1,12 @@
 // Strict YAML configs: base files and overrides, --set, and errors that name the file,
 // the key and what was expected.
+#include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
+#include "../common/documented_defaults.h"
 #include "mvcnet/config/config.h"
 #include "mvcnet/pose/odometry_config.h"
 
@@ -152,29 +154,33 @@ TEST_F(ConfigTest, FileErrorsNameTheFile) {
 
 TEST_F(ConfigTest, TrackConfigDocumentsTheDefaults) {
   // configs/track.yaml lists every odometry and tracker key with its default value.
-  auto c = Config::load(std::string(MVCNET_SOURCE_DIR) + "/configs/track.yaml");
-  const auto t = pose::read_tracker_options(c.root().section("tracker"));
+  const std::string file = std::string(MVCNET_SOURCE_DIR) + "/configs/track.yaml";
+  auto c = Config::load(file);
+  pose::read_tracker_options(c.root().section("tracker"));
   EXPECT_NO_THROW(c.check_all_read());
-  const pose::TrackerOptions d;
-  EXPECT_EQ(t.radius, d.radius);
-  EXPECT_EQ(t.min_valid_ratio, d.min_valid_ratio);
-  const auto &o = t.odometry, &e = d.odometry;
-  EXPECT_EQ(o.levels, e.levels);
-  EXPECT_EQ(o.max_iterations, e.max_iterations);
-  EXPECT_EQ(o.precision, e.precision);
-  EXPECT_EQ(o.nu, e.nu);
-  EXPECT_EQ(o.min_depth, e.min_depth);
-  EXPECT_EQ(o.max_depth, e.max_depth);
-  EXPECT_EQ(o.occlusion_ratio, e.occlusion_ratio);
-  EXPECT_EQ(o.use_depth, e.use_depth);
-  EXPECT_EQ(o.min_residuals, e.min_residuals);
-  EXPECT_EQ(o.max_translation, e.max_translation);
-  EXPECT_EQ(o.max_rotation_deg, e.max_rotation_deg);
-  EXPECT_EQ(o.min_level_size, e.min_level_size);
-  EXPECT_EQ(o.finest_level, e.finest_level);
-  EXPECT_EQ(o.subsample, e.subsample);
-  EXPECT_EQ(o.compensate_depth_delay, e.compensate_depth_delay);
-  EXPECT_EQ(o.max_delay_interval, e.max_delay_interval);
+  expect_documents_defaults(YAML::LoadFile(file), c, file);
+}
+
+TEST_F(ConfigTest, TheDefaultsCheckFindsWrongMissingAndUnreadKeys) {
+  auto read = [&](const std::string& text) {
+    auto c = Config::load(write("d.yaml", text));
+    auto s = c.root().section("s");
+    s.number("lr", 0.001, 0, 1);
+    s.integers("levels", {4, 2}, 1, 9);
+    s.text("name", "run");
+    return c;
+  };
+  auto check = [&](const std::string& text) {
+    expect_documents_defaults(YAML::Load(text), read(text), "d.yaml");
+  };
+  check("s: {lr: 1.0e-3, levels: [4, 2], name: run}\n");  // passes
+  EXPECT_NONFATAL_FAILURE(check("s: {lr: 0.01, levels: [4, 2], name: run}\n"),
+                          "key 's.lr' is 0.01");
+  EXPECT_NONFATAL_FAILURE(check("s: {lr: 0.001, levels: [4, 3], name: run}\n"), "s.levels");
+  EXPECT_NONFATAL_FAILURE(check("s: {lr: 0.001, levels: [4, 2]}\n"),
+                          "does not document key 's.name'");
+  EXPECT_NONFATAL_FAILURE(check("s: {lr: 0.001, levels: [4, 2], name: run, x: 1}\n"),
+                          "key 's.x' is read by no reader");
 }
 
 TEST_F(ConfigTest, OdometryKeysAreValidated) {

@@ -5,10 +5,10 @@
 #include <fstream>
 #include <set>
 
+#include "../common/synthetic_world.h"
 #include "mvcnet/data/augmentation.h"
 #include "mvcnet/data/batch_loader.h"
 #include "mvcnet/data/image_tensor.h"
-#include "mvcnet/data/synth/dataset_writer.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/model/mvcnet.h"
 #include "mvcnet_ops/ops.h"
@@ -18,29 +18,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A small synthetic dataset with exact depth, written once per process (ctest runs each
-// test in its own process, possibly in parallel: the folder is named after the test).
+// A small synthetic dataset with exact depth.
 const fs::path& dataset_dir() {
-  static const fs::path dir = [] {
-    const auto* test = ::testing::UnitTest::GetInstance()->current_test_info();
-    const fs::path d = fs::temp_directory_path() /
-                       ("mvcnet_pipeline_test_" + std::string(test ? test->name() : "main"));
-    fs::remove_all(d);
-    data::synth::DatasetOptions o;
-    o.out = d.string();
-    o.scenes = 2;
-    o.frames = 60;
-    o.width = 160;
-    o.height = 120;
-    o.keyframe_every = 15;
-    o.radius = 12;
-    o.seed = 11;
-    o.sensor.depth_noise = o.sensor.depth_holes = false;
-    o.progress = false;
-    data::synth::write_dataset(o);
-    return d;
-  }();
-  return dir;
+  auto o = world_options(2, 60, 160, 120, /*seed=*/11);
+  o.keyframe_every = 15;
+  o.radius = 12;
+  o.sensor.depth_noise = o.sensor.depth_holes = false;
+  return synthetic_world("pipeline_test", o);
 }
 
 data::SequenceDataset make_dataset(int64_t W, int64_t H) {

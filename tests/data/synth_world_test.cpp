@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "../common/synthetic_world.h"
 #include "mvcnet/data/synth/dataset_writer.h"
 #include "mvcnet/data/synth/trajectory.h"
 #include "mvcnet/io/sequence_file.h"
@@ -142,15 +143,9 @@ std::string read_all(const fs::path& p) {
 TEST(SynthWorld, TheSameSeedWritesTheSameBytes) {
   const auto base = fs::temp_directory_path() / "mvcnet_synth_determinism";
   fs::remove_all(base);
-  DatasetOptions o;
-  o.scenes = 2;
-  o.frames = 12;
-  o.width = 64;
-  o.height = 48;
+  auto o = world_options(2, 12, 64, 48, /*seed=*/5);
   o.keyframe_every = 6;
   o.radius = 3;
-  o.seed = 5;
-  o.progress = false;
   o.out = (base / "a").string();
   const int threads = at::get_num_threads();
   at::set_num_threads(1);

@@ -8,7 +8,7 @@
 #include <iostream>
 
 #include "model_fixtures.h"
-#include "mvcnet/fusion/bayesian_fusion.h"
+#include "mvcnet/model/bayesian_fusion.h"
 #include "mvcnet/model/torchscript_export.h"
 
 int main(int argc, char** argv) {
@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
     expected.register_attribute("forward" + std::to_string(classes), c10::TensorType::get(),
                                 scores);
     expected.register_attribute("fuse" + std::to_string(classes), c10::TensorType::get(),
-                                fusion::bayesian_fuse(scores, depth, T, K, info.occlusion_tol));
+                                model::bayesian_fuse(scores, depth, T, K, info.occlusion_tol));
   }
   expected.save((dir / "expected.pt").string());
   std::cout << "wrote " << dir << "\n";

@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "model_fixtures.h"
-#include "mvcnet/fusion/bayesian_fusion.h"
+#include "mvcnet/model/bayesian_fusion.h"
 #include "mvcnet/model/torchscript_export.h"
 #include "mvcnet/model/model_checkpoint.h"
 
@@ -65,7 +65,7 @@ TEST(TorchScriptExport, ForwardAndFuseEqualTheCppModulesFor13And40Classes) {
 
     auto fused = loaded.run_method("fuse", views.rgb, views.depth, views.T, views.K).toTensor();
     auto fused_cpp =
-        fusion::bayesian_fuse(expected, views.depth, views.T, views.K, info.occlusion_tol);
+        model::bayesian_fuse(expected, views.depth, views.T, views.K, info.occlusion_tol);
     EXPECT_EQ(fused.sizes(), torch::IntArrayRef({1, classes, H, W}));
     EXPECT_TRUE(torch::allclose(fused, fused_cpp, 1e-5, 1e-4)) << (fused - fused_cpp).abs().max();
     // A single view fuses to itself.

@@ -8,9 +8,6 @@ namespace mvcnet::test {
 namespace {
 
 using model::MVCNet;
-using model::Variant;
-
-const Variant kAll[] = {Variant::kMono, Variant::kAugment, Variant::kBayesian, Variant::kMaxPool};
 
 double grad_norm(const std::vector<torch::Tensor>& params) {
   double s = 0;
@@ -20,21 +17,21 @@ double grad_norm(const std::vector<torch::Tensor>& params) {
 }
 
 TEST(MVCNetVariants, LossIsFiniteAndGradientsReachBothEncodersAndTheDecoder) {
-  for (auto v : kAll) {
+  for (const auto& v : model::variants()) {
     torch::manual_seed(0);
     MVCNet m(model::FuseNet(tiny_options(5, 0.5)), v);
     auto batch = make_batch(2, 2, 32, 48, 5, /*identical=*/false);
     auto out = m->forward(batch);
-    ASSERT_TRUE(std::isfinite(out.loss.item<double>())) << to_string(v);
+    ASSERT_TRUE(std::isfinite(out.loss.item<double>())) << v.name;
     EXPECT_EQ(out.scale_losses.size(), 5u);
     EXPECT_EQ(out.predictions.size(), 5u);
     EXPECT_EQ(out.predictions.back().sizes(), torch::IntArrayRef({2, 5, 32, 48}));
     out.loss.backward();
     auto& net = m->net();
-    EXPECT_GT(grad_norm(net->rgb_encoder()[0]->parameters()), 0) << to_string(v);
-    EXPECT_GT(grad_norm(net->depth_encoder()[0]->parameters()), 0) << to_string(v);
-    EXPECT_GT(grad_norm(net->decoder()[0]->parameters()), 0) << to_string(v);
-    EXPECT_GT(grad_norm(net->decoder()[4]->parameters()), 0) << to_string(v);
+    EXPECT_GT(grad_norm(net->rgb_encoder()[0]->parameters()), 0) << v.name;
+    EXPECT_GT(grad_norm(net->depth_encoder()[0]->parameters()), 0) << v.name;
+    EXPECT_GT(grad_norm(net->decoder()[0]->parameters()), 0) << v.name;
+    EXPECT_GT(grad_norm(net->decoder()[4]->parameters()), 0) << v.name;
   }
 }
 
@@ -45,14 +42,14 @@ TEST(MVCNetVariants, IdentityPosesAndIdenticalFramesGiveTheSingleViewAnswer) {
   torch::manual_seed(3);
   model::FuseNet net(tiny_options(5, 0.5));
   net->eval();  // no dropout, BatchNorm running statistics: every view computes the same
-  auto run = [&](Variant v) {
-    MVCNet m(net, v, model::LossOptions{{1, 1, 1, 1, 1}, {}, /*label_seed=*/5});
+  auto run = [&](const char* v) {
+    MVCNet m(net, model::variant(v), model::LossOptions{{1, 1, 1, 1, 1}, {}, /*label_seed=*/5});
     m->eval();
     return m->forward(batch);
   };
-  auto mono = run(Variant::kMono);
-  auto bayes = run(Variant::kBayesian);
-  auto maxpool = run(Variant::kMaxPool);
+  auto mono = run("mono");
+  auto bayes = run("bayesian");
+  auto maxpool = run("maxpool");
   for (int64_t s = 0; s < 5; ++s) {
     const auto& key = mono.predictions[s];
     const double scale = key.abs().max().item<double>();
@@ -103,7 +100,7 @@ TEST(MVCNetVariants, ATinyModelOverfitsOneSequence) {
                       .unsqueeze(0)
                       .contiguous();
   batch.frame_rgb = batch.key_rgb.unsqueeze(1).repeat({1, 2, 1, 1, 1});
-  for (auto v : kAll) {
+  for (const auto& v : model::variants()) {
     torch::manual_seed(11);
     MVCNet m(model::FuseNet(tiny_options(K, 0.0)), v, model::LossOptions{{1, 1, 1, 1, 1}, {}, 3});
     torch::optim::Adam opt(m->parameters(), torch::optim::AdamOptions(1e-2));
@@ -116,12 +113,12 @@ TEST(MVCNetVariants, ATinyModelOverfitsOneSequence) {
       if (step == 0) first = out.loss.item<double>();
       last = out.loss.item<double>();
     }
-    EXPECT_LT(last, 0.1 * first) << to_string(v) << ": loss " << first << " -> " << last;
+    EXPECT_LT(last, 0.1 * first) << v.name << ": loss " << first << " -> " << last;
   }
 }
 
 TEST(MVCNetVariants, MalformedBatchesNameTheField) {
-  MVCNet m(model::FuseNet(tiny_options()), Variant::kMaxPool);
+  MVCNet m(model::FuseNet(tiny_options()), model::variant("maxpool"));
   auto batch = make_batch(1, 2, 16, 16, 5, true);
   batch.T_frame_key = torch::eye(4).repeat({1, 3, 1, 1});
   try {
@@ -133,7 +130,7 @@ TEST(MVCNetVariants, MalformedBatchesNameTheField) {
   auto no_frames = make_batch(1, 1, 16, 16, 5, true);
   no_frames.frame_rgb = torch::Tensor();
   EXPECT_THROW(m->forward(no_frames), c10::Error);
-  EXPECT_THROW(model::variant_from_string("max-pool"), std::invalid_argument);
+  EXPECT_THROW(model::variant("max-pool"), std::invalid_argument);
 }
 
 }  // namespace

@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "mvcnet/data/synth/dataset_writer.h"
+#include "../common/synthetic_world.h"
 #include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/pose/track_dataset.h"
@@ -54,21 +54,13 @@ TEST(TrajectoryMetrics, RpeAndAteOnKnownTrajectories) {
 TEST(Tracking, SyntheticSceneSequenceFilesMatchTheTruePoses) {
   const fs::path base = fs::temp_directory_path() / "mvcnet_tracking_test";
   fs::remove_all(base);
-  data::synth::DatasetOptions o;
-  o.out = (base / "synth").string();
-  o.scenes = 1;
-  o.frames = 40;
-  o.width = 160;
-  o.height = 120;
-  o.seed = 21;
-  o.progress = false;
-  data::synth::write_dataset(o);
+  const auto world = synthetic_world("tracking_test", world_options(1, 40, 160, 120, /*seed=*/21));
   pose::TrackDatasetOptions t;
-  t.dataset = (base / "synth/scene_000").string();
+  t.dataset = (world / "scene_000").string();
   t.out = (base / "track").string();
   t.keyframe_every = 20;
   t.tracker.radius = 8;
-  t.evaluate = (base / "synth/scene_000/groundtruth.txt").string();
+  t.evaluate = (world / "scene_000/groundtruth.txt").string();
   t.progress = false;
   const auto s = pose::track_dataset(t);
   EXPECT_EQ(s.frames, 40);

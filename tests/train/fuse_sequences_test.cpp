@@ -8,13 +8,13 @@
 #include "mvcnet/data/image_tensor.h"
 #include "mvcnet/data/sequence_dataset.h"
 #include "mvcnet/eval/evaluate_predictions.h"
-#include "mvcnet/fusion/bayesian_fusion.h"
 #include "mvcnet/fusion/fuse_sequences.h"
 #include "mvcnet/geometry/se3.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/sequence_file.h"
-#include "mvcnet/model/predictor.h"
+#include "mvcnet/model/bayesian_fusion.h"
 #include "mvcnet/model/model_checkpoint.h"
+#include "mvcnet/model/predictor.h"
 #include "train_fixture.h"
 
 namespace mvcnet::test {
@@ -91,8 +91,8 @@ TEST_F(FuseTest, ChunkedFusionOfSampledViewsEqualsFusingThemAtOnce) {
       T.push_back(torch::from_blob(const_cast<float*>(m.data()), {4, 4}, torch::kFloat).clone());
     }
     const auto scores = predictor->scores(torch::stack(rgb), torch::stack(depth));
-    const auto fused = fusion::bayesian_fuse(scores, torch::stack(depth), torch::stack(T), key.K,
-                                             predictor->info().occlusion_tol);
+    const auto fused = model::bayesian_fuse(scores, torch::stack(depth), torch::stack(T), key.K,
+                                            predictor->info().occlusion_tol);
     const std::string name = io::sequence_name(d.file(i));
     const cv::Mat single = io::read_labels((dir_ / "out/single" / (name + ".png")).string());
     const cv::Mat got = io::read_labels((dir_ / "out/fused" / (name + ".png")).string());

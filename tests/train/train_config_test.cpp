@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "../common/documented_defaults.h"
+#include "mvcnet/model/variants.h"
 #include "mvcnet/train/train_config.h"
 
 namespace mvcnet::test {
@@ -26,14 +28,49 @@ TEST(TrainConfig, EveryShippedConfigReadsCleanly) {
   for (const auto& dir : {"", "demo"})
     for (const auto& e : fs::directory_iterator(fs::path(MVCNET_SOURCE_DIR) / "configs" / dir)) {
       const std::string name = e.path().filename().string();
-      if (e.path().extension() != ".yaml" || name == "base.yaml" || name == "track.yaml" ||
-          name == "common.yaml")
+      if (e.path().extension() != ".yaml" || name == "track.yaml" || name == "common.yaml")
         continue;
       SCOPED_TRACE(e.path().string());
-      EXPECT_NO_THROW(read((fs::path(dir) / name).string()));
+      // base.yaml lists no training data: a run names its own.
+      EXPECT_NO_THROW(read((fs::path(dir) / name).string(),
+                           name == "base.yaml" ? std::vector<std::string>{"data.train=[x]"}
+                                               : std::vector<std::string>{}));
       ++n;
     }
-  EXPECT_EQ(n, 7);  // five variants, two demo configs
+  EXPECT_EQ(n, 8);  // base, five variants, two demo configs
+}
+
+TEST(TrainConfig, BaseYamlDocumentsExactlyTheCodeDefaults) {
+  const std::string file = std::string(MVCNET_SOURCE_DIR) + "/configs/base.yaml";
+  auto c = Config::load(file);
+  c.set("data.train=[x]");  // base.yaml names no data; the fallback recorded is still []
+  train::read_train_config(c.root());
+  EXPECT_NO_THROW(c.check_all_read());
+  expect_documents_defaults(YAML::LoadFile(file), c, file);
+}
+
+TEST(TrainConfig, BaseYamlListsTheVariantsOfTheTable) {
+  std::ifstream in(std::string(MVCNET_SOURCE_DIR) + "/configs/base.yaml");
+  std::string line, names;
+  for (const auto& v : model::variants())
+    names += (names.empty() ? "" : " | ") + std::string(v.name);
+  bool found = false;
+  while (std::getline(in, line))
+    if (line.find("variant:") != std::string::npos)
+      found = line.find("# " + names) != std::string::npos;
+  EXPECT_TRUE(found) << "configs/base.yaml's model.variant comment should read '# " << names << "'";
+}
+
+TEST(TrainConfig, MultiViewVariantsNeedFramesAsTheTableSays) {
+  for (const auto& v : model::variants()) {
+    SCOPED_TRACE(v.name);
+    const std::vector<std::string> sets{std::string("model.variant=") + v.name,
+                                        "data.frames_per_sequence=0", "data.augment=false"};
+    if (v.needs_frames)
+      EXPECT_THROW(read("mvcnet_maxpool.yaml", sets), config::ConfigError);
+    else
+      EXPECT_NO_THROW(read("mvcnet_maxpool.yaml", sets));
+  }
 }
 
 TEST(TrainConfig, VariantsCarryThePaperSettings) {
@@ -92,6 +129,9 @@ TEST(TrainConfig, InconsistentSettingsAreErrorsNamingTheKey) {
                 .find("must be one of mono, augment, bayesian, maxpool"),
             std::string::npos);
   EXPECT_NE(message("fusenet_sf3.yaml", {"train.lrr=0.1"}).find("unknown key 'train.lrr'"),
+            std::string::npos);
+  EXPECT_NE(message("fusenet_sf3.yaml", {"train.device=cuda"})
+                .find("key 'train.device' must be cpu, got 'cuda'"),
             std::string::npos);
   EXPECT_NE(message("fusenet_sf3.yaml", {"data.classes=nyu99"}).find("key 'data.classes'"),
             std::string::npos);

@@ -8,31 +8,18 @@
 #include <fstream>
 #include <string>
 
+#include "../common/synthetic_world.h"
 #include "mvcnet/config/config.h"
-#include "mvcnet/data/synth/dataset_writer.h"
 #include "mvcnet/train/train_config.h"
 
 namespace mvcnet::test {
 
 inline const std::filesystem::path& tiny_world() {
-  static const std::filesystem::path dir = [] {
-    const auto d = std::filesystem::temp_directory_path() / "mvcnet_train_test_world";
-    std::filesystem::remove_all(d);
-    data::synth::DatasetOptions o;
-    o.out = d.string();
-    o.scenes = 2;
-    o.frames = 24;
-    o.width = 64;
-    o.height = 48;
-    o.keyframe_every = 6;
-    o.radius = 6;
-    o.test_fraction = 0.5;
-    o.seed = 5;
-    o.progress = false;
-    data::synth::write_dataset(o);
-    return d;
-  }();
-  return dir;
+  auto o = world_options(2, 24, 64, 48, /*seed=*/5);
+  o.keyframe_every = 6;
+  o.radius = 6;
+  o.test_fraction = 0.5;
+  return synthetic_world("train_test_world", o);
 }
 
 // A config file for `variant` writing into `out`, plus --set style overrides.

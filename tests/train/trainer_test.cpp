@@ -6,8 +6,8 @@
 #include <cmath>
 #include <fstream>
 
-#include "mvcnet/model/predictor.h"
 #include "mvcnet/model/model_checkpoint.h"
+#include "mvcnet/model/predictor.h"
 #include "mvcnet/train/trainer.h"
 #include "train_fixture.h"
 

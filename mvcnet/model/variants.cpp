@@ -1,0 +1,72 @@
+#include "mvcnet/model/variants.h"
+
+#include <stdexcept>
+
+#include "mvcnet/model/bayesian_fusion.h"
+#include "mvcnet_ops/ops.h"
+
+namespace mvcnet::model {
+namespace {
+
+ScaleSupervision mono(const ScaleViews& v) { return {v.key_scores, v.key_labels, v.key_scores}; }
+
+// The keyframe loss plus each frame's scores warped into the keyframe against the
+// keyframe labels, void where the warp is invalid.
+ScaleSupervision augment(const ScaleViews& v) {
+  auto warped = ops::warp_bilinear(v.frame_scores, v.grid, v.valid);
+  auto frame_labels = v.key_labels.repeat_interleave(v.F, 0).masked_fill(~v.valid, 0);
+  return {torch::cat({v.key_scores, warped}), torch::cat({v.key_labels, frame_labels}),
+          v.key_scores};
+}
+
+// Paper eq. 8: keyframe scores plus the warped frame scores, then supervised.
+ScaleSupervision bayesian(const ScaleViews& v) {
+  auto fused = v.key_scores + warped_score_sum(v.frame_scores, v.grid, v.valid, v.F);
+  return {fused, v.key_labels, fused};
+}
+
+// view_max_pool over the keyframe's and the warped frames' features (invalid warps
+// excluded), then the shared classifier of the scale.
+ScaleSupervision maxpool(const ScaleViews& v) {
+  const int64_t S = v.S, F = v.F, C = v.key_features.size(1);
+  const int64_t h = v.valid.size(1), w = v.valid.size(2);
+  auto warped = ops::warp_bilinear(v.frame_features, v.grid, v.valid);
+  auto views =
+      torch::cat({v.key_features.unsqueeze(0), warped.view({S, F, C, h, w}).transpose(0, 1)});
+  auto masks = torch::cat(
+      {torch::ones({1, S, h, w}, v.valid.options()), v.valid.view({S, F, h, w}).transpose(0, 1)});
+  auto pooled = std::get<0>(ops::view_max_pool(views, masks));
+  auto scores = v.net->classify(v.scale, pooled);
+  return {scores, v.key_labels, scores};
+}
+
+}  // namespace
+
+const std::vector<VariantSpec>& variants() {
+  static const std::vector<VariantSpec> table{
+      {"mono", false, "deep supervision on the keyframes only (the single-view baseline)", mono},
+      {"augment", true, "+ each frame's warped scores supervised by the keyframe labels", augment},
+      {"bayesian", true, "keyframe + warped frame scores summed, then supervised (eq. 8)",
+       bayesian},
+      {"maxpool", true, "keyframe + warped frame features max-pooled, classified, supervised",
+       maxpool},
+  };
+  return table;
+}
+
+std::vector<std::string> variant_names() {
+  std::vector<std::string> names;
+  for (const auto& v : variants()) names.push_back(v.name);
+  return names;
+}
+
+const VariantSpec& variant(const std::string& name) {
+  std::string list;
+  for (const auto& v : variants()) {
+    if (name == v.name) return v;
+    list += (list.empty() ? "" : ", ") + std::string(v.name);
+  }
+  throw std::invalid_argument("variant must be one of " + list + "; got '" + name + "'");
+}
+
+}  // namespace mvcnet::model
