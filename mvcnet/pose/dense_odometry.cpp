@@ -19,21 +19,63 @@ namespace {
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 
+// Below this rotation angle (radians) se3_exp takes the series' first-order terms: the
+// closed form divides by theta^3. This project's choice, a guard against that division.
+constexpr double kSmallRotationAngle = 1e-10;
+// Depths within this fraction of the block's nearest one are one surface: averaged when
+// downsampling, interpolated (with a gradient) for the geometric residual. This
+// project's choice: it keeps a surface from being invented across a depth edge.
+constexpr float kSameSurfaceDepthRatio = 0.05f;
+constexpr float kAboveAnyDepth = 1e30f;  // metres: the start of a search for the nearest
+// A reference point gets a geometric residual where its left and right, and its upper and
+// lower, depth neighbours differ by less than this fraction of its depth. This project's
+// choice: at a depth edge the depth gradient the residual's Jacobian uses is meaningless.
+constexpr double kSmoothDepthStepRatio = 0.1;
+// finest_level = -1 stops at the first level at most this wide: dvo_slam aligns 640x480
+// frames down to its level 1 (DenseTracker::Config LastLevel = 1), i.e. 320x240, and
+// here finer levels cost 4x and gained nothing on the TUM frames (README, Pose).
+constexpr int kFinestLevelMaxWidth = 320;
+// The t-distribution's scale matrix before any estimate: 0.1^2 on the diagonal for both
+// residuals (intensity in [0, 1], depth in metres). This project's choice; it stays only
+// where too few points are there to estimate the scale from (kMinScalePoints).
+constexpr double kInitialScaleVariance = 1e-2;
+// Added to the estimated scale's diagonal so that it stays invertible when the residuals
+// vanish (identical frames). This project's choice.
+constexpr double kScaleRegularization = 1e-10;
+// The scale is re-estimated from the two-residual points when there are more than this
+// many, else from the intensity-only ones, else kept. This project's choice: no scale
+// from a handful of points.
+constexpr int kMinScalePoints = 10;
+// Weighted fixed-point steps of the scale after the plain moment, before the first
+// iteration of the descent. This project's choice.
+constexpr int kInitialScaleSteps = 2;
+// Fewer valid residuals than this end a level's iterations: the 6-dimensional increment
+// is not determined (dvo_slam: n < 6, TerminationCriteria::TooFewConstraints).
+constexpr int kMinResidualsPerStep = 6;
+// A frame's |depth_delay| above this (seconds) is refused. This project's choice, far
+// above a Kinect's (TUM fr1: 12-20 ms): it guards against delays no sensor has (frames
+// associated wrongly, times in another unit).
+constexpr double kMaxDepthDelay = 1;
+// at::parallel_for grain sizes, this project's choice. A pass sums its points per task,
+// so changing the point grain can move the results' last bits.
+constexpr int64_t kRowsPerTask = 16;
+constexpr int64_t kPointsPerTask = 2048;
+
 // SE(3) exponential of a twist (v, w).
 geometry::Pose se3_exp(const Vec6& xi) {
   const Eigen::Vector3d v = xi.head<3>(), w = xi.tail<3>();
   const double theta = w.norm();
-  Eigen::Matrix3d W;
-  W << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
+  Eigen::Matrix3d w_hat;  // [w]x
+  w_hat << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity(), V = Eigen::Matrix3d::Identity();
-  if (theta > 1e-10) {
+  if (theta > kSmallRotationAngle) {
     const double a = std::sin(theta) / theta, b = (1 - std::cos(theta)) / (theta * theta),
                  c = (theta - std::sin(theta)) / (theta * theta * theta);
-    R += a * W + b * W * W;
-    V += b * W + c * W * W;
+    R += a * w_hat + b * w_hat * w_hat;
+    V += b * w_hat + c * w_hat * w_hat;
   } else {
-    R += W;
-    V += 0.5 * W;
+    R += w_hat;
+    V += 0.5 * w_hat;
   }
   geometry::Pose T = geometry::Pose::Identity();
   T.linear() = R;
@@ -44,77 +86,95 @@ geometry::Pose se3_exp(const Vec6& xi) {
 // The fraction a of the motion T along a constant velocity, to first order in the
 // translation's coupling with the rotation (a moves by milliseconds here).
 geometry::Pose fraction_of(const geometry::Pose& T, double a) {
-  const Eigen::AngleAxisd r(T.rotation());
+  const Eigen::AngleAxisd rotation(T.rotation());
   geometry::Pose F = geometry::Pose::Identity();
-  F.linear() = Eigen::AngleAxisd(a * r.angle(), r.axis()).toRotationMatrix();
+  F.linear() = Eigen::AngleAxisd(a * rotation.angle(), rotation.axis()).toRotationMatrix();
   F.translation() = a * T.translation();
   return F;
 }
 
+// One pyramid level of a frame.
 struct Image {
-  cv::Mat I, Z;  // CV_32F
-  geometry::Pinhole cam;
+  cv::Mat intensity, depth;  // CV_32F
+  geometry::Pinhole camera;
 };
 
 // 2x2 mean for intensity; depth averaged over the block's valid values when they agree
-// (within 5%), else the nearest one, so no surface is invented across an edge.
-Image downsample(const Image& in) {
-  Image out;
-  const int W = (in.I.cols + 1) / 2, H = (in.I.rows + 1) / 2;
-  out.cam = in.cam.resized(W, H);
-  out.I.create(H, W, CV_32F);
-  out.Z.create(H, W, CV_32F);
-  at::parallel_for(0, H, 16, [&](int64_t y0, int64_t y1) {
-    for (int64_t y = y0; y < y1; ++y) {
-      const int ya = int(2 * y), yb = std::min(ya + 1, in.I.rows - 1);
-      const float *ia = in.I.ptr<float>(ya), *ib = in.I.ptr<float>(yb);
-      const float *za = in.Z.ptr<float>(ya), *zb = in.Z.ptr<float>(yb);
-      float *io = out.I.ptr<float>(int(y)), *zo = out.Z.ptr<float>(int(y));
-      for (int x = 0; x < W; ++x) {
-        const int xa = 2 * x, xb = std::min(xa + 1, in.I.cols - 1);
-        io[x] = 0.25f * (ia[xa] + ia[xb] + ib[xa] + ib[xb]);
-        float zsum = 0, zmin = 1e30f, zmax = 0;
-        int count = 0;
-        for (const float z : {za[xa], za[xb], zb[xa], zb[xb]})
-          if (z > 0) zsum += z, zmin = std::min(zmin, z), zmax = std::max(zmax, z), ++count;
-        zo[x] = count == 0 ? 0.0f : (zmax - zmin < 0.05f * zmin ? zsum / count : zmin);
+// (within kSameSurfaceDepthRatio), else the nearest one, so no surface is invented across
+// an edge.
+Image downsample(const Image& fine) {
+  Image coarse;
+  const int width = (fine.intensity.cols + 1) / 2, height = (fine.intensity.rows + 1) / 2;
+  coarse.camera = fine.camera.resized(width, height);
+  coarse.intensity.create(height, width, CV_32F);
+  coarse.depth.create(height, width, CV_32F);
+  at::parallel_for(0, height, kRowsPerTask, [&](int64_t y_begin, int64_t y_end) {
+    for (int64_t y = y_begin; y < y_end; ++y) {
+      const int y_top = int(2 * y), y_bottom = std::min(y_top + 1, fine.intensity.rows - 1);
+      const float *intensity_top = fine.intensity.ptr<float>(y_top),
+                  *intensity_bottom = fine.intensity.ptr<float>(y_bottom);
+      const float *depth_top = fine.depth.ptr<float>(y_top),
+                  *depth_bottom = fine.depth.ptr<float>(y_bottom);
+      float *intensity_out = coarse.intensity.ptr<float>(int(y)),
+            *depth_out = coarse.depth.ptr<float>(int(y));
+      for (int x = 0; x < width; ++x) {
+        const int x_left = 2 * x, x_right = std::min(x_left + 1, fine.intensity.cols - 1);
+        intensity_out[x] = 0.25f * (intensity_top[x_left] + intensity_top[x_right] +
+                                    intensity_bottom[x_left] + intensity_bottom[x_right]);
+        float depth_sum = 0, depth_min = kAboveAnyDepth, depth_max = 0;
+        int valid_depths = 0;
+        for (const float z :
+             {depth_top[x_left], depth_top[x_right], depth_bottom[x_left], depth_bottom[x_right]})
+          if (z > 0) {
+            depth_sum += z;
+            depth_min = std::min(depth_min, z);
+            depth_max = std::max(depth_max, z);
+            ++valid_depths;
+          }
+        depth_out[x] = valid_depths == 0
+                           ? 0.0f
+                           : (depth_max - depth_min < kSameSurfaceDepthRatio * depth_min
+                                  ? depth_sum / valid_depths
+                                  : depth_min);
       }
     }
   });
-  return out;
+  return coarse;
 }
 
-std::vector<Image> pyramid(const RgbdFrame& f, int levels, int min_size) {
-  std::vector<Image> p{{f.intensity, f.depth, f.camera}};
-  while (int(p.size()) < levels && std::min(p.back().I.cols, p.back().I.rows) / 2 >= min_size)
-    p.push_back(downsample(p.back()));
-  return p;
+std::vector<Image> pyramid(const RgbdFrame& frame, int level_count, int min_level_size) {
+  std::vector<Image> levels{{frame.intensity, frame.depth, frame.camera}};
+  while (int(levels.size()) < level_count &&
+         std::min(levels.back().intensity.cols, levels.back().intensity.rows) / 2 >= min_level_size)
+    levels.push_back(downsample(levels.back()));
+  return levels;
 }
 
-inline bool bilinear(const cv::Mat& m, double x, double y, float& out) {
-  const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
-  if (x0 < 0 || y0 < 0 || x0 + 1 >= m.cols || y0 + 1 >= m.rows) return false;
-  const float a = float(x - x0), b = float(y - y0);
-  const float* r0 = m.ptr<float>(y0) + x0;
-  const float* r1 = m.ptr<float>(y0 + 1) + x0;
-  out = (1 - b) * ((1 - a) * r0[0] + a * r0[1]) + b * ((1 - a) * r1[0] + a * r1[1]);
+inline bool bilinear(const cv::Mat& image, double x, double y, float& value) {
+  const int column = int(std::floor(x)), row = int(std::floor(y));
+  if (column < 0 || row < 0 || column + 1 >= image.cols || row + 1 >= image.rows) return false;
+  const float a = float(x - column), b = float(y - row);  // the fractions along x and y
+  const float* row0 = image.ptr<float>(row) + column;
+  const float* row1 = image.ptr<float>(row + 1) + column;
+  value = (1 - b) * ((1 - a) * row0[0] + a * row0[1]) + b * ((1 - a) * row1[0] + a * row1[1]);
   return true;
 }
 
 // Bilinear depth and its gradient (d/dx, d/dy) where the 2x2 footprint is a smooth surface.
-inline bool bilinear_depth(const cv::Mat& m, double x, double y, float& z, float& dzdx,
-                           float& dzdy) {
-  const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
-  if (x0 < 0 || y0 < 0 || x0 + 1 >= m.cols || y0 + 1 >= m.rows) return false;
-  const float a = float(x - x0), b = float(y - y0);
-  const float* r0 = m.ptr<float>(y0) + x0;
-  const float* r1 = m.ptr<float>(y0 + 1) + x0;
-  const float lo = std::min(std::min(r0[0], r0[1]), std::min(r1[0], r1[1]));
-  const float hi = std::max(std::max(r0[0], r0[1]), std::max(r1[0], r1[1]));
-  if (!(lo > 0) || hi - lo > 0.05f * lo) return false;
-  z = (1 - b) * ((1 - a) * r0[0] + a * r0[1]) + b * ((1 - a) * r1[0] + a * r1[1]);
-  dzdx = (1 - b) * (r0[1] - r0[0]) + b * (r1[1] - r1[0]);
-  dzdy = (1 - a) * (r1[0] - r0[0]) + a * (r1[1] - r0[1]);
+inline bool bilinear_depth(const cv::Mat& depth_map, double x, double y, float& depth,
+                           float& ddepth_dx, float& ddepth_dy) {
+  const int column = int(std::floor(x)), row = int(std::floor(y));
+  if (column < 0 || row < 0 || column + 1 >= depth_map.cols || row + 1 >= depth_map.rows)
+    return false;
+  const float a = float(x - column), b = float(y - row);
+  const float* row0 = depth_map.ptr<float>(row) + column;
+  const float* row1 = depth_map.ptr<float>(row + 1) + column;
+  const float nearest = std::min(std::min(row0[0], row0[1]), std::min(row1[0], row1[1]));
+  const float farthest = std::max(std::max(row0[0], row0[1]), std::max(row1[0], row1[1]));
+  if (!(nearest > 0) || farthest - nearest > kSameSurfaceDepthRatio * nearest) return false;
+  depth = (1 - b) * ((1 - a) * row0[0] + a * row0[1]) + b * ((1 - a) * row1[0] + a * row1[1]);
+  ddepth_dx = (1 - b) * (row0[1] - row0[0]) + b * (row1[1] - row1[0]);
+  ddepth_dy = (1 - a) * (row1[0] - row0[0]) + a * (row1[1] - row0[1]);
   return true;
 }
 
@@ -125,73 +185,86 @@ inline bool bilinear_depth(const cv::Mat& m, double x, double y, float& z, float
 struct PointTerms {
   float X, Y, Z;  // in the reference colour camera
   float intensity;
-  float JI[6];     // d intensity residual / d xi at the reference
-  uint8_t usable;  // projects inside the reference image
-  uint8_t depth;   // has a smooth depth neighbourhood: geometric residual used
+  float jacobian_intensity[6];  // d intensity residual / d xi at the reference
+  uint8_t usable;               // projects inside the reference image
+  uint8_t uses_depth;           // has a smooth depth neighbourhood: geometric residual used
 };
 
 class ReferenceFrame {
  public:
   struct Level {
-    geometry::Pinhole cam;
-    cv::Mat I;                               // reference intensity at this level
-    std::vector<Eigen::Vector3d> Pd;         // back-projected depth pixels (depth camera)
-    std::vector<std::pair<int, int>> pixel;  // their (u, v)
-    std::vector<uint8_t> smooth;
+    geometry::Pinhole camera;
+    cv::Mat intensity;                          // reference intensity at this level
+    std::vector<Eigen::Vector3d> depth_points;  // back-projected depth pixels (depth camera)
+    std::vector<std::pair<int, int>> pixels;    // their (u, v)
+    std::vector<uint8_t> smooth_depth;          // their depth neighbourhood is smooth
     std::vector<PointTerms> points;
-    bool placed_in_sync = false;  // points == Pd, photometric terms at the pixels
+    bool placed_in_sync = false;  // points == depth_points, photometric terms at the pixels
     // Moves the points by T_color_depth and samples the reference intensity and its
     // gradient where they project: the reference side of the photometric residual.
     void place(const geometry::Pose& T_color_depth, bool in_sync);
   };
   std::vector<Level> levels;
-  int points_with_depth = 0;
+  int points_with_depth = 0;  // at the finest level used
 };
 
-void ReferenceFrame::Level::place(const geometry::Pose& C, bool in_sync) {
-  const double fx = cam.fx, fy = cam.fy, cx = cam.cx, cy = cam.cy;
-  points.resize(Pd.size());
-  at::parallel_for(0, int64_t(Pd.size()), 2048, [&](int64_t b, int64_t e) {
-    for (int64_t i = b; i < e; ++i) {
-      PointTerms& q = points[i];
-      const Eigen::Vector3d p = in_sync ? Pd[i] : Eigen::Vector3d(C * Pd[i]);
-      const double Z = p.z();
-      float i0, il, ir, iu, id;
-      if (in_sync) {  // at the pixel itself
-        const auto [u, v] = pixel[i];
-        i0 = I.at<float>(v, u), il = I.at<float>(v, u - 1), ir = I.at<float>(v, u + 1);
-        iu = I.at<float>(v - 1, u), id = I.at<float>(v + 1, u);
-        q.usable = 1;
-      } else {
-        const double x = fx * p.x() / Z + cx, y = fy * p.y() / Z + cy;
-        q.usable = Z > 0 && bilinear(I, x, y, i0) && bilinear(I, x - 1, y, il) &&
-                   bilinear(I, x + 1, y, ir) && bilinear(I, x, y - 1, iu) &&
-                   bilinear(I, x, y + 1, id);
-        if (!q.usable) continue;
-      }
-      const double gx = 0.5 * (ir - il), gy = 0.5 * (id - iu);
-      // Photometric Jacobian: gradient x projection Jacobian x d(exp(xi) P)/d xi.
-      const double iz = 1.0 / Z, gxf = gx * fx * iz, gyf = gy * fy * iz;
-      const double gz = -(gxf * p.x() + gyf * p.y()) * iz;
-      const Eigen::Vector3d a(gxf, gyf, gz);  // d I / d P
-      q.X = float(p.x()), q.Y = float(p.y()), q.Z = float(Z);
-      q.intensity = i0;
-      q.JI[0] = float(a.x()), q.JI[1] = float(a.y()), q.JI[2] = float(a.z());
-      q.JI[3] = float(a.z() * p.y() - a.y() * p.z());
-      q.JI[4] = float(a.x() * p.z() - a.z() * p.x());
-      q.JI[5] = float(a.y() * p.x() - a.x() * p.y());
-      q.depth = smooth[i];
-    }
-  });
+void ReferenceFrame::Level::place(const geometry::Pose& T_color_depth, bool in_sync) {
+  const double fx = camera.fx, fy = camera.fy, cx = camera.cx, cy = camera.cy;
+  points.resize(depth_points.size());
+  at::parallel_for(
+      0, int64_t(depth_points.size()), kPointsPerTask, [&](int64_t begin, int64_t end) {
+        for (int64_t i = begin; i < end; ++i) {
+          PointTerms& terms = points[i];
+          const Eigen::Vector3d P =
+              in_sync ? depth_points[i] : Eigen::Vector3d(T_color_depth * depth_points[i]);
+          const double Z = P.z();
+          float intensity_center, intensity_left, intensity_right, intensity_up, intensity_down;
+          if (in_sync) {  // at the pixel itself
+            const auto [u, v] = pixels[i];
+            intensity_center = intensity.at<float>(v, u);
+            intensity_left = intensity.at<float>(v, u - 1);
+            intensity_right = intensity.at<float>(v, u + 1);
+            intensity_up = intensity.at<float>(v - 1, u);
+            intensity_down = intensity.at<float>(v + 1, u);
+            terms.usable = 1;
+          } else {
+            const double x = fx * P.x() / Z + cx, y = fy * P.y() / Z + cy;
+            terms.usable = Z > 0 && bilinear(intensity, x, y, intensity_center) &&
+                           bilinear(intensity, x - 1, y, intensity_left) &&
+                           bilinear(intensity, x + 1, y, intensity_right) &&
+                           bilinear(intensity, x, y - 1, intensity_up) &&
+                           bilinear(intensity, x, y + 1, intensity_down);
+            if (!terms.usable) continue;
+          }
+          // Central differences.
+          const double gradient_x = 0.5 * (intensity_right - intensity_left),
+                       gradient_y = 0.5 * (intensity_down - intensity_up);
+          // Photometric Jacobian: gradient x projection Jacobian x d(exp(xi) P)/d xi.
+          const double inverse_depth = 1.0 / Z, gradient_x_fx = gradient_x * fx * inverse_depth,
+                       gradient_y_fy = gradient_y * fy * inverse_depth;
+          const double gradient_z =
+              -(gradient_x_fx * P.x() + gradient_y_fy * P.y()) * inverse_depth;
+          const Eigen::Vector3d dI_dP(gradient_x_fx, gradient_y_fy, gradient_z);  // d I / d P
+          terms.X = float(P.x()), terms.Y = float(P.y()), terms.Z = float(Z);
+          terms.intensity = intensity_center;
+          float* J = terms.jacobian_intensity;
+          J[0] = float(dI_dP.x()), J[1] = float(dI_dP.y()), J[2] = float(dI_dP.z());
+          J[3] = float(dI_dP.z() * P.y() - dI_dP.y() * P.z());
+          J[4] = float(dI_dP.x() * P.z() - dI_dP.z() * P.x());
+          J[5] = float(dI_dP.y() * P.x() - dI_dP.x() * P.y());
+          terms.uses_depth = smooth_depth[i];
+        }
+      });
   placed_in_sync = in_sync;
 }
 
 struct PyramidCache {
-  cv::Mat I, Z;  // holding the buffers keeps their addresses from being reused
+  cv::Mat intensity, depth;  // holding the buffers keeps their addresses from being reused
   std::vector<Image> pyramid;
-  bool holds(const RgbdFrame& f) const {
-    return !pyramid.empty() && f.intensity.data == I.data && f.depth.data == Z.data &&
-           f.intensity.size() == I.size() && f.depth.size() == Z.size();
+  bool holds(const RgbdFrame& frame) const {
+    return !pyramid.empty() && frame.intensity.data == intensity.data &&
+           frame.depth.data == depth.data && frame.intensity.size() == intensity.size() &&
+           frame.depth.size() == depth.size();
   }
 };
 
@@ -201,22 +274,27 @@ namespace {
 // equations, the robust cost, and the second moments the t-distribution's scale is
 // re-estimated from.
 struct Accumulation {
-  double H[21] = {};  // upper triangle, row by row
-  double g[6] = {};
-  double cost = 0;
-  double C2[3] = {}, m2 = 0;  // weighted moment (xx, xy, yy) of two-residual points
-  double c1 = 0, m1 = 0;      // ... of intensity-only points
-  int valid = 0;
-  void add(const Accumulation& o) {
-    for (int k = 0; k < 21; ++k) H[k] += o.H[k];
-    for (int k = 0; k < 6; ++k) g[k] += o.g[k];
-    cost += o.cost, C2[0] += o.C2[0], C2[1] += o.C2[1], C2[2] += o.C2[2], m2 += o.m2;
-    c1 += o.c1, m1 += o.m1, valid += o.valid;
+  double hessian_upper[21] = {};  // J^T W J, upper triangle, row by row
+  double gradient[6] = {};        // J^T W r
+  double cost = 0;                // sum of (nu + k) m / (nu + m) under the cost scale
+  // Weighted moment (r_I r_I, r_I r_Z, r_Z r_Z) of the two-residual points, and their count.
+  double pair_moment[3] = {}, pair_count = 0;
+  double intensity_moment = 0, intensity_count = 0;  // ... of the intensity-only points
+  int valid_residuals = 0;                           // points with a residual (one or two)
+  void add(const Accumulation& other) {
+    for (int k = 0; k < 21; ++k) hessian_upper[k] += other.hessian_upper[k];
+    for (int k = 0; k < 6; ++k) gradient[k] += other.gradient[k];
+    cost += other.cost;
+    for (int k = 0; k < 3; ++k) pair_moment[k] += other.pair_moment[k];
+    pair_count += other.pair_count;
+    intensity_moment += other.intensity_moment;
+    intensity_count += other.intensity_count;
+    valid_residuals += other.valid_residuals;
   }
   Mat6 hessian() const {
     Mat6 h;
     for (int p = 0, k = 0; p < 6; ++p)
-      for (int q = p; q < 6; ++q, ++k) h(p, q) = h(q, p) = H[k];
+      for (int q = p; q < 6; ++q, ++k) h(p, q) = h(q, p) = hessian_upper[k];
     return h;
   }
 };
@@ -224,150 +302,180 @@ struct Accumulation {
 struct PassInput {
   const std::vector<PointTerms>* points;
   const Image* current;
-  geometry::Pose T, C;  // reference -> current colour camera; current colour -> depth camera
-  bool delay;           // C differs from the identity
-  Eigen::Matrix2d S;    // scale of the t-distribution for the weights
-  Eigen::Matrix2d S_cost;
+  geometry::Pose T_cur_ref;           // reference -> current colour camera
+  geometry::Pose T_depth_color;       // current colour -> current depth camera
+  bool depth_delayed;                 // T_depth_color differs from the identity
+  Eigen::Matrix2d scale_matrix;       // the t-distribution's scale, for the weights
+  Eigen::Matrix2d cost_scale_matrix;  // ... for the cost (fixed per level)
   double nu, occlusion_ratio;
   bool weighted, normal_equations;  // false, false: a plain moment, to start the scale
 };
 
+// What every point of a pass shares, in the precision the loop uses.
 struct PassConstants {
-  Eigen::Matrix3f R, Rc, RcR;
-  Eigen::Vector3f t, tc;
-  float fx, fy, cx, cy, near;
-  Eigen::Matrix2d Si, Sci;
-  double nu, s00, sc00;
-  explicit PassConstants(const PassInput& in)
-      : R(in.T.rotation().cast<float>()),
-        Rc(in.C.rotation().cast<float>()),
-        RcR(Rc * R),
-        t(in.T.translation().cast<float>()),
-        tc(in.C.translation().cast<float>()),
-        fx(float(in.current->cam.fx)),
-        fy(float(in.current->cam.fy)),
-        cx(float(in.current->cam.cx)),
-        cy(float(in.current->cam.cy)),
-        near(float(1 - in.occlusion_ratio)),
-        Si(in.S.inverse()),
-        Sci(in.S_cost.inverse()),
-        nu(in.nu),
-        s00(1.0 / in.S(0, 0)),
-        sc00(1.0 / in.S_cost(0, 0)) {}
+  Eigen::Matrix3f R_cur_ref, R_depth_color, R_depth_ref;
+  Eigen::Vector3f t_cur_ref, t_depth_color;
+  float fx, fy, cx, cy;
+  float occlusion_depth_ratio;  // a current depth below this fraction of the point's hides it
+  Eigen::Matrix2d scale_matrix_inverse, cost_scale_matrix_inverse;
+  // 1 / scale(0, 0): the inverse scale of intensity-only points.
+  double nu, intensity_scale_inverse, cost_intensity_scale_inverse;
+  explicit PassConstants(const PassInput& pass)
+      : R_cur_ref(pass.T_cur_ref.rotation().cast<float>()),
+        R_depth_color(pass.T_depth_color.rotation().cast<float>()),
+        R_depth_ref(R_depth_color * R_cur_ref),
+        t_cur_ref(pass.T_cur_ref.translation().cast<float>()),
+        t_depth_color(pass.T_depth_color.translation().cast<float>()),
+        fx(float(pass.current->camera.fx)),
+        fy(float(pass.current->camera.fy)),
+        cx(float(pass.current->camera.cx)),
+        cy(float(pass.current->camera.cy)),
+        occlusion_depth_ratio(float(1 - pass.occlusion_ratio)),
+        scale_matrix_inverse(pass.scale_matrix.inverse()),
+        cost_scale_matrix_inverse(pass.cost_scale_matrix.inverse()),
+        nu(pass.nu),
+        intensity_scale_inverse(1.0 / pass.scale_matrix(0, 0)),
+        cost_intensity_scale_inverse(1.0 / pass.cost_scale_matrix(0, 0)) {}
 };
 
-// Points [b, e) of a pass.
-__attribute__((always_inline)) inline Accumulation accumulate_points(const PassInput& in,
-                                                                     const PassConstants& k,
-                                                                     int64_t b, int64_t e) {
-  const auto& pts = *in.points;
-  const Image& im = *in.current;
-  const auto &R = k.R, &Rc = k.Rc, &RcR = k.RcR;
-  const auto &t = k.t, &tc = k.tc;
-  const float fx = k.fx, fy = k.fy, cx = k.cx, cy = k.cy, near = k.near;
-  const auto &Si = k.Si, &Sci = k.Sci;
-  const double nu = k.nu, s00 = k.s00, sc00 = k.sc00;
-  Accumulation acc;
-  for (int64_t i = b; i < e; ++i) {
-    const PointTerms& q = pts[i];
-    if (!q.usable) continue;
-    const Eigen::Vector3f P(q.X, q.Y, q.Z);
-    const Eigen::Vector3f Pf = R * P + t;
-    if (Pf.z() <= 0) continue;
-    const float iz = 1.0f / Pf.z();
-    const double x = fx * Pf.x() * iz + cx, y = fy * Pf.y() * iz + cy;
-    float Ic;
-    if (!bilinear(im.I, x, y, Ic)) continue;
-    const double r0 = Ic - q.intensity;
-    double r1 = 0, JZ[6];
-    bool two = false;
-    if (q.depth) {
-      const Eigen::Vector3f Pz = in.delay ? Eigen::Vector3f(Rc * Pf + tc) : Pf;
-      const float izz = in.delay ? 1.0f / Pz.z() : iz;
-      const double xz = in.delay ? fx * Pz.x() * izz + cx : x;
-      const double yz = in.delay ? fy * Pz.y() * izz + cy : y;
-      float Zc, dzx, dzy;
-      if (Pz.z() > 0 && bilinear_depth(im.Z, xz, yz, Zc, dzx, dzy)) {
-        if (Zc < near * Pz.z()) continue;  // something nearer hides the point
-        r1 = Zc - Pz.z();
-        two = true;
-        // d r1 / d xi for the reference-side increment: dr/dP' (-Rc R) [I | -[P]x],
-        // with Rc held fixed.
-        const Eigen::RowVector3f dr(dzx * fx * izz, dzy * fy * izz,
-                                    -(dzx * fx * Pz.x() + dzy * fy * Pz.y()) * izz * izz - 1);
-        const Eigen::RowVector3f a = dr * RcR;
-        JZ[0] = a(0), JZ[1] = a(1), JZ[2] = a(2);
-        JZ[3] = a(2) * P.y() - a(1) * P.z();
-        JZ[4] = a(0) * P.z() - a(2) * P.x();
-        JZ[5] = a(1) * P.x() - a(0) * P.y();
+// Points [begin, end) of a pass: residuals r_I = I_cur(pi(T P)) - I_ref(P) and
+// r_Z = Z_cur(pi(T P)) - (T P)_z, weights (nu + k) / (nu + r^T S^-1 r) for k residuals.
+__attribute__((always_inline)) inline Accumulation accumulate_points(const PassInput& pass,
+                                                                     const PassConstants& constants,
+                                                                     int64_t begin, int64_t end) {
+  const auto& points = *pass.points;
+  const Image& current = *pass.current;
+  const auto &R_cur_ref = constants.R_cur_ref, &R_depth_color = constants.R_depth_color,
+             &R_depth_ref = constants.R_depth_ref;
+  const auto &t_cur_ref = constants.t_cur_ref, &t_depth_color = constants.t_depth_color;
+  const float fx = constants.fx, fy = constants.fy, cx = constants.cx, cy = constants.cy,
+              occlusion_depth_ratio = constants.occlusion_depth_ratio;
+  const auto &S_inverse = constants.scale_matrix_inverse,
+             &S_cost_inverse = constants.cost_scale_matrix_inverse;
+  const double nu = constants.nu, intensity_scale_inverse = constants.intensity_scale_inverse,
+               cost_intensity_scale_inverse = constants.cost_intensity_scale_inverse;
+  Accumulation sums;
+  for (int64_t i = begin; i < end; ++i) {
+    const PointTerms& terms = points[i];
+    if (!terms.usable) continue;
+    const Eigen::Vector3f P_ref(terms.X, terms.Y, terms.Z);
+    const Eigen::Vector3f P_cur = R_cur_ref * P_ref + t_cur_ref;
+    if (P_cur.z() <= 0) continue;
+    const float inverse_z = 1.0f / P_cur.z();
+    const double x = fx * P_cur.x() * inverse_z + cx, y = fy * P_cur.y() * inverse_z + cy;
+    float intensity_cur;
+    if (!bilinear(current.intensity, x, y, intensity_cur)) continue;
+    const double r_I = intensity_cur - terms.intensity;  // the photometric residual
+    double r_Z = 0, jacobian_depth[6];                   // the geometric one
+    bool has_depth_residual = false;
+    if (terms.uses_depth) {
+      // The point in the current depth camera (at the depth image's instant).
+      const Eigen::Vector3f P_depth =
+          pass.depth_delayed ? Eigen::Vector3f(R_depth_color * P_cur + t_depth_color) : P_cur;
+      const float inverse_z_depth = pass.depth_delayed ? 1.0f / P_depth.z() : inverse_z;
+      const double x_depth = pass.depth_delayed ? fx * P_depth.x() * inverse_z_depth + cx : x;
+      const double y_depth = pass.depth_delayed ? fy * P_depth.y() * inverse_z_depth + cy : y;
+      float depth_cur, ddepth_dx, ddepth_dy;
+      if (P_depth.z() > 0 &&
+          bilinear_depth(current.depth, x_depth, y_depth, depth_cur, ddepth_dx, ddepth_dy)) {
+        // Something nearer hides the point.
+        if (depth_cur < occlusion_depth_ratio * P_depth.z()) continue;
+        r_Z = depth_cur - P_depth.z();
+        has_depth_residual = true;
+        // d r_Z / d xi for the reference-side increment: dr/dP' (-Rc R) [I | -[P]x],
+        // with Rc = R_depth_color held fixed.
+        const Eigen::RowVector3f dr_dP(
+            ddepth_dx * fx * inverse_z_depth, ddepth_dy * fy * inverse_z_depth,
+            -(ddepth_dx * fx * P_depth.x() + ddepth_dy * fy * P_depth.y()) * inverse_z_depth *
+                    inverse_z_depth -
+                1);
+        const Eigen::RowVector3f dr_dP_ref = dr_dP * R_depth_ref;
+        jacobian_depth[0] = dr_dP_ref(0), jacobian_depth[1] = dr_dP_ref(1),
+        jacobian_depth[2] = dr_dP_ref(2);
+        jacobian_depth[3] = dr_dP_ref(2) * P_ref.y() - dr_dP_ref(1) * P_ref.z();
+        jacobian_depth[4] = dr_dP_ref(0) * P_ref.z() - dr_dP_ref(2) * P_ref.x();
+        jacobian_depth[5] = dr_dP_ref(1) * P_ref.x() - dr_dP_ref(0) * P_ref.y();
       }
     }
-    ++acc.valid;
-    const float* JI = q.JI;
-    if (two) {
-      const double m = r0 * (Si(0, 0) * r0 + 2 * Si(0, 1) * r1) + Si(1, 1) * r1 * r1;
-      const double w = in.weighted ? (nu + 2) / (nu + m) : 1.0;
-      acc.C2[0] += w * r0 * r0, acc.C2[1] += w * r0 * r1, acc.C2[2] += w * r1 * r1;
-      acc.m2 += 1;
-      if (!in.normal_equations) continue;
-      const double mc = r0 * (Sci(0, 0) * r0 + 2 * Sci(0, 1) * r1) + Sci(1, 1) * r1 * r1;
-      acc.cost += (nu + 2) * mc / (nu + mc);
-      // J^T W J and J^T W r with W = w S^-1, J = [JI; JZ].
-      const double a = w * Si(0, 0), bb = w * Si(0, 1), c = w * Si(1, 1);
+    ++sums.valid_residuals;
+    const float* jacobian_intensity = terms.jacobian_intensity;
+    if (has_depth_residual) {
+      const double squared_mahalanobis =
+          r_I * (S_inverse(0, 0) * r_I + 2 * S_inverse(0, 1) * r_Z) + S_inverse(1, 1) * r_Z * r_Z;
+      const double weight = pass.weighted ? (nu + 2) / (nu + squared_mahalanobis) : 1.0;
+      sums.pair_moment[0] += weight * r_I * r_I;
+      sums.pair_moment[1] += weight * r_I * r_Z;
+      sums.pair_moment[2] += weight * r_Z * r_Z;
+      sums.pair_count += 1;
+      if (!pass.normal_equations) continue;
+      const double squared_mahalanobis_cost =
+          r_I * (S_cost_inverse(0, 0) * r_I + 2 * S_cost_inverse(0, 1) * r_Z) +
+          S_cost_inverse(1, 1) * r_Z * r_Z;
+      sums.cost += (nu + 2) * squared_mahalanobis_cost / (nu + squared_mahalanobis_cost);
+      // J^T W J and J^T W r with W = weight S^-1 and J = [J_I; J_Z]: u and v are the
+      // rows of W J.
+      const double W00 = weight * S_inverse(0, 0), W01 = weight * S_inverse(0, 1),
+                   W11 = weight * S_inverse(1, 1);
       double u[6], v[6];
-      for (int k = 0; k < 6; ++k) u[k] = a * JI[k] + bb * JZ[k], v[k] = bb * JI[k] + c * JZ[k];
+      for (int k = 0; k < 6; ++k)
+        u[k] = W00 * jacobian_intensity[k] + W01 * jacobian_depth[k],
+        v[k] = W01 * jacobian_intensity[k] + W11 * jacobian_depth[k];
       for (int p = 0, k = 0; p < 6; ++p)
-        for (int qq = p; qq < 6; ++qq, ++k) acc.H[k] += JI[p] * u[qq] + JZ[p] * v[qq];
-      for (int k = 0; k < 6; ++k) acc.g[k] += u[k] * r0 + v[k] * r1;
+        for (int q = p; q < 6; ++q, ++k)
+          sums.hessian_upper[k] += jacobian_intensity[p] * u[q] + jacobian_depth[p] * v[q];
+      for (int k = 0; k < 6; ++k) sums.gradient[k] += u[k] * r_I + v[k] * r_Z;
     } else {
-      const double m = r0 * r0 * s00;
-      const double w = in.weighted ? (nu + 1) / (nu + m) : 1.0;
-      acc.c1 += w * r0 * r0, acc.m1 += 1;
-      if (!in.normal_equations) continue;
-      const double mc = r0 * r0 * sc00;
-      acc.cost += (nu + 1) * mc / (nu + mc);
-      const double s = w * s00;
+      const double squared_mahalanobis = r_I * r_I * intensity_scale_inverse;
+      const double weight = pass.weighted ? (nu + 1) / (nu + squared_mahalanobis) : 1.0;
+      sums.intensity_moment += weight * r_I * r_I;
+      sums.intensity_count += 1;
+      if (!pass.normal_equations) continue;
+      const double squared_mahalanobis_cost = r_I * r_I * cost_intensity_scale_inverse;
+      sums.cost += (nu + 1) * squared_mahalanobis_cost / (nu + squared_mahalanobis_cost);
+      const double W00 = weight * intensity_scale_inverse;
       for (int p = 0, k = 0; p < 6; ++p) {
-        const double sj = s * JI[p];
-        for (int qq = p; qq < 6; ++qq, ++k) acc.H[k] += sj * JI[qq];
-        acc.g[p] += sj * r0;
+        const double W00_J = W00 * jacobian_intensity[p];
+        for (int q = p; q < 6; ++q, ++k) sums.hessian_upper[k] += W00_J * jacobian_intensity[q];
+        sums.gradient[p] += W00_J * r_I;
       }
     }
   }
-  return acc;
+  return sums;
 }
 
 // The same loop compiled for AVX2 + FMA too, taken where the processor has them and the
 // ops' switch allows (MVCNET_OPS_SIMD=0 or cpu::set_simd_enabled(false) force the
 // portable loop; Debian builds for plain x86-64): a quarter less time per frame pair.
 #if defined(__x86_64__) && defined(__GNUC__)
-__attribute__((target("avx2,fma"))) Accumulation accumulate_points_avx2(const PassInput& in,
-                                                                        const PassConstants& k,
-                                                                        int64_t b, int64_t e) {
-  return accumulate_points(in, k, b, e);
+__attribute__((target("avx2,fma"))) Accumulation accumulate_points_avx2(
+    const PassInput& pass, const PassConstants& constants, int64_t begin, int64_t end) {
+  return accumulate_points(pass, constants, begin, end);
 }
-Accumulation accumulate_range(const PassInput& in, const PassConstants& k, int64_t b, int64_t e) {
-  return cpu::simd_enabled() ? accumulate_points_avx2(in, k, b, e)
-                                 : accumulate_points(in, k, b, e);
+Accumulation accumulate_range(const PassInput& pass, const PassConstants& constants, int64_t begin,
+                              int64_t end) {
+  return cpu::simd_enabled() ? accumulate_points_avx2(pass, constants, begin, end)
+                             : accumulate_points(pass, constants, begin, end);
 }
 #else
-Accumulation accumulate_range(const PassInput& in, const PassConstants& k, int64_t b, int64_t e) {
-  return accumulate_points(in, k, b, e);
+Accumulation accumulate_range(const PassInput& pass, const PassConstants& constants, int64_t begin,
+                              int64_t end) {
+  return accumulate_points(pass, constants, begin, end);
 }
 #endif
 
 // One parallel pass: residuals, t weights, normal equations, cost and moments.
 // The residuals are never stored: the geometric Jacobian is built at the current warp
 // and consumed on the spot.
-Accumulation accumulate(const PassInput& in) {
-  const PassConstants k(in);
+Accumulation accumulate(const PassInput& pass) {
+  const PassConstants constants(pass);
   std::vector<std::pair<int64_t, Accumulation>> parts;
-  std::mutex mu;
-  at::parallel_for(0, int64_t(in.points->size()), 2048, [&](int64_t b, int64_t e) {
-    const Accumulation acc = accumulate_range(in, k, b, e);
-    std::lock_guard<std::mutex> lock(mu);
-    parts.emplace_back(b, acc);
-  });
+  std::mutex parts_mutex;
+  at::parallel_for(0, int64_t(pass.points->size()), kPointsPerTask,
+                   [&](int64_t begin, int64_t end) {
+                     const Accumulation part = accumulate_range(pass, constants, begin, end);
+                     std::lock_guard<std::mutex> lock(parts_mutex);
+                     parts.emplace_back(begin, part);
+                   });
   // Summed in the order of the points, whichever thread finished first: results do
   // not depend on scheduling.
   std::sort(parts.begin(), parts.end(),
@@ -378,16 +486,69 @@ Accumulation accumulate(const PassInput& in) {
 }
 
 // The fixed-point step of the scale: the moment weighted under the previous scale.
-void update_scale(const Accumulation& a, Eigen::Matrix2d& S) {
-  if (a.m2 > 10) {
-    S << a.C2[0] / a.m2, a.C2[1] / a.m2, a.C2[1] / a.m2, a.C2[2] / a.m2;
-    S += Eigen::Matrix2d::Identity() * 1e-10;
-  } else if (a.m1 > 10) {
-    S(0, 0) = a.c1 / a.m1 + 1e-10;
+void update_scale(const Accumulation& sums, Eigen::Matrix2d& scale_matrix) {
+  if (sums.pair_count > kMinScalePoints) {
+    scale_matrix << sums.pair_moment[0] / sums.pair_count, sums.pair_moment[1] / sums.pair_count,
+        sums.pair_moment[1] / sums.pair_count, sums.pair_moment[2] / sums.pair_count;
+    scale_matrix += Eigen::Matrix2d::Identity() * kScaleRegularization;
+  } else if (sums.intensity_count > kMinScalePoints) {
+    scale_matrix(0, 0) = sums.intensity_moment / sums.intensity_count + kScaleRegularization;
   }
 }
 
 }  // namespace
+
+const char* to_string(Termination termination) {
+  switch (termination) {
+    case Termination::kNotTracked:
+      return "not tracked";
+    case Termination::kTracked:
+      return "tracked";
+    case Termination::kTooFewReferencePoints:
+      return "too few reference pixels with depth";
+    case Termination::kDiverged:
+      return "diverged (non-finite pose)";
+    case Termination::kTooFewResiduals:
+      return "too few valid residuals";
+    case Termination::kJump:
+      return "jump above the bound";
+  }
+  return "unknown termination";
+}
+
+const char* to_string(LevelTermination termination) {
+  switch (termination) {
+    case LevelTermination::kIncrementBelowPrecision:
+      return "increment below the precision";
+    case LevelTermination::kMaxIterations:
+      return "iteration limit reached";
+    case LevelTermination::kCostIncreased:
+      return "cost increased (step undone)";
+    case LevelTermination::kTooFewResiduals:
+      return "too few residuals";
+    case LevelTermination::kNonFiniteIncrement:
+      return "non-finite increment";
+  }
+  return "unknown level termination";
+}
+
+std::string describe(const OdometryResult& result, const OdometryOptions& options) {
+  const std::string text = to_string(result.termination);
+  switch (result.termination) {
+    case Termination::kTracked:
+      return "";
+    case Termination::kTooFewReferencePoints:
+      return text + " (" + std::to_string(result.reference_points) + ")";
+    case Termination::kTooFewResiduals:
+      return text + " (" + std::to_string(result.residuals) + " < " +
+             std::to_string(options.min_residuals) + ")";
+    case Termination::kJump:
+      return text + " (" + std::to_string(result.jump_translation) + " m, " +
+             std::to_string(result.jump_rotation_deg) + " deg from the initial estimate)";
+    default:
+      return text;
+  }
+}
 
 RgbdFrame RgbdFrame::from_bgr(const cv::Mat& bgr, const cv::Mat& depth,
                               const geometry::Pinhole& camera) {
@@ -404,21 +565,21 @@ RgbdFrame RgbdFrame::from_bgr(const cv::Mat& bgr, const cv::Mat& depth,
                                 std::to_string(camera.height) + " images, the frame is " +
                                 std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows));
   camera.validate("RgbdFrame 'camera'");
-  RgbdFrame f;
-  f.camera = camera;
+  RgbdFrame frame;
+  frame.camera = camera;
   cv::Mat gray;
   cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
-  gray.convertTo(f.intensity, CV_32F, 1.0 / 255.0);
-  f.depth = depth.clone();
-  int valid = 0;
-  for (int v = 0; v < f.depth.rows; ++v)
-    for (int u = 0; u < f.depth.cols; ++u) {
-      float& z = f.depth.at<float>(v, u);
+  gray.convertTo(frame.intensity, CV_32F, 1.0 / 255.0);
+  frame.depth = depth.clone();
+  int valid_pixels = 0;
+  for (int v = 0; v < frame.depth.rows; ++v)
+    for (int u = 0; u < frame.depth.cols; ++u) {
+      float& z = frame.depth.at<float>(v, u);
       if (!std::isfinite(z) || z < 0) z = 0;  // NaN, inf and negative depth are missing
-      valid += z > 0;
+      valid_pixels += z > 0;
     }
-  if (valid == 0) throw std::invalid_argument("RgbdFrame: 'depth' has no valid pixel");
-  return f;
+  if (valid_pixels == 0) throw std::invalid_argument("RgbdFrame: 'depth' has no valid pixel");
+  return frame;
 }
 
 DenseOdometry::DenseOdometry(OdometryOptions options)
@@ -432,170 +593,211 @@ DenseOdometry::DenseOdometry(OdometryOptions options)
 }
 DenseOdometry::~DenseOdometry() = default;
 
-int DenseOdometry::finest_level(size_t levels, int width) const {
-  int l = options_.finest_level;
-  if (l < 0)
-    for (l = 0; l + 1 < int(levels) && (width >> l) > 320;) ++l;
-  return std::min<int>(l, int(levels) - 1);
+int DenseOdometry::finest_level(size_t level_count, int width) const {
+  int level = options_.finest_level;
+  if (level < 0)
+    for (level = 0; level + 1 < int(level_count) && (width >> level) > kFinestLevelMaxWidth;)
+      ++level;
+  return std::min<int>(level, int(level_count) - 1);
 }
 
 namespace {
-void check_times(const RgbdFrame& f, const char* which) {
-  if (!std::isfinite(f.time) || !std::isfinite(f.depth_delay) || std::abs(f.depth_delay) > 1)
+void check_times(const RgbdFrame& frame, const char* which) {
+  if (!std::isfinite(frame.time) || !std::isfinite(frame.depth_delay) ||
+      std::abs(frame.depth_delay) > kMaxDepthDelay)
     throw std::invalid_argument(std::string("DenseOdometry: the ") + which +
                                 " frame's 'time' and 'depth_delay' must be finite seconds, "
                                 "the delay within 1 s (got " +
-                                std::to_string(f.time) + ", " + std::to_string(f.depth_delay) +
-                                ")");
+                                std::to_string(frame.time) + ", " +
+                                std::to_string(frame.depth_delay) + ")");
 }
 }  // namespace
 
-void DenseOdometry::set_reference(const RgbdFrame& ref) {
-  check_times(ref, "reference");
+void DenseOdometry::set_reference(const RgbdFrame& reference_frame) {
+  check_times(reference_frame, "reference");
   if (!reference_) reference_ = std::make_unique<ReferenceFrame>();
-  auto& r = *reference_;
-  const auto pyr =
-      cache_->holds(ref) ? cache_->pyramid : pyramid(ref, options_.levels, options_.min_level_size);
-  r.levels.resize(pyr.size());  // buffers of the previous reference are reused
-  const int finest = finest_level(pyr.size(), pyr[0].I.cols);
-  for (size_t l = 0; l < pyr.size(); ++l) {
-    const Image& im = pyr[l];
-    auto& L = r.levels[l];
-    L.cam = im.cam;
-    L.I = im.I;
-    L.Pd.clear(), L.pixel.clear(), L.smooth.clear();
-    const double fx = im.cam.fx, fy = im.cam.fy, cx = im.cam.cx, cy = im.cam.cy;
+  auto& reference = *reference_;
+  const auto levels = cache_->holds(reference_frame)
+                          ? cache_->pyramid
+                          : pyramid(reference_frame, options_.levels, options_.min_level_size);
+  reference.levels.resize(levels.size());  // buffers of the previous reference are reused
+  const int finest = finest_level(levels.size(), levels[0].intensity.cols);
+  for (size_t level = 0; level < levels.size(); ++level) {
+    const Image& image = levels[level];
+    auto& reference_level = reference.levels[level];
+    reference_level.camera = image.camera;
+    reference_level.intensity = image.intensity;
+    reference_level.depth_points.clear();
+    reference_level.pixels.clear();
+    reference_level.smooth_depth.clear();
+    const double fx = image.camera.fx, fy = image.camera.fy, cx = image.camera.cx,
+                 cy = image.camera.cy;
     const auto& subsample = options_.subsample;
-    const int k =
-        int(l) < finest ? 1 : subsample[std::min<size_t>(l - finest, subsample.size() - 1)];
-    for (int v = 1; v + 1 < im.I.rows && int(l) >= finest; ++v) {
-      const float *z = im.Z.ptr<float>(v), *za = im.Z.ptr<float>(v - 1),
-                  *zb = im.Z.ptr<float>(v + 1);
-      for (int u = 1; u + 1 < im.I.cols; ++u) {
-        if (k > 1 && (u + v * ((k + 1) / 2)) % k) continue;
-        const double Z = z[u];
+    // One pixel in `step`; levels finer than the finest used get no points.
+    const int step =
+        int(level) < finest ? 1 : subsample[std::min<size_t>(level - finest, subsample.size() - 1)];
+    for (int v = 1; v + 1 < image.intensity.rows && int(level) >= finest; ++v) {
+      const float *depth_row = image.depth.ptr<float>(v),
+                  *depth_row_above = image.depth.ptr<float>(v - 1),
+                  *depth_row_below = image.depth.ptr<float>(v + 1);
+      for (int u = 1; u + 1 < image.intensity.cols; ++u) {
+        if (step > 1 && (u + v * ((step + 1) / 2)) % step) continue;
+        const double Z = depth_row[u];
         if (!(Z >= options_.min_depth && Z <= options_.max_depth)) continue;
-        L.Pd.emplace_back((u - cx) / fx * Z, (v - cy) / fy * Z, Z);
-        L.pixel.emplace_back(u, v);
-        const float zl = z[u - 1], zr = z[u + 1], zu = za[u], zd = zb[u];
-        const bool smooth = zl > 0 && zr > 0 && zu > 0 && zd > 0 && std::abs(zr - zl) < 0.1 * Z &&
-                            std::abs(zd - zu) < 0.1 * Z;
-        L.smooth.push_back(smooth && options_.use_depth);
+        reference_level.depth_points.emplace_back((u - cx) / fx * Z, (v - cy) / fy * Z, Z);
+        reference_level.pixels.emplace_back(u, v);
+        const float depth_left = depth_row[u - 1], depth_right = depth_row[u + 1],
+                    depth_up = depth_row_above[u], depth_down = depth_row_below[u];
+        const bool smooth = depth_left > 0 && depth_right > 0 && depth_up > 0 && depth_down > 0 &&
+                            std::abs(depth_right - depth_left) < kSmoothDepthStepRatio * Z &&
+                            std::abs(depth_down - depth_up) < kSmoothDepthStepRatio * Z;
+        reference_level.smooth_depth.push_back(smooth && options_.use_depth);
       }
     }
-    L.place(geometry::Pose::Identity(), true);
-    if (int(l) == finest) r.points_with_depth = int(L.Pd.size());
+    reference_level.place(geometry::Pose::Identity(), true);
+    if (int(level) == finest)
+      reference.points_with_depth = int(reference_level.depth_points.size());
   }
-  reference_time_ = ref.time;
-  reference_delay_ = ref.depth_delay;
+  reference_time_ = reference_frame.time;
+  reference_delay_ = reference_frame.depth_delay;
 }
 
-OdometryResult DenseOdometry::track(const RgbdFrame& cur, const geometry::Pose& initial) {
+OdometryResult DenseOdometry::track(const RgbdFrame& current, const geometry::Pose& initial) {
   if (!reference_) throw std::logic_error("DenseOdometry::track: call set_reference first");
-  check_times(cur, "current");
-  const auto& ref0 = reference_->levels.front();
-  if (cur.camera.width != ref0.cam.width || cur.camera.height != ref0.cam.height)
-    throw std::invalid_argument(
-        "DenseOdometry::track: the current frame is " + std::to_string(cur.camera.width) + "x" +
-        std::to_string(cur.camera.height) + ", the reference " + std::to_string(ref0.cam.width) +
-        "x" + std::to_string(ref0.cam.height));
+  check_times(current, "current");
+  const auto& reference_full = reference_->levels.front();  // at the input resolution
+  if (current.camera.width != reference_full.camera.width ||
+      current.camera.height != reference_full.camera.height)
+    throw std::invalid_argument("DenseOdometry::track: the current frame is " +
+                                std::to_string(current.camera.width) + "x" +
+                                std::to_string(current.camera.height) + ", the reference " +
+                                std::to_string(reference_full.camera.width) + "x" +
+                                std::to_string(reference_full.camera.height));
   OdometryResult result;
+  result.reference_points = reference_->points_with_depth;
   if (reference_->points_with_depth < options_.min_residuals) {
-    result.reason = "too few reference pixels with depth (" +
-                    std::to_string(reference_->points_with_depth) + ")";
+    result.termination = Termination::kTooFewReferencePoints;
     return result;
   }
-  if (!cache_->holds(cur))
-    *cache_ = {cur.intensity, cur.depth,
-               pyramid(cur, int(reference_->levels.size()), options_.min_level_size)};
-  const auto& pyr = cache_->pyramid;
-  geometry::Pose T = initial;
-  Mat6 H_final = Mat6::Zero();
-  int final_count = 0;
-  double final_error = 0;
+  if (!cache_->holds(current))
+    *cache_ = {current.intensity, current.depth,
+               pyramid(current, int(reference_->levels.size()), options_.min_level_size)};
+  const auto& current_pyramid = cache_->pyramid;
+  geometry::Pose T_cur_ref = initial;
+  Mat6 information_finest = Mat6::Zero();
+  int residuals_finest = 0;
+  double error_finest = 0;
 
-  const double interval = cur.time - reference_time_;
-  const bool compensate = options_.compensate_depth_delay && interval != 0 &&
-                          std::abs(interval) <= options_.max_delay_interval &&
-                          (reference_delay_ != 0 || cur.depth_delay != 0);
-  const int finest = finest_level(reference_->levels.size(), int(reference_->levels[0].cam.width));
-  PassInput in;
-  in.nu = options_.nu;
-  in.occlusion_ratio = options_.occlusion_ratio;
-  in.S = Eigen::Matrix2d::Identity() * 1e-2;
+  const double frame_interval = current.time - reference_time_;
+  const bool compensate_delay = options_.compensate_depth_delay && frame_interval != 0 &&
+                                std::abs(frame_interval) <= options_.max_delay_interval &&
+                                (reference_delay_ != 0 || current.depth_delay != 0);
+  const int finest =
+      finest_level(reference_->levels.size(), int(reference_->levels[0].camera.width));
+  PassInput pass;
+  pass.nu = options_.nu;
+  pass.occlusion_ratio = options_.occlusion_ratio;
+  pass.scale_matrix = Eigen::Matrix2d::Identity() * kInitialScaleVariance;
   bool scale_started = false;
-  for (int l = int(reference_->levels.size()) - 1; l >= finest; --l) {
-    auto& L = reference_->levels[l];
+  for (int level = int(reference_->levels.size()) - 1; level >= finest; --level) {
+    auto& reference_level = reference_->levels[level];
     // The reference depth, taken reference_delay_ after its colour image, moved back to
     // the colour instant: T(a)^-1 with T(a) the motion over the fraction a of the pair.
-    if (compensate && reference_delay_ != 0)
-      L.place(fraction_of(T, reference_delay_ / interval).inverse(), false);
-    else if (!L.placed_in_sync)
-      L.place(geometry::Pose::Identity(), true);
-    in.points = &L.points;
-    in.current = &pyr[l];
-    // The current depth is seen cur.depth_delay after its colour image: points in the
+    if (compensate_delay && reference_delay_ != 0)
+      reference_level.place(fraction_of(T_cur_ref, reference_delay_ / frame_interval).inverse(),
+                            false);
+    else if (!reference_level.placed_in_sync)
+      reference_level.place(geometry::Pose::Identity(), true);
+    pass.points = &reference_level.points;
+    pass.current = &current_pyramid[level];
+    // The current depth is seen current.depth_delay after its colour image: points in the
     // current colour camera are moved by T(1 + a) T^-1 = T(a) before the depth lookup.
     auto set_pose = [&](const geometry::Pose& pose) {
-      in.T = pose;
-      in.delay = compensate && cur.depth_delay != 0;
-      in.C = in.delay ? fraction_of(pose, cur.depth_delay / interval) : geometry::Pose::Identity();
+      pass.T_cur_ref = pose;
+      pass.depth_delayed = compensate_delay && current.depth_delay != 0;
+      pass.T_depth_color = pass.depth_delayed
+                               ? fraction_of(pose, current.depth_delay / frame_interval)
+                               : geometry::Pose::Identity();
     };
-    set_pose(T);
+    set_pose(T_cur_ref);
     if (!scale_started) {  // the first scale: the plain moment, then fixed-point steps
-      in.weighted = in.normal_equations = false;
-      update_scale(accumulate(in), in.S);
-      in.weighted = true;
-      for (int k = 0; k < 2; ++k) update_scale(accumulate(in), in.S);
+      pass.weighted = pass.normal_equations = false;
+      update_scale(accumulate(pass), pass.scale_matrix);
+      pass.weighted = true;
+      for (int step = 0; step < kInitialScaleSteps; ++step)
+        update_scale(accumulate(pass), pass.scale_matrix);
       scale_started = true;
     }
-    in.weighted = in.normal_equations = true;
-    in.S_cost = in.S;  // the step test compares costs under one scale per level
-    const int max_it =
-        options_.max_iterations[std::min<size_t>(l - finest, options_.max_iterations.size() - 1)];
-    double prev_cost = std::numeric_limits<double>::infinity();
-    geometry::Pose T_prev = T;
-    for (int it = 0; it < max_it; ++it) {
-      set_pose(T);
-      const Accumulation a = accumulate(in);
-      if (a.valid < 6) break;
-      const double cost = a.cost / a.valid;
-      if (it > 0 && cost > prev_cost) {  // the last step made it worse: undo, next level
-        T = T_prev;
+    pass.weighted = pass.normal_equations = true;
+    // The step test compares costs under one scale per level.
+    pass.cost_scale_matrix = pass.scale_matrix;
+    const auto& iteration_limits = options_.max_iterations;
+    const int max_iterations =
+        iteration_limits[std::min<size_t>(level - finest, iteration_limits.size() - 1)];
+    LevelStats stats;
+    stats.level = level;
+    stats.termination = LevelTermination::kMaxIterations;  // unless the loop stops earlier
+    double previous_cost = std::numeric_limits<double>::infinity();
+    geometry::Pose T_before_step = T_cur_ref;
+    for (int iteration = 0; iteration < max_iterations; ++iteration) {
+      set_pose(T_cur_ref);
+      const Accumulation sums = accumulate(pass);
+      if (sums.valid_residuals < kMinResidualsPerStep) {
+        stats.termination = LevelTermination::kTooFewResiduals;
         break;
       }
-      update_scale(a, in.S);  // re-estimated every iteration, used by the next
-      prev_cost = cost;
+      const double cost = sums.cost / sums.valid_residuals;
+      if (iteration > 0 && cost > previous_cost) {  // the last step made it worse: undo it
+        T_cur_ref = T_before_step;
+        stats.termination = LevelTermination::kCostIncreased;
+        break;
+      }
+      update_scale(sums, pass.scale_matrix);  // re-estimated every iteration, used by the next
+      previous_cost = cost;
       ++result.iterations;
-      const Mat6 H = a.hessian();
-      if (l == finest) H_final = H, final_count = a.valid, final_error = cost;
-      const Vec6 xi = H.ldlt().solve(Eigen::Map<const Vec6>(a.g));
-      if (!xi.allFinite()) break;
-      T_prev = T;
-      T = T * se3_exp(xi).inverse();
-      if (xi.norm() < options_.precision) break;
+      ++stats.iterations;
+      stats.error = cost;
+      stats.residuals = sums.valid_residuals;
+      const Mat6 hessian = sums.hessian();
+      if (level == finest) {
+        information_finest = hessian;
+        residuals_finest = sums.valid_residuals;
+        error_finest = cost;
+      }
+      const Vec6 xi = hessian.ldlt().solve(Eigen::Map<const Vec6>(sums.gradient));
+      if (!xi.allFinite()) {
+        stats.termination = LevelTermination::kNonFiniteIncrement;
+        break;
+      }
+      T_before_step = T_cur_ref;
+      T_cur_ref = T_cur_ref * se3_exp(xi).inverse();
+      if (xi.norm() < options_.precision) {
+        stats.termination = LevelTermination::kIncrementBelowPrecision;
+        break;
+      }
     }
+    result.levels.push_back(stats);
   }
-  result.T_cur_ref = T;
-  result.information = H_final;
-  result.residuals = final_count;
+  result.T_cur_ref = T_cur_ref;
+  result.information = information_finest;
+  result.residuals = residuals_finest;
   result.valid_ratio =
-      reference_->points_with_depth ? double(final_count) / reference_->points_with_depth : 0;
-  result.error = final_error;
-  const geometry::Pose jump = T * initial.inverse();  // how far the alignment moved from its start
-  const double jump_deg = Eigen::AngleAxisd(jump.rotation()).angle() * 180 / M_PI;
-  if (!T.matrix().allFinite()) {
-    result.reason = "diverged (non-finite pose)";
-  } else if (final_count < options_.min_residuals) {
-    result.reason = "too few valid residuals (" + std::to_string(final_count) + " < " +
-                    std::to_string(options_.min_residuals) + ")";
-  } else if (jump.translation().norm() > options_.max_translation ||
-             jump_deg > options_.max_rotation_deg) {
-    result.reason = "jump above the bound (" + std::to_string(jump.translation().norm()) + " m, " +
-                    std::to_string(jump_deg) + " deg from the initial estimate)";
-  } else {
-    result.success = true;
-  }
+      reference_->points_with_depth ? double(residuals_finest) / reference_->points_with_depth : 0;
+  result.error = error_finest;
+  // How far the alignment moved from its start.
+  const geometry::Pose T_jump = T_cur_ref * initial.inverse();
+  result.jump_translation = T_jump.translation().norm();
+  result.jump_rotation_deg = Eigen::AngleAxisd(T_jump.rotation()).angle() * 180 / M_PI;
+  if (!T_cur_ref.matrix().allFinite())
+    result.termination = Termination::kDiverged;
+  else if (residuals_finest < options_.min_residuals)
+    result.termination = Termination::kTooFewResiduals;
+  else if (result.jump_translation > options_.max_translation ||
+           result.jump_rotation_deg > options_.max_rotation_deg)
+    result.termination = Termination::kJump;
+  else
+    result.termination = Termination::kTracked;
+  result.success = result.termination == Termination::kTracked;
   return result;
 }
 

@@ -70,18 +70,66 @@ struct RgbdFrame {
                             const geometry::Pinhole& camera);
 };
 
+// How track() ended (the result's `termination`); only kTracked is a success. The
+// failures are checked in this order after the last level: kDiverged, kTooFewResiduals,
+// kJump; kTooFewReferencePoints returns before any iteration.
+enum class Termination {
+  kNotTracked,             // default-constructed: no track() call produced this result
+  kTracked,                // success
+  kTooFewReferencePoints,  // the reference has fewer points with depth than min_residuals
+  kDiverged,               // the pose became non-finite
+  kTooFewResiduals,        // fewer valid residuals than min_residuals at the finest level
+  kJump,  // moved further than max_translation or max_rotation_deg from the initial estimate
+};
+
+// How one pyramid level's Gauss-Newton iterations ended (dvo_slam's
+// DenseTracker::TerminationCriteria, plus a non-finite increment).
+enum class LevelTermination {
+  kIncrementBelowPrecision,  // a step's increment was below `precision`: converged
+  kMaxIterations,            // the level's max_iterations were taken
+  kCostIncreased,            // the last step raised the robust cost: undone
+  kTooFewResiduals,          // fewer than 6 valid residuals: no step
+  kNonFiniteIncrement,       // the normal equations gave a non-finite increment
+};
+
+// The text used in logs: "tracked", "too few valid residuals", "jump above the bound", ...
+const char* to_string(Termination termination);
+const char* to_string(LevelTermination termination);
+
+// One pyramid level as track() left it (dvo_slam's DenseTracker::LevelStats).
+struct LevelStats {
+  int level = 0;       // pyramid level (0 = input resolution)
+  int iterations = 0;  // steps taken; a step undone (kCostIncreased) is not counted
+  // Of the last iteration counted, i.e. at the pose that iteration stepped from (0 when
+  // none was): mean robust cost (as OdometryResult::error) and valid residuals.
+  double error = 0;
+  int residuals = 0;
+  LevelTermination termination = LevelTermination::kMaxIterations;
+};
+
 struct OdometryResult {
-  bool success = false;
-  std::string reason;  // why it failed, empty on success
+  bool success = false;  // termination == Termination::kTracked
+  Termination termination = Termination::kNotTracked;
   geometry::Pose T_cur_ref =
       geometry::Pose::Identity();  // maps reference points into the current camera
   Eigen::Matrix<double, 6, 6> information =
       Eigen::Matrix<double, 6, 6>::Zero();  // of the twist (v, w)
   int residuals = 0;                        // valid residuals at the finest level
-  double valid_ratio = 0;                   // ... over the reference's points with depth
+  int reference_points = 0;                 // the reference's points with depth there
+  double valid_ratio = 0;                   // residuals / reference_points
   double error = 0;                         // final mean weighted error
   int iterations = 0;                       // over all levels
+  // How far the alignment moved from its initial estimate (the jump test's quantities;
+  // not computed when too few reference points end track() early).
+  double jump_translation = 0, jump_rotation_deg = 0;  // metres, degrees
+  // One entry per pyramid level used, coarse to fine (the order of the descent): the
+  // last is the finest level, whose residuals and error are the ones above.
+  std::vector<LevelStats> levels;
 };
+
+// The failure as logged, to_string(termination) with its numbers, e.g. "too few valid
+// residuals (153 < 200)" (min_residuals taken from `options`); empty on success.
+std::string describe(const OdometryResult& result, const OdometryOptions& options);
 
 class ReferenceFrame;  // precomputed pyramid and Jacobians
 struct PyramidCache;   // the last tracked frame's pyramid
@@ -101,7 +149,7 @@ class DenseOdometry {
   const OdometryOptions& options() const { return options_; }
 
  private:
-  int finest_level(size_t levels, int width) const;
+  int finest_level(size_t level_count, int width) const;
   double reference_time_ = 0, reference_delay_ = 0;
   OdometryOptions options_;
   std::unique_ptr<ReferenceFrame> reference_;

@@ -28,7 +28,7 @@ KeyframeTrack track_keyframe(const std::function<RgbdFrame(int)>& frame, int cou
       }
       if (!r.success) {
         ++out.failed;
-        out.reasons.push_back("frame " + std::to_string(j) + ": " + r.reason);
+        out.reasons.push_back("frame " + std::to_string(j) + ": " + describe(r, o.odometry));
         if (++misses >= 2) break;
         continue;
       }

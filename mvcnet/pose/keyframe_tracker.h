@@ -27,7 +27,7 @@ struct TrackedFrame {
 struct KeyframeTrack {
   std::vector<TrackedFrame> frames;  // successfully tracked, in index order
   int failed = 0;                    // alignments that failed (left out)
-  std::vector<std::string> reasons;  // one per failure
+  std::vector<std::string> reasons;  // one per failure: "frame J: " + describe(result)
 };
 
 // frame(i) loads frame i (0 <= i < count).

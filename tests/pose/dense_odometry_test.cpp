@@ -51,7 +51,7 @@ TEST(DenseOdometry, RecoversKnownSyntheticMotions) {
     const auto p = synth_pair(seed, i, j);
     dvo.set_reference(p.ref);
     const auto r = dvo.track(p.cur);
-    ASSERT_TRUE(r.success) << r.reason;
+    ASSERT_TRUE(r.success) << pose::describe(r, dvo.options());
     const auto e = errors(r.T_cur_ref, p.T_cur_ref);
     std::printf(
         "synthetic pair seed %lu (%d -> %d): %.3f mm, %.4f deg, %d iterations, %d residuals\n",
@@ -67,7 +67,7 @@ TEST(DenseOdometry, IdentityForIdenticalFramesAndConvergenceFromAPerturbedStart)
   pose::DenseOdometry dvo;
   dvo.set_reference(p.ref);
   const auto same = dvo.track(p.ref);
-  ASSERT_TRUE(same.success) << same.reason;
+  ASSERT_TRUE(same.success) << pose::describe(same, dvo.options());
   const auto e0 = errors(same.T_cur_ref, geometry::Pose::Identity());
   EXPECT_LT(e0.t_mm, 0.05);
   EXPECT_LT(e0.r_deg, 0.005);
@@ -77,7 +77,7 @@ TEST(DenseOdometry, IdentityForIdenticalFramesAndConvergenceFromAPerturbedStart)
   start.linear() =
       Eigen::AngleAxisd(2 * M_PI / 180, Eigen::Vector3d(0.3, 1, 0.2).normalized()) * start.linear();
   const auto r = dvo.track(p.cur, start);
-  ASSERT_TRUE(r.success) << r.reason;
+  ASSERT_TRUE(r.success) << pose::describe(r, dvo.options());
   const auto e = errors(r.T_cur_ref, p.T_cur_ref);
   EXPECT_LT(e.t_mm, 1.0);
   EXPECT_LT(e.r_deg, 0.05);
@@ -95,7 +95,7 @@ TEST(DenseOdometry, PortableAndAvx2LoopsAgree) {
     pose::DenseOdometry dvo;
     dvo.set_reference(p.ref);
     const auto r = dvo.track(p.cur);
-    ASSERT_TRUE(r.success) << r.reason;
+    ASSERT_TRUE(r.success) << pose::describe(r, dvo.options());
     estimate[simd] = r.T_cur_ref;
     const auto e = errors(r.T_cur_ref, p.T_cur_ref);
     std::printf("%s loop: %.4f mm, %.5f deg\n", simd ? "AVX2" : "portable", e.t_mm, e.r_deg);
@@ -149,7 +149,7 @@ TEST(DenseOdometry, CompensatesTheDelayBetweenColourAndDepth) {
     pose::DenseOdometry dvo(options);
     dvo.set_reference(ref);
     const auto r = dvo.track(cur);
-    ASSERT_TRUE(r.success) << r.reason;
+    ASSERT_TRUE(r.success) << pose::describe(r, dvo.options());
     e[compensate] = errors(r.T_cur_ref, T_cur_ref);
     std::printf("%s: %.3f mm, %.4f deg\n", compensate ? "compensated" : "not compensated",
                 e[compensate].t_mm, e[compensate].r_deg);
@@ -166,8 +166,121 @@ TEST(DenseOdometry, CompensatesTheDelayBetweenColourAndDepth) {
   pose::DenseOdometry dvo(options);
   dvo.set_reference(ref);
   const auto r = dvo.track(cur);
-  ASSERT_TRUE(r.success) << r.reason;
+  ASSERT_TRUE(r.success) << pose::describe(r, dvo.options());
   EXPECT_NEAR(errors(r.T_cur_ref, T_cur_ref).t_mm, e[0].t_mm, 1e-6);
+}
+
+// The result's per-level statistics and terminations, against facts known without the
+// solver: the pyramid a 320x240 frame gets, the iteration limits, bounds set below or
+// above what a run measured (they do not change the descent, only its verdict).
+TEST(DenseOdometry, ResultCarriesPerLevelStatisticsAndTheTermination) {
+  const auto p = synth_pair(1, 10, 11);
+  pose::DenseOdometry dvo;
+  dvo.set_reference(p.ref);
+  const auto r = dvo.track(p.cur);
+  ASSERT_TRUE(r.success) << pose::describe(r, dvo.options());
+  EXPECT_EQ(r.termination, pose::Termination::kTracked);
+  EXPECT_STREQ(pose::to_string(r.termination), "tracked");
+  EXPECT_EQ(pose::describe(r, dvo.options()), "");
+  // 320x240 with the default 5 levels and min_level_size 20: 320, 160, 80 and 40 px wide
+  // (20x15 is below 20), all used down to the 320-px level; coarse to fine.
+  ASSERT_EQ(r.levels.size(), 4u);
+  int iterations = 0;
+  for (size_t i = 0; i < r.levels.size(); ++i) {
+    const auto& level = r.levels[i];
+    SCOPED_TRACE("level " + std::to_string(level.level));
+    EXPECT_EQ(level.level, 3 - int(i));
+    // max_iterations {4, 20, ...} counts from the finest level used.
+    const int limit = level.level == 0 ? 4 : 20;
+    EXPECT_GE(level.iterations, 1);
+    EXPECT_LE(level.iterations, limit);
+    if (level.termination == pose::LevelTermination::kMaxIterations) {
+      EXPECT_EQ(level.iterations, limit);
+    }
+    EXPECT_NE(level.termination, pose::LevelTermination::kTooFewResiduals);
+    EXPECT_NE(level.termination, pose::LevelTermination::kNonFiniteIncrement);
+    EXPECT_GT(level.error, 0);
+    // Finer levels have more points: four times the pixels of the next coarser level, of
+    // which the finest two use one in two and one in four.
+    if (i > 0) {
+      EXPECT_GT(level.residuals, r.levels[i - 1].residuals);
+    }
+    iterations += level.iterations;
+  }
+  EXPECT_EQ(iterations, r.iterations);
+  EXPECT_EQ(r.levels.back().residuals, r.residuals);
+  EXPECT_EQ(r.levels.back().error, r.error);
+  EXPECT_GT(r.reference_points, r.residuals);  // some points leave the image
+  EXPECT_DOUBLE_EQ(r.valid_ratio, double(r.residuals) / r.reference_points);
+  // From the identity, the jump is the motion itself.
+  EXPECT_NEAR(r.jump_translation, p.T_cur_ref.translation().norm(), 1e-3);
+  EXPECT_NEAR(r.jump_rotation_deg, Eigen::AngleAxisd(p.T_cur_ref.rotation()).angle() * 180 / M_PI,
+              0.05);
+
+  // One iteration per level: each stops at its limit.
+  pose::OdometryOptions one_step;
+  one_step.max_iterations = {1};
+  pose::DenseOdometry short_dvo(one_step);
+  short_dvo.set_reference(p.ref);
+  const auto s1 = short_dvo.track(p.cur);
+  ASSERT_EQ(s1.levels.size(), 4u);
+  for (const auto& level : s1.levels) {
+    EXPECT_EQ(level.iterations, 1) << "level " << level.level;
+    EXPECT_EQ(level.termination, pose::LevelTermination::kMaxIterations)
+        << "level " << level.level << ": " << pose::to_string(level.termination);
+  }
+  EXPECT_EQ(s1.iterations, 4);
+
+  // Identical frames: the first increment is already below the precision at every level.
+  const auto same = dvo.track(p.ref);
+  ASSERT_TRUE(same.success) << pose::describe(same, dvo.options());
+  ASSERT_EQ(same.levels.size(), 4u);
+  for (const auto& level : same.levels) {
+    EXPECT_EQ(level.iterations, 1) << "level " << level.level;
+    EXPECT_EQ(level.termination, pose::LevelTermination::kIncrementBelowPrecision)
+        << "level " << level.level << ": " << pose::to_string(level.termination);
+  }
+
+  // A minimum one above the residuals this pair gives: the same descent, now a failure.
+  pose::OdometryOptions strict;
+  strict.min_residuals = r.residuals + 1;
+  ASSERT_LT(strict.min_residuals, r.reference_points);  // not refused before the descent
+  pose::DenseOdometry strict_dvo(strict);
+  strict_dvo.set_reference(p.ref);
+  const auto few = strict_dvo.track(p.cur);
+  EXPECT_FALSE(few.success);
+  EXPECT_EQ(few.termination, pose::Termination::kTooFewResiduals);
+  EXPECT_TRUE(few.T_cur_ref.matrix() == r.T_cur_ref.matrix());
+  EXPECT_EQ(few.levels.size(), r.levels.size());
+  EXPECT_EQ(few.iterations, r.iterations);
+  EXPECT_EQ(pose::describe(few, strict), "too few valid residuals (" + std::to_string(r.residuals) +
+                                             " < " + std::to_string(r.residuals + 1) + ")");
+
+  // A translation bound at half this pair's motion: a jump, after the same descent.
+  pose::OdometryOptions bounded;
+  bounded.max_translation = 0.5 * p.T_cur_ref.translation().norm();
+  pose::DenseOdometry bounded_dvo(bounded);
+  bounded_dvo.set_reference(p.ref);
+  const auto jump = bounded_dvo.track(p.cur);
+  EXPECT_FALSE(jump.success);
+  EXPECT_EQ(jump.termination, pose::Termination::kJump);
+  EXPECT_TRUE(jump.T_cur_ref.matrix() == r.T_cur_ref.matrix());
+  EXPECT_EQ(pose::describe(jump, bounded),
+            "jump above the bound (" + std::to_string(r.jump_translation) + " m, " +
+                std::to_string(r.jump_rotation_deg) + " deg from the initial estimate)");
+}
+
+// At 640x480 the descent stops at the 320-px level: level 0 gets no statistics.
+TEST(DenseOdometry, LevelStatisticsOnlyForTheLevelsUsed) {
+  const auto p = synth_pair(2, 20, 21, 640, 480);
+  pose::DenseOdometry dvo;
+  dvo.set_reference(p.ref);
+  const auto r = dvo.track(p.cur);
+  ASSERT_TRUE(r.success) << pose::describe(r, dvo.options());
+  // 640, 320, 160, 80, 40 px wide: 5 levels, the finest used is level 1.
+  ASSERT_EQ(r.levels.size(), 4u);
+  for (size_t i = 0; i < r.levels.size(); ++i) EXPECT_EQ(r.levels[i].level, 4 - int(i));
+  EXPECT_EQ(r.levels.back().residuals, r.residuals);
 }
 
 TEST(DenseOdometry, UnrelatedImagesFailWithAReasonAndBadInputIsRefused) {
@@ -180,8 +293,16 @@ TEST(DenseOdometry, UnrelatedImagesFailWithAReasonAndBadInputIsRefused) {
     EXPECT_GT(r.error, 2 * dvo.track(a.cur).error)
         << "an unrelated frame looked like a good alignment";
   } else {
-    EXPECT_FALSE(r.reason.empty());
+    // Found after the descent over every level: a jump or too few residuals.
+    EXPECT_TRUE(r.termination == pose::Termination::kJump ||
+                r.termination == pose::Termination::kTooFewResiduals ||
+                r.termination == pose::Termination::kDiverged)
+        << pose::to_string(r.termination);
+    EXPECT_EQ(r.levels.size(), 4u);
+    EXPECT_FALSE(pose::describe(r, dvo.options()).empty());
   }
+  std::printf("unrelated frames: %s\n",
+              r.success ? "tracked" : pose::describe(r, dvo.options()).c_str());
   const auto cam = synthetic_camera(320, 240);
   cv::Mat bgr(240, 320, CV_8UC3, cv::Scalar(50, 50, 50));
   EXPECT_THROW(pose::RgbdFrame::from_bgr(bgr, cv::Mat(240, 320, CV_32F, cv::Scalar(0)), cam),
@@ -197,7 +318,15 @@ TEST(DenseOdometry, UnrelatedImagesFailWithAReasonAndBadInputIsRefused) {
   fresh.set_reference(f);
   const auto few = fresh.track(f);
   EXPECT_FALSE(few.success);
-  EXPECT_NE(few.reason.find("too few"), std::string::npos) << few.reason;
+  const std::string few_text = pose::describe(few, fresh.options());
+  EXPECT_NE(few_text.find("too few"), std::string::npos) << few_text;
+  // One pixel with depth: refused before any level is aligned.
+  EXPECT_EQ(few.termination, pose::Termination::kTooFewReferencePoints);
+  EXPECT_LE(few.reference_points, 1);
+  EXPECT_EQ(few_text,
+            "too few reference pixels with depth (" + std::to_string(few.reference_points) + ")");
+  EXPECT_TRUE(few.levels.empty());
+  EXPECT_EQ(few.iterations, 0);
   // Timestamps that cannot be used are refused, naming the fields.
   auto bad = a.cur;
   bad.depth_delay = std::nan("");
