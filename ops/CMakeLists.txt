@@ -7,10 +7,11 @@ target_link_libraries(mvcnet_cpu_features PRIVATE mvcnet_warnings)
 target_link_options(mvcnet_cpu_features PRIVATE -Wl,--no-undefined)
 
 # libmvcnet_ops: the custom ops. Depends on LibTorch only. A backend is a folder of
-# kernels beside cpu/ (README "Custom ops").
+# kernels beside cpu/ and composite/ (src/backend.h, README "Custom ops").
 file(GLOB MVCNET_OPS_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/src/cpu/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/composite/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/src/autograd/*.cpp)
 
 add_library(mvcnet_ops SHARED ${MVCNET_OPS_SOURCES})

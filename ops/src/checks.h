@@ -47,12 +47,6 @@ inline void check_dtype(const char* op, const char* name, const at::Tensor& t,
               " (", why, "), got ", t.scalar_type());
 }
 
-inline void check_cpu(const char* op, const char* name, const at::Tensor& t) {
-  TORCH_CHECK(t.device().is_cpu(), op, ": argument '", name,
-              "' must be a CPU tensor (this build of libmvcnet_ops has CPU kernels only), got ",
-              t.device());
-}
-
 inline void check_same_device(const char* op, const char* name, const at::Tensor& t,
                               const char* ref_name, const at::Tensor& ref) {
   TORCH_CHECK(t.device() == ref.device(), op, ": argument '", name,

@@ -3,6 +3,7 @@
 #include <ATen/core/dispatch/Dispatcher.h>
 #include <torch/library.h>
 
+#include <array>
 #include <cmath>
 
 #include "backend.h"
@@ -59,6 +60,75 @@ void check_depth_warp_grid_devices(const at::Tensor& depth_key, const at::Tensor
   if (depth_src.has_value() && depth_src->defined())
     check_same_device(op, "depth_src", *depth_src, "depth_key", depth_key);
   check_backend(op, "depth_key", depth_key);
+}
+
+namespace {
+
+constexpr const char* kOp = "mvcnet::depth_warp_grid";
+
+using Mat3 = std::array<double, 9>;
+
+bool all_finite(const double* m, int n) {
+  for (int i = 0; i < n; ++i)
+    if (!std::isfinite(m[i])) return false;
+  return true;
+}
+
+// Checks K ([3,3] row-major at p) and returns its closed-form inverse.
+Mat3 inverse_intrinsics(const double* K, int64_t b, const char* name) {
+  TORCH_CHECK(all_finite(K, 9), kOp, ": argument '", name, "' has non-finite entries at batch ", b);
+  TORCH_CHECK(K[6] == 0 && K[7] == 0 && K[8] == 1, kOp, ": argument '", name, "' at batch ", b,
+              " must have last row [0, 0, 1], got [", K[6], ", ", K[7], ", ", K[8], "]");
+  const double det = K[0] * K[4] - K[1] * K[3];
+  TORCH_CHECK(det != 0 && std::isfinite(1 / det), kOp, ": argument '", name, "' at batch ", b,
+              " is singular");
+  // Inverse of [[a b c] [d e f] [0 0 1]].
+  Mat3 inv{};
+  inv[0] = K[4] / det;
+  inv[1] = -K[1] / det;
+  inv[3] = -K[3] / det;
+  inv[4] = K[0] / det;
+  inv[2] = -(inv[0] * K[2] + inv[1] * K[5]);
+  inv[5] = -(inv[3] * K[2] + inv[4] * K[5]);
+  inv[8] = 1;
+  return inv;
+}
+
+Projection projection(const double* T, const double* K_key, const double* K_src, int64_t b) {
+  TORCH_CHECK(all_finite(T, 16), kOp, ": argument 'T_src_key' has non-finite entries at batch ", b);
+  TORCH_CHECK(T[12] == 0 && T[13] == 0 && T[14] == 0 && T[15] == 1, kOp,
+              ": argument 'T_src_key' at batch ", b, " must have last row [0, 0, 0, 1], got [",
+              T[12], ", ", T[13], ", ", T[14], ", ", T[15], "]");
+  const Mat3 Kinv = inverse_intrinsics(K_key, b, "K_key");
+  inverse_intrinsics(K_src, b, "K_src");  // validates K_src the same way
+  Projection p;
+  for (int i = 0; i < 9; ++i) p.K[i] = K_src[i];
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      double s = 0;
+      for (int k = 0; k < 3; ++k) s += T[r * 4 + k] * Kinv[k * 3 + c];
+      p.A[r * 3 + c] = s;
+    }
+    p.t[r] = T[r * 4 + 3];
+  }
+  return p;
+}
+
+at::Tensor host_double(const at::Tensor& t) {
+  return t.to(at::TensorOptions().device(at::kCPU).dtype(at::kDouble)).contiguous();
+}
+
+}  // namespace
+
+std::vector<Projection> projections(const at::Tensor& T_src_key, const at::Tensor& K_key,
+                                    const at::Tensor& K_src) {
+  const auto T = host_double(T_src_key), Kk = host_double(K_key), Ks = host_double(K_src);
+  std::vector<Projection> out;
+  out.reserve(T.size(0));
+  for (int64_t b = 0; b < T.size(0); ++b)
+    out.push_back(projection(T.data_ptr<double>() + 16 * b, Kk.data_ptr<double>() + 9 * b,
+                             Ks.data_ptr<double>() + 9 * b, b));
+  return out;
 }
 
 }  // namespace detail

@@ -22,6 +22,15 @@ void check_pool_grid_args(const at::Tensor& grid, const at::Tensor& valid, int64
   check_positive(op, "factor", factor);
 }
 
+void check_pool_grid_backward_args(const at::Tensor& grad_coarse, const at::Tensor& valid_coarse,
+                                   int64_t H, int64_t W, int64_t f) {
+  check_pool_grid_args(grad_coarse, valid_coarse, f);
+  const int64_t Hc = grad_coarse.size(1), Wc = grad_coarse.size(2);
+  TORCH_CHECK(H >= 0 && W >= 0 && Hc == (H + f - 1) / f && Wc == (W + f - 1) / f,
+              "mvcnet::_pool_grid_backward: 'grad_coarse' has spatial size ", Hc, "x", Wc,
+              ", expected ceil(", H, "/", f, ") x ceil(", W, "/", f, ")");
+}
+
 void check_pool_grid_devices(const at::Tensor& grid, const at::Tensor& valid) {
   constexpr const char* op = "mvcnet::pool_grid";
   check_same_device(op, "valid", valid, "grid", grid);

@@ -1,10 +1,14 @@
 #include "stochastic_label_pool.h"
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <ATen/core/dispatch/Dispatcher.h>
 #include <torch/library.h>
 
+#include <mutex>
+
 #include "backend.h"
 #include "checks.h"
+#include "math/counter_hash.h"
 #include "mvcnet_ops/ops.h"
 
 namespace mvcnet::ops {
@@ -17,6 +21,16 @@ void check_stochastic_label_pool_args(const at::Tensor& labels, int64_t factor, 
   check_positive(op, "factor", factor);
   TORCH_CHECK(seed >= -1, op,
               ": argument 'seed' must be >= 0, or -1 for the default generator, got ", seed);
+}
+
+uint64_t label_pool_key(int64_t seed) {
+  uint64_t s = static_cast<uint64_t>(seed);
+  if (seed < 0) {
+    auto gen = at::detail::getDefaultCPUGenerator();
+    std::lock_guard<std::mutex> lock(gen.mutex());
+    s = at::check_generator<at::CPUGeneratorImpl>(gen)->random64();
+  }
+  return splitmix64(s);
 }
 
 void check_stochastic_label_pool_devices(const at::Tensor& labels) {

@@ -22,6 +22,19 @@ void check_view_max_pool_args(const at::Tensor& feats, const at::Tensor& valid) 
   check_dtype(op, "valid", valid, at::kBool, "a mask");
 }
 
+void check_view_max_pool_backward_args(const at::Tensor& grad_pooled, const at::Tensor& view_index,
+                                       int64_t num_views) {
+  constexpr const char* op = "mvcnet::_view_max_pool_backward";
+  check_dim(op, "grad_pooled", grad_pooled, 4, "[B,C,H,W]");
+  check_floating(op, "grad_pooled", grad_pooled);
+  check_dim(op, "view_index", view_index, 4, "[B,C,H,W]");
+  check_dtype(op, "view_index", view_index, at::kLong, "view indices");
+  TORCH_CHECK(view_index.sizes() == grad_pooled.sizes(), op,
+              ": 'view_index' and 'grad_pooled' must have the same shape, got ",
+              shape_str(view_index.sizes()), " and ", shape_str(grad_pooled.sizes()));
+  TORCH_CHECK(num_views >= 0, op, ": argument 'num_views' must be >= 0, got ", num_views);
+}
+
 void check_view_max_pool_devices(const at::Tensor& feats, const at::Tensor& valid) {
   constexpr const char* op = "mvcnet::view_max_pool";
   check_same_device(op, "valid", valid, "feats", feats);

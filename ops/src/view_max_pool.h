@@ -12,6 +12,10 @@ void check_view_max_pool_args(const at::Tensor& feats, const at::Tensor& valid);
 // autograd kernel only, after check_view_max_pool_args.
 void check_view_max_pool_devices(const at::Tensor& feats, const at::Tensor& valid);
 
+// The backward op's arguments: grad_pooled and view_index of one [B,C,H,W] shape.
+void check_view_max_pool_backward_args(const at::Tensor& grad_pooled, const at::Tensor& view_index,
+                                       int64_t num_views);
+
 // mvcnet::_view_max_pool_backward: [V,B,C,H,W] gradient, grad_pooled at the winning
 // view of every element, 0 elsewhere.
 at::Tensor view_max_pool_backward(const at::Tensor& grad_pooled, const at::Tensor& view_index,

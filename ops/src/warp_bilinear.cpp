@@ -25,6 +25,16 @@ void check_warp_bilinear_args(const at::Tensor& src, const at::Tensor& grid,
   check_dtype(op, "valid", valid, at::kBool, "a mask");
 }
 
+void check_warp_bilinear_backward_args(const at::Tensor& grad_out, const at::Tensor& src,
+                                       const at::Tensor& grid, const at::Tensor& valid) {
+  check_warp_bilinear_args(src, grid, valid);
+  const std::array<int64_t, 4> expected{src.size(0), src.size(1), grid.size(1), grid.size(2)};
+  check_defined("mvcnet::_warp_bilinear_backward", "grad_out", grad_out);
+  TORCH_CHECK(grad_out.sizes() == at::IntArrayRef(expected),
+              "mvcnet::_warp_bilinear_backward: argument 'grad_out' must have shape [B,C,H,W] = ",
+              shape_str(expected), ", got ", shape_str(grad_out.sizes()));
+}
+
 void check_warp_bilinear_devices(const at::Tensor& src, const at::Tensor& grid,
                                  const at::Tensor& valid) {
   constexpr const char* op = "mvcnet::warp_bilinear";

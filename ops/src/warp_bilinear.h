@@ -17,6 +17,10 @@ void check_warp_bilinear_args(const at::Tensor& src, const at::Tensor& grid,
 void check_warp_bilinear_devices(const at::Tensor& src, const at::Tensor& grid,
                                  const at::Tensor& valid);
 
+// The backward op's arguments: those of the forward, and grad_out of the output's shape.
+void check_warp_bilinear_backward_args(const at::Tensor& grad_out, const at::Tensor& src,
+                                       const at::Tensor& grid, const at::Tensor& valid);
+
 // mvcnet::_warp_bilinear_backward: gradients w.r.t. src and grid (each only where
 // output_mask asks for it; an undefined tensor otherwise).
 std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward(const at::Tensor& grad_out,

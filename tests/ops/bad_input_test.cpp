@@ -62,9 +62,8 @@ TEST(BadInput, DepthWarpGrid) {
   K_singular[0][0][0] = 0;
   EXPECT_OP_ERROR(ops::depth_warp_grid(a.depth, a.T, K_singular, a.K, 4, 5), HasSubstr("'K_key'"),
                   HasSubstr("singular"));
-  EXPECT_OP_ERROR(ops::depth_warp_grid(a.depth.to(torch::kMeta), a.T.to(torch::kMeta),
-                                       a.K.to(torch::kMeta), a.K.to(torch::kMeta), 4, 5),
-                  HasSubstr("'depth_key'"), HasSubstr("CPU tensor"));
+  EXPECT_OP_ERROR(ops::depth_warp_grid(a.depth.to_sparse(), a.T, a.K, a.K, 4, 5),
+                  HasSubstr("'depth_key'"), HasSubstr("dense (strided)"), HasSubstr("Sparse"));
   EXPECT_OP_ERROR(ops::depth_warp_grid(a.depth, a.T.to(torch::kMeta), a.K, a.K, 4, 5),
                   HasSubstr("'T_src_key'"), HasSubstr("same device"));
 }
@@ -85,9 +84,8 @@ TEST(BadInput, WarpBilinear) {
                   HasSubstr("Bool"));
   EXPECT_OP_ERROR(ops::warp_bilinear(src, grid, valid.slice(2, 0, 6)), HasSubstr("'valid'"),
                   HasSubstr("leading sizes of grid"));
-  EXPECT_OP_ERROR(
-      ops::warp_bilinear(src.to(torch::kMeta), grid.to(torch::kMeta), valid.to(torch::kMeta)),
-      HasSubstr("'src'"), HasSubstr("CPU tensor"));
+  EXPECT_OP_ERROR(ops::warp_bilinear(src.to_sparse(), grid, valid), HasSubstr("'src'"),
+                  HasSubstr("dense (strided)"));
   EXPECT_OP_ERROR(ops::warp_bilinear(src, grid, valid.to(torch::kMeta)), HasSubstr("'valid'"),
                   HasSubstr("same device"));
 }
@@ -121,27 +119,26 @@ TEST(BadInput, PoolGridViewMaxPoolAndLabelPool) {
 }
 
 // Devices are checked once per op, before the backend kernels; every op names the
-// argument on a device without kernels, or on another device than the first tensor.
+// argument that is not a dense tensor, or on another device than the first tensor.
 TEST(BadInput, DevicesOfEveryOp) {
   auto grid = torch::zeros({1, 4, 4, 2});
   auto valid = torch::ones({1, 4, 4}, torch::kBool);
-  EXPECT_OP_ERROR(ops::pool_grid(grid.to(torch::kMeta), valid.to(torch::kMeta), 2),
-                  HasSubstr("mvcnet::pool_grid"), HasSubstr("'grid'"), HasSubstr("CPU tensor"));
+  EXPECT_OP_ERROR(ops::pool_grid(grid.to_sparse(), valid, 2), HasSubstr("mvcnet::pool_grid"),
+                  HasSubstr("'grid'"), HasSubstr("dense (strided)"));
   EXPECT_OP_ERROR(ops::pool_grid(grid, valid.to(torch::kMeta), 2), HasSubstr("'valid'"),
                   HasSubstr("same device"));
 
   auto feats = torch::rand({3, 2, 4, 5, 6});
   auto fv = torch::ones({3, 2, 5, 6}, torch::kBool);
-  EXPECT_OP_ERROR(ops::view_max_pool(feats.to(torch::kMeta), fv.to(torch::kMeta)),
-                  HasSubstr("mvcnet::view_max_pool"), HasSubstr("'feats'"),
-                  HasSubstr("CPU tensor"));
+  EXPECT_OP_ERROR(ops::view_max_pool(feats.to_sparse(), fv), HasSubstr("mvcnet::view_max_pool"),
+                  HasSubstr("'feats'"), HasSubstr("dense (strided)"));
   EXPECT_OP_ERROR(ops::view_max_pool(feats, fv.to(torch::kMeta)), HasSubstr("'valid'"),
                   HasSubstr("same device"));
 
   auto labels = torch::zeros({1, 4, 4}, torch::kLong);
-  EXPECT_OP_ERROR(ops::stochastic_label_pool(labels.to(torch::kMeta), 2),
+  EXPECT_OP_ERROR(ops::stochastic_label_pool(labels.to_sparse(), 2),
                   HasSubstr("mvcnet::stochastic_label_pool"), HasSubstr("'labels'"),
-                  HasSubstr("CPU tensor"));
+                  HasSubstr("dense (strided)"));
 
   WarpArgs a;
   EXPECT_OP_ERROR(ops::depth_warp_grid(a.depth, a.T, a.K, a.K.to(torch::kMeta), 4, 5),

@@ -1,7 +1,8 @@
 // Typed C++ entry points of the mvcnet custom ops. Each call goes through the
 // dispatcher, so autograd, TorchScript and Python (torch.ops.mvcnet.*) all run the
-// same kernels. Conventions: images [B,C,H,W], depth in metres with 0 or NaN =
-// missing, T_a_b maps camera-b points into camera a.
+// same kernels: the CPU kernels for CPU tensors, the composite (stock ATen)
+// implementation on every other device (composite_on_cpu.h). Conventions: images [B,C,H,W], depth
+// in metres with 0 or NaN = missing, T_a_b maps camera-b points into camera a.
 #pragma once
 
 #include <ATen/ATen.h>
@@ -34,7 +35,7 @@ std::tuple<at::Tensor, at::Tensor> pool_grid(const at::Tensor& grid, const at::T
 
 // Element-wise max over the valid views: feats [V,B,C,H,W], valid [V,B,H,W] ->
 // pooled [B,C,H,W], view_index int64 [B,C,H,W] (-1 and 0 where no view is valid;
-// ties go to the lowest view index; NaN wins, as in torch.max). The gradient goes to
+// ties go to the lowest view index; the first NaN wins, as in torch.max). The gradient goes to
 // the winning view only.
 std::tuple<at::Tensor, at::Tensor> view_max_pool(const at::Tensor& feats, const at::Tensor& valid);
 

@@ -41,9 +41,20 @@ std::tuple<at::Tensor, at::Tensor> pool_grid_autograd(const at::Tensor& grid,
   return {out[0], out[1]};
 }
 
+// The backward op is not differentiable itself (no double backward). Its Autograd
+// kernel only steps below autograd, as LibTorch's fallthrough does for CPU and CUDA
+// tensors; meta tensors have no such fallthrough and would fail without it.
+at::Tensor pool_grid_backward_autograd(const at::Tensor& grad_coarse,
+                                       const at::Tensor& valid_coarse, int64_t fine_height,
+                                       int64_t fine_width, int64_t factor) {
+  at::AutoDispatchBelowADInplaceOrView guard;
+  return pool_grid_backward(grad_coarse, valid_coarse, fine_height, fine_width, factor);
+}
+
 }  // namespace
 }  // namespace mvcnet::ops::detail
 
 TORCH_LIBRARY_IMPL(mvcnet, Autograd, m) {
   m.impl("pool_grid", &mvcnet::ops::detail::pool_grid_autograd);
+  m.impl("_pool_grid_backward", &mvcnet::ops::detail::pool_grid_backward_autograd);
 }

@@ -37,9 +37,19 @@ std::tuple<at::Tensor, at::Tensor> view_max_pool_autograd(const at::Tensor& feat
   return {out[0], out[1]};
 }
 
+// The backward op is not differentiable itself (no double backward). Its Autograd
+// kernel only steps below autograd, as LibTorch's fallthrough does for CPU and CUDA
+// tensors; meta tensors have no such fallthrough and would fail without it.
+at::Tensor view_max_pool_backward_autograd(const at::Tensor& grad_pooled,
+                                           const at::Tensor& view_index, int64_t num_views) {
+  at::AutoDispatchBelowADInplaceOrView guard;
+  return view_max_pool_backward(grad_pooled, view_index, num_views);
+}
+
 }  // namespace
 }  // namespace mvcnet::ops::detail
 
 TORCH_LIBRARY_IMPL(mvcnet, Autograd, m) {
   m.impl("view_max_pool", &mvcnet::ops::detail::view_max_pool_autograd);
+  m.impl("_view_max_pool_backward", &mvcnet::ops::detail::view_max_pool_backward_autograd);
 }

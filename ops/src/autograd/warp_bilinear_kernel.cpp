@@ -35,9 +35,20 @@ at::Tensor warp_bilinear_autograd(const at::Tensor& src, const at::Tensor& grid,
   return WarpBilinearFunction::apply(src, grid, valid);
 }
 
+// The backward op is not differentiable itself (no double backward). Its Autograd
+// kernel only steps below autograd, as LibTorch's fallthrough does for CPU and CUDA
+// tensors; meta tensors have no such fallthrough and would fail without it.
+std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward_autograd(
+    const at::Tensor& grad_out, const at::Tensor& src, const at::Tensor& grid,
+    const at::Tensor& valid, std::array<bool, 2> output_mask) {
+  at::AutoDispatchBelowADInplaceOrView guard;
+  return warp_bilinear_backward(grad_out, src, grid, valid, output_mask);
+}
+
 }  // namespace
 }  // namespace mvcnet::ops::detail
 
 TORCH_LIBRARY_IMPL(mvcnet, Autograd, m) {
   m.impl("warp_bilinear", &mvcnet::ops::detail::warp_bilinear_autograd);
+  m.impl("_warp_bilinear_backward", &mvcnet::ops::detail::warp_bilinear_backward_autograd);
 }

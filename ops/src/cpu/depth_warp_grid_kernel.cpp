@@ -1,78 +1,16 @@
 #include <ATen/Parallel.h>
 #include <torch/library.h>
 
-#include <array>
 #include <cmath>
 
+#include "../composite/composite.h"
 #include "../depth_warp_grid.h"
 #include "../math/depth_projection.h"
 #include "../math/grid_math.h"
+#include "route.h"
 
 namespace mvcnet::ops::detail {
 namespace {
-
-constexpr const char* kOp = "mvcnet::depth_warp_grid";
-
-using Mat3 = std::array<double, 9>;
-
-Mat3 read3x3(const at::Tensor& m) {  // m: [3,3] (any stride, any float dtype)
-  auto a = m.to(at::kDouble).contiguous();
-  const double* p = a.data_ptr<double>();
-  Mat3 r;
-  for (int i = 0; i < 9; ++i) r[i] = p[i];
-  return r;
-}
-
-bool all_finite(const Mat3& m) {
-  for (double v : m)
-    if (!std::isfinite(v)) return false;
-  return true;
-}
-
-Mat3 inverse_intrinsics(const Mat3& K, int64_t b, const char* name) {
-  TORCH_CHECK(all_finite(K), kOp, ": argument '", name, "' has non-finite entries at batch ", b);
-  TORCH_CHECK(K[6] == 0 && K[7] == 0 && K[8] == 1, kOp, ": argument '", name, "' at batch ", b,
-              " must have last row [0, 0, 1], got [", K[6], ", ", K[7], ", ", K[8], "]");
-  const double det = K[0] * K[4] - K[1] * K[3];
-  TORCH_CHECK(det != 0 && std::isfinite(1 / det), kOp, ": argument '", name, "' at batch ", b,
-              " is singular");
-  // Closed-form inverse of [[a b c] [d e f] [0 0 1]].
-  Mat3 inv{};
-  inv[0] = K[4] / det;
-  inv[1] = -K[1] / det;
-  inv[3] = -K[3] / det;
-  inv[4] = K[0] / det;
-  inv[2] = -(inv[0] * K[2] + inv[1] * K[5]);
-  inv[5] = -(inv[3] * K[2] + inv[4] * K[5]);
-  inv[8] = 1;
-  return inv;
-}
-
-Projection make_projection(const at::Tensor& T, const at::Tensor& K_key, const at::Tensor& K_src,
-                           int64_t b) {
-  auto Td = T.to(at::kDouble).contiguous();
-  const double* tp = Td.data_ptr<double>();
-  for (int i = 0; i < 16; ++i)
-    TORCH_CHECK(std::isfinite(tp[i]), kOp,
-                ": argument 'T_src_key' has non-finite entries at batch ", b);
-  TORCH_CHECK(tp[12] == 0 && tp[13] == 0 && tp[14] == 0 && tp[15] == 1, kOp,
-              ": argument 'T_src_key' at batch ", b, " must have last row [0, 0, 0, 1], got [",
-              tp[12], ", ", tp[13], ", ", tp[14], ", ", tp[15], "]");
-  const Mat3 Kinv = inverse_intrinsics(read3x3(K_key), b, "K_key");
-  const Mat3 K = read3x3(K_src);
-  inverse_intrinsics(K, b, "K_src");  // validates K_src the same way
-  Projection p;
-  for (int i = 0; i < 9; ++i) p.K[i] = K[i];
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) {
-      double s = 0;
-      for (int k = 0; k < 3; ++k) s += tp[r * 4 + k] * Kinv[k * 3 + c];
-      p.A[r * 3 + c] = s;
-    }
-    p.t[r] = tp[r * 4 + 3];
-  }
-  return p;
-}
 
 // Projection of one row, written branch-free so that the compiler vectorises it; the
 // occlusion test (branchy, only with depth_src) runs afterwards on the valid pixels.
@@ -80,7 +18,6 @@ template <typename scalar_t>
 void warp_grid_rows(const scalar_t* depth, const scalar_t* dsrc, const Projection& P, int64_t H,
                     int64_t W, int64_t Hs, int64_t Ws, double tol, int64_t row_begin,
                     int64_t row_end, scalar_t* grid, bool* valid) {
-  constexpr double kEps = 1e-6;  // pixels: a projection this close to the border is inside
   const double umax = double(Ws - 1), vmax = double(Hs - 1);
   const double sx = Ws > 1 ? 2.0 / umax : 0.0, ox = Ws > 1 ? -1.0 : 0.0;
   const double sy = Hs > 1 ? 2.0 / vmax : 0.0, oy = Hs > 1 ? -1.0 : 0.0;
@@ -94,8 +31,9 @@ void warp_grid_rows(const scalar_t* depth, const scalar_t* dsrc, const Projectio
       double us, vs;
       const double Zs = project_to_source(P, ray, u, Z, us, vs);
       // Comparisons are false for NaN, so missing (0 or NaN) and infinite depth fail here.
-      const bool ok = Z > 0 && Z < HUGE_VAL && Zs > 0 && us >= -kEps && us <= umax + kEps &&
-                      vs >= -kEps && vs <= vmax + kEps;
+      const bool ok = Z > 0 && Z < HUGE_VAL && Zs > 0 && us >= -kInsideTolerance &&
+                      us <= umax + kInsideTolerance && vs >= -kInsideTolerance &&
+                      vs <= vmax + kInsideTolerance;
       const double uc = std::min(std::max(us, 0.0), umax), vc = std::min(std::max(vs, 0.0), vmax);
       g_row[2 * u] = static_cast<scalar_t>(ok ? uc * sx + ox : kInvalidGrid);
       g_row[2 * u + 1] = static_cast<scalar_t>(ok ? vc * sy + oy : kInvalidGrid);
@@ -129,10 +67,7 @@ std::tuple<at::Tensor, at::Tensor> depth_warp_grid_cpu(
   auto valid = at::empty({B, H, W}, depth.options().dtype(at::kBool));
   if (B == 0 || H == 0 || W == 0) return {grid, valid};
 
-  std::vector<Projection> proj;
-  proj.reserve(B);
-  for (int64_t b = 0; b < B; ++b)
-    proj.push_back(make_projection(T_src_key[b], K_key[b], K_src[b], b));
+  const std::vector<Projection> proj = projections(T_src_key, K_key, K_src);
 
   AT_DISPATCH_FLOATING_TYPES(depth.scalar_type(), "depth_warp_grid_cpu", [&] {
     const scalar_t* dp = depth.data_ptr<scalar_t>();
@@ -158,5 +93,7 @@ std::tuple<at::Tensor, at::Tensor> depth_warp_grid_cpu(
 }  // namespace mvcnet::ops::detail
 
 TORCH_LIBRARY_IMPL(mvcnet, CPU, m) {
-  m.impl("depth_warp_grid", &mvcnet::ops::detail::depth_warp_grid_cpu);
+  using namespace mvcnet::ops::detail;  // the kernels above
+  m.impl("depth_warp_grid",
+         &CpuRoute<&depth_warp_grid_cpu, &mvcnet::ops::composite::depth_warp_grid>::call);
 }

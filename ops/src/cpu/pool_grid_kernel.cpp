@@ -1,8 +1,10 @@
 #include <ATen/Parallel.h>
 #include <torch/library.h>
 
+#include "../composite/composite.h"
 #include "../math/grid_math.h"
 #include "../pool_grid.h"
+#include "route.h"
 
 namespace mvcnet::ops::detail {
 namespace {
@@ -53,13 +55,10 @@ std::tuple<at::Tensor, at::Tensor> pool_grid_cpu(const at::Tensor& grid_in,
 at::Tensor pool_grid_backward_cpu(const at::Tensor& grad_coarse_in,
                                   const at::Tensor& valid_coarse_in, int64_t H, int64_t W,
                                   int64_t f) {
-  check_pool_grid_args(grad_coarse_in, valid_coarse_in, f);
+  check_pool_grid_backward_args(grad_coarse_in, valid_coarse_in, H, W, f);
   auto gc = grad_coarse_in.contiguous();
   auto vc = valid_coarse_in.contiguous();
   const int64_t B = gc.size(0), Hc = gc.size(1), Wc = gc.size(2);
-  TORCH_CHECK(Hc == ceil_div(H, f) && Wc == ceil_div(W, f),
-              "mvcnet::_pool_grid_backward: 'grad_coarse' has spatial size ", Hc, "x", Wc,
-              ", expected ceil(", H, "/", f, ") x ceil(", W, "/", f, ")");
   auto grad = at::empty({B, H, W, 2}, gc.options());
   if (grad.numel() == 0) return grad;
   AT_DISPATCH_FLOATING_TYPES(gc.scalar_type(), "pool_grid_backward_cpu", [&] {
@@ -87,6 +86,8 @@ at::Tensor pool_grid_backward_cpu(const at::Tensor& grad_coarse_in,
 }  // namespace mvcnet::ops::detail
 
 TORCH_LIBRARY_IMPL(mvcnet, CPU, m) {
-  m.impl("pool_grid", &mvcnet::ops::detail::pool_grid_cpu);
-  m.impl("_pool_grid_backward", &mvcnet::ops::detail::pool_grid_backward_cpu);
+  using namespace mvcnet::ops::detail;  // the kernels above
+  m.impl("pool_grid", &CpuRoute<&pool_grid_cpu, &mvcnet::ops::composite::pool_grid>::call);
+  m.impl("_pool_grid_backward",
+         &CpuRoute<&pool_grid_backward_cpu, &mvcnet::ops::composite::pool_grid_backward>::call);
 }

@@ -23,7 +23,9 @@ MVCNET_AVX2 int64_t view_max(const float* feats, int64_t view_stride, const bool
       const auto m = _mm256_cmpgt_epi32(_mm256_cvtepu8_epi32(bytes), zero);
       const auto first = _mm256_cmpgt_epi32(zero, arg);  // no valid view yet
       const auto larger = _mm256_castps_si256(_mm256_cmp_ps(x, best, _CMP_GT_OQ));
-      const auto nan = _mm256_castps_si256(_mm256_cmp_ps(x, x, _CMP_UNORD_Q));
+      // The first NaN: x is NaN and best is not.
+      const auto nan = _mm256_castps_si256(_mm256_andnot_ps(_mm256_cmp_ps(best, best, _CMP_UNORD_Q),
+                                                            _mm256_cmp_ps(x, x, _CMP_UNORD_Q)));
       const auto take = _mm256_and_si256(m, _mm256_or_si256(first, _mm256_or_si256(larger, nan)));
       best = _mm256_blendv_ps(best, x, _mm256_castsi256_ps(take));
       arg = _mm256_blendv_epi8(arg, _mm256_set1_epi32(static_cast<int>(v)), take);

@@ -1,21 +1,13 @@
-#include <ATen/CPUGeneratorImpl.h>
 #include <ATen/Parallel.h>
 #include <torch/library.h>
 
-#include <mutex>
-
+#include "../composite/composite.h"
 #include "../math/counter_hash.h"
 #include "../stochastic_label_pool.h"
+#include "route.h"
 
 namespace mvcnet::ops::detail {
 namespace {
-
-uint64_t draw_seed(int64_t seed) {
-  if (seed >= 0) return static_cast<uint64_t>(seed);
-  auto gen = at::detail::getDefaultCPUGenerator();
-  std::lock_guard<std::mutex> lock(gen.mutex());
-  return at::check_generator<at::CPUGeneratorImpl>(gen)->random64();
-}
 
 at::Tensor stochastic_label_pool_cpu(const at::Tensor& labels_in, int64_t f, int64_t void_label,
                                      int64_t seed) {
@@ -26,7 +18,7 @@ at::Tensor stochastic_label_pool_cpu(const at::Tensor& labels_in, int64_t f, int
   auto out = at::empty({B, Hc, Wc}, labels.options());
   if (out.numel() == 0) return out;
   // Block i draws splitmix64(key ^ i): the same for any thread count.
-  const uint64_t key = splitmix64(draw_seed(seed));
+  const uint64_t key = label_pool_key(seed);
   const int64_t* in = labels.data_ptr<int64_t>();
   int64_t* o = out.data_ptr<int64_t>();
   at::parallel_for(0, B * Hc * Wc, 256, [&](int64_t begin, int64_t end) {
@@ -61,5 +53,8 @@ at::Tensor stochastic_label_pool_cpu(const at::Tensor& labels_in, int64_t f, int
 }  // namespace mvcnet::ops::detail
 
 TORCH_LIBRARY_IMPL(mvcnet, CPU, m) {
-  m.impl("stochastic_label_pool", &mvcnet::ops::detail::stochastic_label_pool_cpu);
+  using namespace mvcnet::ops::detail;  // the kernels above
+  m.impl(
+      "stochastic_label_pool",
+      &CpuRoute<&stochastic_label_pool_cpu, &mvcnet::ops::composite::stochastic_label_pool>::call);
 }

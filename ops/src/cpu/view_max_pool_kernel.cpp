@@ -5,9 +5,11 @@
 #include <type_traits>
 
 #include "../checks.h"
+#include "../composite/composite.h"
 #include "../view_max_pool.h"
 #include "huge_pages.h"
 #include "mvcnet_cpu/cpu_features.h"
+#include "route.h"
 #include "simd_avx2.h"
 
 namespace mvcnet::ops::detail {
@@ -27,8 +29,9 @@ void view_max_chunk(const scalar_t* fv, int64_t view_stride, const bool* mv, int
     int64_t win = -1;
     for (int64_t v = 0; v < V; ++v) {
       const scalar_t x = fv[v * view_stride + k];
-      // First valid view, a larger value, or a NaN (propagated as in torch.max).
-      if (mv[v * mask_stride + k] && (win < 0 || x > top || std::isnan(x))) top = x, win = v;
+      // First valid view, a larger value, or the first NaN (propagated as in torch.max).
+      if (mv[v * mask_stride + k] && (win < 0 || x > top || (std::isnan(x) && !std::isnan(top))))
+        top = x, win = v;
     }
     best[k] = top;
     arg[k] = win;
@@ -81,15 +84,7 @@ std::tuple<at::Tensor, at::Tensor> view_max_pool_cpu(const at::Tensor& feats_in,
 
 at::Tensor view_max_pool_backward_cpu(const at::Tensor& grad_in, const at::Tensor& index_in,
                                       int64_t V) {
-  constexpr const char* op = "mvcnet::_view_max_pool_backward";
-  check_dim(op, "grad_pooled", grad_in, 4, "[B,C,H,W]");
-  check_floating(op, "grad_pooled", grad_in);
-  check_dim(op, "view_index", index_in, 4, "[B,C,H,W]");
-  check_dtype(op, "view_index", index_in, at::kLong, "view indices");
-  TORCH_CHECK(index_in.sizes() == grad_in.sizes(), op,
-              ": 'view_index' and 'grad_pooled' must have the same shape, got ",
-              shape_str(index_in.sizes()), " and ", shape_str(grad_in.sizes()));
-  TORCH_CHECK(V >= 0, op, ": argument 'num_views' must be >= 0, got ", V);
+  check_view_max_pool_backward_args(grad_in, index_in, V);
   auto g = grad_in.contiguous();
   auto index = index_in.contiguous();
   std::vector<int64_t> shape{V};
@@ -113,6 +108,10 @@ at::Tensor view_max_pool_backward_cpu(const at::Tensor& grad_in, const at::Tenso
 }  // namespace mvcnet::ops::detail
 
 TORCH_LIBRARY_IMPL(mvcnet, CPU, m) {
-  m.impl("view_max_pool", &mvcnet::ops::detail::view_max_pool_cpu);
-  m.impl("_view_max_pool_backward", &mvcnet::ops::detail::view_max_pool_backward_cpu);
+  using namespace mvcnet::ops::detail;  // the kernels above
+  m.impl("view_max_pool",
+         &CpuRoute<&view_max_pool_cpu, &mvcnet::ops::composite::view_max_pool>::call);
+  m.impl("_view_max_pool_backward",
+         &CpuRoute<&view_max_pool_backward_cpu,
+                   &mvcnet::ops::composite::view_max_pool_backward>::call);
 }

@@ -7,10 +7,12 @@
 #include <vector>
 
 #include "../checks.h"
+#include "../composite/composite.h"
 #include "../math/bilinear_taps.h"
 #include "../warp_bilinear.h"
 #include "huge_pages.h"
 #include "mvcnet_cpu/cpu_features.h"
+#include "route.h"
 #include "warp_bilinear_avx2.h"
 
 namespace mvcnet::ops::detail {
@@ -196,15 +198,12 @@ std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward_cpu(const at::Tensor& 
                                                               const at::Tensor& grid_in,
                                                               const at::Tensor& valid_in,
                                                               std::array<bool, 2> output_mask) {
-  check_warp_bilinear_args(src_in, grid_in, valid_in);
+  check_warp_bilinear_backward_args(grad_out_in, src_in, grid_in, valid_in);
   auto src = src_in.contiguous();
   auto grid = grid_in.contiguous();
   auto valid = valid_in.contiguous();
   const Dims d = dims_of(src, grid);
   check_index_range(d);
-  TORCH_CHECK(grad_out_in.sizes() == at::IntArrayRef({d.B, d.C, d.H, d.W}),
-              "mvcnet::_warp_bilinear_backward: argument 'grad_out' must have shape [B,C,H,W] = ",
-              shape_str({d.B, d.C, d.H, d.W}), ", got ", shape_str(grad_out_in.sizes()));
   auto grad_out = grad_out_in.to(src.scalar_type()).contiguous();
   at::Tensor grad_src, grad_grid;
   AT_DISPATCH_FLOATING_TYPES(src.scalar_type(), "warp_bilinear_backward_cpu", [&] {
@@ -232,6 +231,10 @@ std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward_cpu(const at::Tensor& 
 }  // namespace mvcnet::ops::detail
 
 TORCH_LIBRARY_IMPL(mvcnet, CPU, m) {
-  m.impl("warp_bilinear", &mvcnet::ops::detail::warp_bilinear_cpu);
-  m.impl("_warp_bilinear_backward", &mvcnet::ops::detail::warp_bilinear_backward_cpu);
+  using namespace mvcnet::ops::detail;  // the kernels above
+  m.impl("warp_bilinear",
+         &CpuRoute<&warp_bilinear_cpu, &mvcnet::ops::composite::warp_bilinear>::call);
+  m.impl("_warp_bilinear_backward",
+         &CpuRoute<&warp_bilinear_backward_cpu,
+                   &mvcnet::ops::composite::warp_bilinear_backward>::call);
 }

@@ -10,6 +10,10 @@
 
 namespace mvcnet::ops::detail {
 
+// Pixels: a projection this close outside the source image's border counts as inside
+// (absorbs the rounding of a point projected exactly onto the border).
+constexpr double kInsideTolerance = 1e-6;
+
 // One batch element's projection, row-major 3x3 matrices.
 struct Projection {
   double A[9];  // R_src_key * K_key^-1
