@@ -16,8 +16,10 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 option(MVCNET_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MVCNET_BUILD_BENCH "Build the benchmarks under tests/bench" ON)
 
-# Debian's libtorch-dev 1.13 installs its CMake package under the multiarch prefix.
-find_package(Torch REQUIRED)
+# Any LibTorch >= 1.13 with a CMake package: Debian's libtorch-dev (found without help),
+# the official LibTorch zip or a pip-installed torch (-DCMAKE_PREFIX_PATH=<its prefix>,
+# e.g. python3 -c "import torch; print(torch.utils.cmake_prefix_path)"), CUDA or not.
+find_package(Torch 1.13 REQUIRED)
 # at::parallel_for is inline and only parallel in code compiled with OpenMP (the backend
 # Debian's libtorch uses); without it our kernels would silently run on one thread.
 find_package(OpenMP REQUIRED)
@@ -26,6 +28,14 @@ find_package(OpenMP REQUIRED)
 add_library(mvcnet_warnings INTERFACE)
 # -Winvalid-pch: a precompiled header reused with other flags would silently be parsed again.
 target_compile_options(mvcnet_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-unused-parameter -Winvalid-pch)
+
+# Linking strictly: shared libraries refuse undefined symbols (a layer that uses one it
+# does not link fails at build time), with the ELF linkers' flag; other platforms'
+# linkers (Apple's ld refuses them by default) get nothing.
+add_library(mvcnet_no_undefined INTERFACE)
+if(CMAKE_SYSTEM_NAME MATCHES "Linux|BSD")
+  target_link_options(mvcnet_no_undefined INTERFACE LINKER:--no-undefined)
+endif()
 
 add_subdirectory(ops)
 add_subdirectory(mvcnet)

@@ -48,5 +48,5 @@ train:
   log_every: 20
   val_every: 1000
   checkpoint_every: 1000
-  device: cpu                 # cpu (the custom ops have CPU kernels only so far)
+  device: cpu                 # any LibTorch device: cpu, cuda, cuda:1, mps, xpu (README, Training on a GPU)
   threads: 0                  # 0 = all cores

@@ -33,7 +33,7 @@ function(mvcnet_layer target folder)
   target_include_directories(${target} PUBLIC ${root})
   target_link_libraries(${target} PRIVATE mvcnet_warnings)
   # A call into a layer the target does not link fails here, not in a later program.
-  target_link_options(${target} PRIVATE -Wl,--no-undefined)
+  target_link_libraries(${target} PRIVATE mvcnet_no_undefined)
   # One symbol for all (not CMake's <target>_EXPORTS): the reused precompiled header must
   # see the same macros in every layer.
   set_target_properties(${target} PROPERTIES DEFINE_SYMBOL MVCNET_BUILDING_LIBRARY)

@@ -1,4 +1,25 @@
+# The Python tests need an interpreter that imports torch: MVCNET_PYTHON if given, else
+# the first of the interpreter CMake finds and the system's python3 that does (a
+# pyenv or venv python3 first on PATH often has no torch). None: those tests are left out.
 find_package(Python3 COMPONENTS Interpreter)
+set(MVCNET_PYTHON "" CACHE FILEPATH "Python interpreter with torch for the Python tests")
+if(NOT MVCNET_PYTHON)
+  foreach(candidate ${Python3_EXECUTABLE} /usr/bin/python3)
+    execute_process(COMMAND ${candidate} -c "import torch" RESULT_VARIABLE no_torch
+                    OUTPUT_QUIET ERROR_QUIET)
+    if(no_torch EQUAL 0)
+      set(MVCNET_PYTHON ${candidate} CACHE FILEPATH
+          "Python interpreter with torch for the Python tests" FORCE)
+      break()
+    endif()
+  endforeach()
+endif()
+if(MVCNET_PYTHON)
+  message(STATUS "Python tests run with ${MVCNET_PYTHON}")
+else()
+  message(WARNING "No Python interpreter imports torch: the Python tests are left out "
+                  "(set MVCNET_PYTHON to one that does)")
+endif()
 include(GoogleTest)
 
 # A GoogleTest binary of every *_test.cpp in the calling folder, linked to the layers

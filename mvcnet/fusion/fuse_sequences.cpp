@@ -24,10 +24,6 @@ double since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
-// The warping ops have CPU kernels only (README, Custom ops): scores are fused on the
-// CPU whatever device the network runs on.
-const torch::Device kFusionDevice(torch::kCPU);
-
 torch::Tensor pose_tensor(const Eigen::Matrix4d& T) {
   const Eigen::Matrix<float, 4, 4, Eigen::RowMajor> m = T.cast<float>();
   return torch::from_blob(const_cast<float*>(m.data()), {4, 4}, torch::kFloat).clone();
@@ -61,10 +57,14 @@ FrameChunk load_frames(const data::SequenceDataset& d, int64_t i, const std::vec
   return {torch::stack(rgb), torch::stack(depth), torch::stack(T)};
 }
 
-// Stage 3, predict: finest-scale class scores on the fusion device.
-torch::Tensor predict(model::Predictor& predictor, const torch::Tensor& rgb,
-                      const torch::Tensor& depth) {
-  return predictor.scores(rgb, depth).to(kFusionDevice);
+// Host images and poses onto the network's device (through page-locked memory on CUDA).
+torch::Tensor to_device(const torch::Tensor& t, const torch::Device& device) {
+  if (device.is_cpu()) return t;
+  return (device.is_cuda() ? t.pin_memory() : t).to(device, /*non_blocking=*/device.is_cuda());
+}
+
+FrameChunk to_device(FrameChunk c, const torch::Device& device) {
+  return {to_device(c.rgb, device), to_device(c.depth, device), to_device(c.T_frame_key, device)};
 }
 
 void write_summary(const FuseOptions& o, const FuseSummary& s, const model::Predictor& predictor) {
@@ -108,6 +108,7 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
   if (o.views < 0 || o.batch < 1)
     throw std::invalid_argument("fuse_sequences: views must be >= 0 and batch >= 1");
   const auto& info = predictor.info();
+  const torch::Device device = predictor.device();
   const auto files = data::split_sequence_files(o.sequences, o.split);
   if (files.empty()) throw std::runtime_error("no sequence files found in the given --sequences");
   const data::SequenceDataset d(files, info.width, info.height);
@@ -123,33 +124,37 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
     const std::vector<int> chosen = choose_views(d.sequence(i), o.views);
     s.load_s += since(t);
 
-    // Stage 3, predict (the keyframe here, the frames chunk by chunk below).
+    // Stage 3, predict (the keyframe here, the frames chunk by chunk below). Network,
+    // warping and fusion run on the predictor's device; only the outputs come back.
     t = Clock::now();
+    const torch::Tensor key_depth = to_device(key.depth.unsqueeze(0), device);
+    const torch::Tensor key_K = to_device(key.K, device);
     const torch::Tensor key_scores =
-        predict(predictor, key.rgb.unsqueeze(0), key.depth.unsqueeze(0));
+        predictor.scores(to_device(key.rgb.unsqueeze(0), device), key_depth);
     s.network_s += since(t);
     // Stage 4, fuse: the keyframe's scores plus every chosen frame's, warped, chunk by chunk.
     torch::Tensor fused = key_scores.clone();
-    const torch::Tensor key_depth = key.depth.unsqueeze(0);
     for (size_t b = 0; b < chosen.size(); b += size_t(o.batch)) {
       t = Clock::now();
-      const auto chunk = load_frames(
-          d, i,
-          {chosen.begin() + b, chosen.begin() + std::min(chosen.size(), b + size_t(o.batch))});
+      const auto chunk = to_device(
+          load_frames(
+              d, i,
+              {chosen.begin() + b, chosen.begin() + std::min(chosen.size(), b + size_t(o.batch))}),
+          device);
       s.load_s += since(t);
       t = Clock::now();
-      const auto scores = predict(predictor, chunk.rgb, chunk.depth);
+      const auto scores = predictor.scores(chunk.rgb, chunk.depth);
       s.network_s += since(t);
       t = Clock::now();
-      fused += model::warped_score_sum(scores, key_depth, chunk.depth, chunk.T_frame_key, key.K,
+      fused += model::warped_score_sum(scores, key_depth, chunk.depth, chunk.T_frame_key, key_K,
                                        info.occlusion_tol);
       s.fusion_s += since(t);
     }
 
     // Stage 5, write.
     t = Clock::now();
-    write_keyframe_outputs(o.out, io::sequence_name(d.file(i)), key_scores, fused, key.labels,
-                           o.probabilities);
+    write_keyframe_outputs(o.out, io::sequence_name(d.file(i)), key_scores.cpu(), fused.cpu(),
+                           key.labels, o.probabilities);
     s.write_s += since(t);
     total_views += int64_t(chosen.size());
     ++s.keyframes;

@@ -94,12 +94,12 @@ void save_model_checkpoint(const std::string& path, FuseNet& net, const ModelInf
   io::write_atomically(path, [&](const std::string& tmp) { archive.save_to(tmp); });
 }
 
-torch::serialize::InputArchive open_archive(const std::string& path) {
+torch::serialize::InputArchive open_archive(const std::string& path, const torch::Device& device) {
   if (!std::filesystem::is_regular_file(path))
     throw std::runtime_error(path + ": file does not exist");
   torch::serialize::InputArchive archive;
   try {
-    archive.load_from(path);
+    archive.load_from(path, device);
   } catch (const c10::Error& e) {
     throw std::runtime_error(path + ": neither a checkpoint nor a TorchScript model (" +
                              e.what_without_backtrace() + ")");

@@ -19,7 +19,9 @@ std::pair<FuseNet, ModelInfo> read_model(torch::serialize::InputArchive& archive
 
 // Opens a torch::serialize archive (checkpoints and TorchScript files both are);
 // errors name the file: missing, or not such an archive.
-torch::serialize::InputArchive open_archive(const std::string& path);
+// Tensors are mapped onto `device` whatever device wrote them.
+torch::serialize::InputArchive open_archive(const std::string& path,
+                                            const torch::Device& device = torch::kCPU);
 
 // Atomic file write / read of just the model. Errors name the file and the key.
 void save_model_checkpoint(const std::string& path, FuseNet& net, const ModelInfo& info);

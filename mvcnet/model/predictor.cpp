@@ -11,7 +11,8 @@ namespace {
 class CheckpointPredictor : public Predictor {
  public:
   CheckpointPredictor(FuseNet net, ModelInfo info, const torch::Device& device)
-      : net_(std::move(net)), device_(device) {
+      : net_(std::move(net)) {
+    device_ = device;
     info_ = std::move(info);
     kind_ = "checkpoint";
     net_->to(device_);
@@ -24,13 +25,13 @@ class CheckpointPredictor : public Predictor {
 
  private:
   FuseNet net_;
-  torch::Device device_;
 };
 
 class ScriptPredictor : public Predictor {
  public:
   ScriptPredictor(torch::jit::Module m, const std::string& path, const torch::Device& device)
-      : module_(std::move(m)), device_(device) {
+      : module_(std::move(m)) {
+    device_ = device;
     kind_ = "torchscript";
     try {
       auto& o = info_.options;
@@ -59,7 +60,6 @@ class ScriptPredictor : public Predictor {
 
  private:
   torch::jit::Module module_;
-  torch::Device device_;
 };
 
 }  // namespace
@@ -67,7 +67,7 @@ class ScriptPredictor : public Predictor {
 std::unique_ptr<Predictor> Predictor::load(const std::string& path, const torch::Device& device) {
   // Both kinds are TorchScript-format archives; a checkpoint has mvcnet's info keys.
   {
-    auto a = open_archive(path);
+    auto a = open_archive(path, device);
     c10::IValue version;
     if (a.try_read("info.format_version", version)) {
       auto [net, info] = read_model(a, path);

@@ -21,14 +21,16 @@ class Predictor {
                                          const torch::Device& device = torch::kCPU);
   virtual ~Predictor() = default;
   // Finest-scale class scores [B,K,H,W] of rgb [B,3,H,W] in [0,1], depth [B,1,H,W] metres,
-  // at info().height x info().width; eval mode, no gradients.
+  // at info().height x info().width, on device(); eval mode, no gradients.
   virtual torch::Tensor scores(const torch::Tensor& rgb, const torch::Tensor& depth) = 0;
   const ModelInfo& info() const { return info_; }
-  const std::string& kind() const { return kind_; }  // "torchscript" or "checkpoint"
+  const std::string& kind() const { return kind_; }        // "torchscript" or "checkpoint"
+  const torch::Device& device() const { return device_; }  // where the network runs
 
  protected:
   ModelInfo info_;
   std::string kind_;
+  torch::Device device_{torch::kCPU};
 };
 
 }  // namespace mvcnet::model

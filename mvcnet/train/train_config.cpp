@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "mvcnet/eval/class_names.h"
+#include "mvcnet/model/device.h"
 #include "mvcnet/model/variants.h"
 
 namespace mvcnet::train {
@@ -86,15 +87,14 @@ TrainConfig read_train_config(config::Section root) {
   c.log_every = t.integer("log_every", int(c.log_every), 1, 1000000000);
   c.val_every = t.integer("val_every", int(c.val_every), 1, 1000000000);
   c.checkpoint_every = t.integer("checkpoint_every", int(c.checkpoint_every), 1, 1000000000);
-  // The custom ops have CPU kernels only, and every variant runs one in its loss (label
-  // pooling) or forward (warping, view pooling): refused here, naming the key, rather
+  // A device this build and machine cannot run is refused here, naming the key, rather
   // than at the first step.
   c.device = t.text("device", c.device);
-  if (c.device != "cpu")
-    throw config::ConfigError(t.where("device") + " must be cpu, got '" + c.device +
-                              "': the custom ops (stochastic_label_pool, depth_warp_grid, "
-                              "warp_bilinear, view_max_pool) have CPU kernels only in this build "
-                              "(mvcnet-fuse --device cuda runs the network on CUDA)");
+  try {
+    model::parse_device(c.device);
+  } catch (const std::invalid_argument& e) {
+    throw config::ConfigError(t.where("device") + ": " + e.what());
+  }
   c.threads = t.integer("threads", c.threads, 0, 1024);
   c.sampler.seed = c.seed;
   c.loader.seed = c.seed;

@@ -39,8 +39,8 @@ struct TrainConfig {
   uint64_t seed = 0;
   // schedule
   int64_t log_every = 20, val_every = 1000, checkpoint_every = 1000;
-  std::string device = "cpu";
-  int threads = 0;  // 0 = all cores
+  std::string device = "cpu";  // any device LibTorch parses and this machine has (model/device.h)
+  int threads = 0;             // 0 = all cores
 };
 
 // Reads every section (run, model, data, train); Config::check_all_read() afterwards

@@ -14,6 +14,7 @@
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/json.h"
 #include "mvcnet/io/progress.h"
+#include "mvcnet/model/device.h"
 #include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/model/torchscript_export.h"
 #include "mvcnet/model/vgg16_import.h"
@@ -60,10 +61,14 @@ torch::Tensor class_weights_of(const data::SequenceDataset& d, int64_t K) {
   return model::median_frequency_weights(pixels, image_pixels);
 }
 
+// To a GPU through page-locked host memory, so that the copy does not block the host
+// (pinning is a CUDA facility; other devices get plain copies).
 data::MultiViewBatch to_device(data::MultiViewBatch b, const torch::Device& dev) {
+  if (dev.is_cpu()) return b;
+  const bool pin = dev.is_cuda();
   for (auto* t : {&b.key_rgb, &b.key_depth, &b.key_labels, &b.key_K, &b.frame_rgb, &b.frame_depth,
                   &b.T_frame_key, &b.frame_K})
-    if (t->defined()) *t = t->to(dev);
+    if (t->defined()) *t = (pin ? t->pin_memory() : *t).to(dev, /*non_blocking=*/pin);
   return b;
 }
 
@@ -102,7 +107,7 @@ void check_finite_losses(int64_t iteration, const std::vector<double>& scale_los
 }
 
 Trainer::Trainer(const TrainConfig& config, const TrainOptions& options)
-    : config_(config), options_(options), device_(config.device) {
+    : config_(config), options_(options), device_(model::parse_device(config.device)) {
   at::set_num_threads(config_.threads > 0 ? config_.threads
                                           : int(std::max(1u, std::thread::hardware_concurrency())));
   prepare_run_folder();
@@ -163,7 +168,7 @@ void Trainer::build() {
   const fs::path out(out_);
   std::string metrics;
   if (options_.resume) {
-    auto loaded = load_training_checkpoint(last_path_, make_optimizer);
+    auto loaded = load_training_checkpoint(last_path_, make_optimizer, device_);
     const std::string differs = config_difference(loaded.progress.config, options_.config_yaml);
     if (!differs.empty())
       throw std::runtime_error(last_path_ + ": the run was configured differently (" + differs +

@@ -22,7 +22,7 @@ torch::Tensor to_tensor(const std::vector<double>& v) {
 }
 
 std::vector<double> from_tensor(const torch::Tensor& t) {
-  auto c = t.contiguous().to(torch::kDouble);
+  auto c = t.to(torch::kCPU, torch::kDouble).contiguous();
   return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
 }
 
@@ -52,8 +52,9 @@ void save_training_checkpoint(const std::string& path, model::FuseNet& net,
 
 LoadedCheckpoint load_training_checkpoint(
     const std::string& path,
-    const std::function<torch::optim::Optimizer&(model::FuseNet&)>& optimizer_for) {
-  auto a = model::open_archive(path);
+    const std::function<torch::optim::Optimizer&(model::FuseNet&)>& optimizer_for,
+    const torch::Device& device) {
+  auto a = model::open_archive(path, device);
   LoadedCheckpoint c;
   auto& s = c.progress;
   s.iteration = need(a, "trainer.iteration", path).toInt();
@@ -67,7 +68,7 @@ LoadedCheckpoint load_training_checkpoint(
   s.train_curve = from_tensor(need(a, "trainer.train_curve", path).toTensor());
   s.val_curve = from_tensor(need(a, "trainer.val_curve", path).toTensor());
   s.config = need(a, "trainer.config", path).toStringRef();
-  s.rng = need(a, "trainer.rng", path).toTensor();
+  s.rng = need(a, "trainer.rng", path).toTensor().cpu();  // the CPU generator's state
   std::tie(c.net, c.info) = model::read_model(a, path);
   torch::serialize::InputArchive opt;
   if (!a.try_read("optimizer", opt))

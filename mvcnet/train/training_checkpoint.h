@@ -38,10 +38,13 @@ struct LoadedCheckpoint {
   TrainingProgress progress;
 };
 // Loads model and trainer state; `optimizer_for` is called with the loaded network
-// and returns the optimiser whose state is then restored. Errors name the file.
+// and returns the optimiser whose state is then restored. The model's weights and the
+// optimiser's state are mapped onto `device`, whatever device wrote the checkpoint.
+// Errors name the file.
 LoadedCheckpoint load_training_checkpoint(
     const std::string& path,
-    const std::function<torch::optim::Optimizer&(model::FuseNet&)>& optimizer_for);
+    const std::function<torch::optim::Optimizer&(model::FuseNet&)>& optimizer_for,
+    const torch::Device& device = torch::kCPU);
 
 // Just the resolved config stored in a training checkpoint.
 std::string checkpoint_config(const std::string& path);

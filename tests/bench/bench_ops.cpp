@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "../reference/aten_reference.h"
+#include "mvcnet_ops/composite_on_cpu.h"
 #include "mvcnet_ops/ops.h"
 
 namespace {
@@ -32,6 +33,21 @@ double median_seconds(const std::function<void()>& fn, int reps) {
   }
   std::sort(t.begin(), t.end());
   return t[t.size() / 2];
+}
+
+// One op timed on the CPU kernels and on the composite path (what other devices run).
+struct CompositeRow {
+  std::string op;
+  double kernel_s, composite_s;
+};
+
+CompositeRow kernel_vs_composite(const std::string& op, const std::function<void()>& fn, int reps) {
+  mvcnet::ops::set_composite_on_cpu(false);
+  const double kernel = median_seconds(fn, reps);
+  mvcnet::ops::set_composite_on_cpu(true);
+  const double composite = median_seconds(fn, reps);
+  mvcnet::ops::set_composite_on_cpu(false);
+  return {op, kernel, composite};
 }
 
 struct Row {
@@ -177,6 +193,60 @@ int main(int argc, char** argv) {
   rows.push_back({"view_max_pool fwd+bwd", median_seconds([&] { pool(true); }, reps),
                   median_seconds([&] { pool(false); }, reps), pool_bytes, 2.0});
 
+  // Every op and backward op, CPU kernels against the composite implementation.
+  std::vector<CompositeRow> composite_rows;
+  {
+    at::NoGradGuard no_grad;
+    mvcnet::ops::set_composite_on_cpu(false);
+    auto [grid, valid] = mvcnet::ops::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05);
+    auto s = src.detach();
+    auto out = mvcnet::ops::warp_bilinear(s, grid, valid);
+    auto [coarse, coarse_valid] = mvcnet::ops::pool_grid(grid, valid, 2);
+    auto f = feats.detach();
+    auto [pooled, index] = mvcnet::ops::view_max_pool(f, fvalid);
+    auto labels = at::randint(0, 14, {V, H, W}, gen);
+    auto call = [](const char* name) {
+      return c10::Dispatcher::singleton().findSchemaOrThrow(name, "");
+    };
+    static auto warp_bwd = call("mvcnet::_warp_bilinear_backward")
+                               .typed<std::tuple<at::Tensor, at::Tensor>(
+                                   const at::Tensor&, const at::Tensor&, const at::Tensor&,
+                                   const at::Tensor&, std::array<bool, 2>)>();
+    static auto pool_bwd =
+        call("mvcnet::_pool_grid_backward")
+            .typed<at::Tensor(const at::Tensor&, const at::Tensor&, int64_t, int64_t, int64_t)>();
+    static auto max_bwd = call("mvcnet::_view_max_pool_backward")
+                              .typed<at::Tensor(const at::Tensor&, const at::Tensor&, int64_t)>();
+    const std::array<bool, 2> both{true, true};
+    composite_rows = {
+        kernel_vs_composite(
+            "depth_warp_grid (with occlusion)",
+            [&] { mvcnet::ops::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05); }, reps),
+        kernel_vs_composite(
+            "warp_bilinear", [&] { mvcnet::ops::warp_bilinear(s, grid, valid); }, reps),
+        kernel_vs_composite(
+            "_warp_bilinear_backward (src, grid)",
+            [&] { warp_bwd.call(grad_out, s, grid, valid, both); }, reps),
+        kernel_vs_composite(
+            "pool_grid (factor 2)", [&] { mvcnet::ops::pool_grid(grid, valid, 2); }, reps),
+        kernel_vs_composite(
+            "_pool_grid_backward", [&] { pool_bwd.call(coarse, coarse_valid, H, W, 2); }, reps),
+        kernel_vs_composite(
+            "view_max_pool", [&] { mvcnet::ops::view_max_pool(f, fvalid); }, reps),
+        kernel_vs_composite(
+            "_view_max_pool_backward", [&] { max_bwd.call(grad_pooled, index, V); }, reps),
+        kernel_vs_composite(
+            "stochastic_label_pool (factor 8)",
+            [&] { mvcnet::ops::stochastic_label_pool(labels, 8, 0, 1); }, reps),
+    };
+    (void)out;
+    (void)pooled;
+  }
+  std::printf("\n%-42s %12s %14s %8s\n", "op (CPU)", "kernels ms", "composite ms", "ratio");
+  for (const auto& r : composite_rows)
+    std::printf("%-42s %12.1f %14.1f %7.1fx\n", r.op.c_str(), r.kernel_s * 1e3, r.composite_s * 1e3,
+                r.composite_s / r.kernel_s);
+
   std::printf("\n%-42s %10s %10s %8s %10s %12s\n", "case", "ours ms", "ATen ms", "speedup",
               "ours GB/s", "x mem bound");
   for (const auto& r : rows) {
@@ -209,6 +279,13 @@ int main(int argc, char** argv) {
         << ", \"bytes\": " << r.bytes
         << ", \"times_memory_bound\": " << r.ours_s / (r.bytes / bandwidth) << "}"
         << (i + 1 < rows.size() ? "," : "") << "\n";
+    }
+    f << "  ],\n  \"kernels_vs_composite\": [\n";
+    for (size_t i = 0; i < composite_rows.size(); ++i) {
+      const auto& r = composite_rows[i];
+      f << "    {\"op\": \"" << r.op << "\", \"kernels_ms\": " << r.kernel_s * 1e3
+        << ", \"composite_ms\": " << r.composite_s * 1e3 << "}"
+        << (i + 1 < composite_rows.size() ? "," : "") << "\n";
     }
     f << "  ]\n}\n";
     f.close();

@@ -5,7 +5,8 @@ mvcnet_test_suite(mvcnet_ops_tests mvcnet_ops_registered mvcnet_cpu_features)
 gtest_discover_tests(mvcnet_ops_tests TEST_PREFIX composite_on_cpu. DISCOVERY_TIMEOUT 60
                      PROPERTIES TIMEOUT 900 ENVIRONMENT MVCNET_OPS_COMPOSITE=1)
 
-# The Debian interpreter is the one python3-torch is installed for.
-add_test(NAME python_ops_roundtrip
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/../python/test_ops.py
-                 $<TARGET_FILE:mvcnet_ops>)
+if(MVCNET_PYTHON)
+  add_test(NAME python_ops_roundtrip
+           COMMAND ${MVCNET_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/../python/test_ops.py
+                   $<TARGET_FILE:mvcnet_ops>)
+endif()

@@ -1,6 +1,8 @@
 """Loads models exported from C++ (mvcnet_export_fixture) with torch.jit.load after
 torch.ops.load_library, and checks forward and fuse against the C++ modules' outputs.
-Arguments: the ops library, the fixture's folder."""
+Arguments: the ops library, the fixture's folder. With MVCNET_OPS_COMPOSITE=1 the ops run
+their composite implementation (the one every non-CPU device runs) and the models are
+moved with .to() first, as a user moves them to a GPU."""
 import os
 import sys
 
@@ -9,10 +11,13 @@ import torch
 
 def main(library, folder):
     torch.ops.load_library(library)
+    composite = os.environ.get("MVCNET_OPS_COMPOSITE") == "1"
     expected = torch.jit.load(os.path.join(folder, "expected.pt"))
     rgb, depth, T, K = expected.rgb, expected.depth, expected.T, expected.K
     for classes in (13, 40):
         model = torch.jit.load(os.path.join(folder, f"model{classes}.pt"))
+        if composite:
+            model = model.to(torch.device("cpu"), torch.float32)
         assert model.num_classes == classes and len(model.class_names) == classes
         assert (model.height, model.width) == tuple(rgb.shape[2:])
         with torch.no_grad():
@@ -23,7 +28,8 @@ def main(library, folder):
         want = getattr(expected, f"fuse{classes}")
         assert fused.shape == (1, classes) + tuple(rgb.shape[2:])
         assert torch.allclose(fused, want, atol=1e-4, rtol=1e-5), (fused - want).abs().max()
-    print("python export test: forward and fuse match the C++ modules for 13 and 40 classes")
+    print("python export test (%s ops): forward and fuse match the C++ modules for 13 and 40 "
+          "classes" % ("composite" if composite else "CPU kernel"))
 
 
 if __name__ == "__main__":

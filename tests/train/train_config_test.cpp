@@ -130,9 +130,21 @@ TEST(TrainConfig, InconsistentSettingsAreErrorsNamingTheKey) {
             std::string::npos);
   EXPECT_NE(message("fusenet_sf3.yaml", {"train.lrr=0.1"}).find("unknown key 'train.lrr'"),
             std::string::npos);
-  EXPECT_NE(message("fusenet_sf3.yaml", {"train.device=cuda"})
-                .find("key 'train.device' must be cpu, got 'cuda'"),
+  // Devices this build and machine cannot run fail when the config is read, naming the
+  // key, the value and what there is (this machine: no CUDA).
+  if (!torch::cuda::is_available()) {
+    const auto cuda = message("mvcnet_maxpool.yaml", {"train.device=cuda"});
+    EXPECT_NE(cuda.find("key 'train.device'"), std::string::npos) << cuda;
+    EXPECT_NE(cuda.find("device 'cuda' is not available"), std::string::npos) << cuda;
+    EXPECT_NE(cuda.find("no CUDA"), std::string::npos) << cuda;
+    EXPECT_NE(cuda.find("this build and machine have cpu"), std::string::npos) << cuda;
+  }
+  EXPECT_NE(message("fusenet_sf3.yaml", {"train.device=gpu0"}).find("'gpu0' is not a device name"),
             std::string::npos);
+  EXPECT_NE(message("fusenet_sf3.yaml", {"train.device=meta"}).find("not meta"), std::string::npos);
+  EXPECT_NE(message("fusenet_sf3.yaml", {"train.device=cpu:3"}).find("one CPU device"),
+            std::string::npos);
+  EXPECT_EQ(message("fusenet_sf3.yaml", {"train.device=cpu"}), "no error");
   EXPECT_NE(message("fusenet_sf3.yaml", {"data.classes=nyu99"}).find("key 'data.classes'"),
             std::string::npos);
   EXPECT_NE(message("fusenet_sf3.yaml", {"model.vgg16=x.pt", "model.width=0.5"})

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "mvcnet/fusion/fuse_sequences.h"
+#include "mvcnet/model/device.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"Bayesian multi-view fusion of a model's predictions into keyframes"};
@@ -28,18 +29,20 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   app.add_flag("--probabilities", o.probabilities, "also write the fused probabilities (.npy)");
-  app.add_option("--device", device, "cpu or cuda")->capture_default_str();
+  app.add_option("--device", device, "cpu, cuda, cuda:1, mps, ... (network, warping and fusion)")
+      ->capture_default_str();
   app.add_option("--threads", threads, "CPU threads (default: all)");
   CLI11_PARSE(app, argc, argv);
   at::set_num_threads(threads > 0 ? threads
                                   : int(std::max(1u, std::thread::hardware_concurrency())));
   try {
-    if (device != "cpu" && device != "cuda")
-      throw std::invalid_argument("--device must be cpu or cuda, got '" + device + "'");
-    if (device == "cuda" && !torch::cuda::is_available())
-      throw std::runtime_error("--device cuda: this LibTorch build has no CUDA device available");
-    auto predictor = mvcnet::model::Predictor::load(
-        model, device == "cuda" ? torch::Device(torch::kCUDA) : torch::Device(torch::kCPU));
+    c10::Device where(c10::kCPU);
+    try {
+      where = mvcnet::model::parse_device(device);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("--device: ") + e.what());
+    }
+    auto predictor = mvcnet::model::Predictor::load(model, where);
     const auto s = mvcnet::fusion::fuse_sequences(*predictor, o);
     spdlog::info(
         "{} keyframes, {:.1f} views each: {:.2f} keyframes/s (network {:.1f} s, warping + "

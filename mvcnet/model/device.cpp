@@ -1,0 +1,62 @@
+#include "mvcnet/model/device.h"
+
+#include <ATen/Context.h>
+#include <torch/cuda.h>
+
+#include <stdexcept>
+
+namespace mvcnet::model {
+
+std::string available_devices() {
+  std::string s = "cpu";
+  for (int64_t i = 0; i < int64_t(torch::cuda::device_count()); ++i)
+    s += ", cuda:" + std::to_string(i);
+  if (at::hasMPS()) s += ", mps";
+  if (at::hasXPU()) s += ", xpu";
+  return s;
+}
+
+c10::Device parse_device(const std::string& text) {
+  c10::optional<c10::Device> parsed;
+  try {
+    parsed = c10::Device(text);
+  } catch (const c10::Error&) {
+    throw std::invalid_argument("'" + text +
+                                "' is not a device name LibTorch knows (cpu, cuda, cuda:1, mps, "
+                                "xpu, ...); this build and machine have " +
+                                available_devices());
+  }
+  const c10::Device d = *parsed;
+  const auto unavailable = [&](const std::string& why) {
+    return std::invalid_argument("device '" + text + "' is not available: " + why +
+                                 "; this build and machine have " + available_devices());
+  };
+  switch (d.type()) {
+    case c10::DeviceType::CPU:
+      if (d.has_index() && d.index() != 0) throw unavailable("there is one CPU device, cpu");
+      return d;
+    case c10::DeviceType::CUDA: {
+      const int64_t n = int64_t(torch::cuda::device_count());
+      if (!torch::cuda::is_available())
+        throw unavailable(at::hasCUDA() ? "this LibTorch build has CUDA, but no GPU is visible"
+                                        : "this LibTorch build has no CUDA "
+                                          "(torch::cuda::is_available() is false)");
+      if (d.has_index() && d.index() >= n)
+        throw unavailable("there are " + std::to_string(n) + " CUDA devices");
+      return d;
+    }
+    case c10::DeviceType::MPS:
+      if (!at::hasMPS()) throw unavailable("this LibTorch build has no MPS (Apple GPU) support");
+      return d;
+    case c10::DeviceType::XPU:
+      if (!at::hasXPU()) throw unavailable("this LibTorch build has no XPU support");
+      return d;
+    default:
+      throw unavailable(
+          "training and fusion need a device that holds data and runs ATen "
+          "(cpu, cuda, mps or xpu), not " +
+          c10::DeviceTypeName(d.type(), /*lower_case=*/true));
+  }
+}
+
+}  // namespace mvcnet::model

@@ -1,0 +1,18 @@
+// The device a user names (train.device, mvcnet-fuse --device): any string LibTorch
+// parses (cpu, cuda, cuda:1, mps, xpu, ...) that this LibTorch build can run here.
+#pragma once
+
+#include <c10/core/Device.h>
+
+#include <string>
+
+namespace mvcnet::model {
+
+// Throws std::invalid_argument saying what is wrong with `text` and which devices this
+// build and machine have; callers prefix the key or argument that gave it.
+c10::Device parse_device(const std::string& text);
+
+// The devices this build and machine can run, e.g. "cpu, cuda:0, cuda:1".
+std::string available_devices();
+
+}  // namespace mvcnet::model
