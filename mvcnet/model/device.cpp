@@ -1,18 +1,26 @@
 #include "mvcnet/model/device.h"
 
 #include <ATen/Context.h>
+#include <c10/core/impl/DeviceGuardImplInterface.h>
 #include <torch/cuda.h>
 
 #include <stdexcept>
 
 namespace mvcnet::model {
+namespace {
+
+// An XPU backend registers its device guard when it is compiled in (LibTorch 1.13 has
+// no at::hasXPU).
+bool has_xpu() { return c10::impl::hasDeviceGuardImpl(c10::DeviceType::XPU); }
+
+}  // namespace
 
 std::string available_devices() {
   std::string s = "cpu";
   for (int64_t i = 0; i < int64_t(torch::cuda::device_count()); ++i)
     s += ", cuda:" + std::to_string(i);
   if (at::hasMPS()) s += ", mps";
-  if (at::hasXPU()) s += ", xpu";
+  if (has_xpu()) s += ", xpu";
   return s;
 }
 
@@ -49,7 +57,7 @@ c10::Device parse_device(const std::string& text) {
       if (!at::hasMPS()) throw unavailable("this LibTorch build has no MPS (Apple GPU) support");
       return d;
     case c10::DeviceType::XPU:
-      if (!at::hasXPU()) throw unavailable("this LibTorch build has no XPU support");
+      if (!has_xpu()) throw unavailable("this LibTorch build has no XPU support");
       return d;
     default:
       throw unavailable(
