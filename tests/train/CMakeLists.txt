@@ -1,1 +1,1 @@
-mvcnet_test_suite(mvcnet_train_tests mvcnet_train mvcnet_fusion)
+mvcnet_test_suite(mvcnet_train_tests mvcnet_train mvcnet_fusion mvcnet_cpu_features)
