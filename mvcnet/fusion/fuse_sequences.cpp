@@ -14,6 +14,7 @@
 #include "mvcnet/io/json.h"
 #include "mvcnet/io/progress.h"
 #include "mvcnet/model/bayesian_fusion.h"
+#include "mvcnet/model/device.h"
 
 namespace mvcnet::fusion {
 namespace {
@@ -57,11 +58,7 @@ FrameChunk load_frames(const data::SequenceDataset& d, int64_t i, const std::vec
   return {torch::stack(rgb), torch::stack(depth), torch::stack(T)};
 }
 
-// Host images and poses onto the network's device (through page-locked memory on CUDA).
-torch::Tensor to_device(const torch::Tensor& t, const torch::Device& device) {
-  if (device.is_cpu()) return t;
-  return (device.is_cuda() ? t.pin_memory() : t).to(device, /*non_blocking=*/device.is_cuda());
-}
+using model::to_device;
 
 FrameChunk to_device(FrameChunk c, const torch::Device& device) {
   return {to_device(c.rgb, device), to_device(c.depth, device), to_device(c.T_frame_key, device)};

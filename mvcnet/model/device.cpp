@@ -67,4 +67,10 @@ c10::Device parse_device(const std::string& text) {
   }
 }
 
+at::Tensor to_device(const at::Tensor& host, const c10::Device& device) {
+  if (device.is_cpu()) return host;
+  const bool pin = device.is_cuda();
+  return (pin ? host.pin_memory() : host).to(device, /*non_blocking=*/pin);
+}
+
 }  // namespace mvcnet::model

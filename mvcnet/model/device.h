@@ -2,6 +2,7 @@
 // parses (cpu, cuda, cuda:1, mps, xpu, ...) that this LibTorch build can run here.
 #pragma once
 
+#include <ATen/core/Tensor.h>
 #include <c10/core/Device.h>
 
 #include <string>
@@ -14,5 +15,9 @@ c10::Device parse_device(const std::string& text);
 
 // The devices this build and machine can run, e.g. "cpu, cuda:0, cuda:1".
 std::string available_devices();
+
+// A host tensor onto `device`: through page-locked memory and a non-blocking copy on CUDA
+// (pinning is a CUDA facility), a plain copy elsewhere, itself on the CPU.
+at::Tensor to_device(const at::Tensor& host, const c10::Device& device);
 
 }  // namespace mvcnet::model

@@ -67,7 +67,7 @@ class ScriptPredictor : public Predictor {
 std::unique_ptr<Predictor> Predictor::load(const std::string& path, const torch::Device& device) {
   // Both kinds are TorchScript-format archives; a checkpoint has mvcnet's info keys.
   {
-    auto a = open_archive(path, device);
+    auto a = open_archive(path);  // on the CPU: a TorchScript file is only probed here
     c10::IValue version;
     if (a.try_read("info.format_version", version)) {
       auto [net, info] = read_model(a, path);

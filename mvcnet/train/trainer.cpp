@@ -61,14 +61,10 @@ torch::Tensor class_weights_of(const data::SequenceDataset& d, int64_t K) {
   return model::median_frequency_weights(pixels, image_pixels);
 }
 
-// To a GPU through page-locked host memory, so that the copy does not block the host
-// (pinning is a CUDA facility; other devices get plain copies).
 data::MultiViewBatch to_device(data::MultiViewBatch b, const torch::Device& dev) {
-  if (dev.is_cpu()) return b;
-  const bool pin = dev.is_cuda();
   for (auto* t : {&b.key_rgb, &b.key_depth, &b.key_labels, &b.key_K, &b.frame_rgb, &b.frame_depth,
                   &b.T_frame_key, &b.frame_K})
-    if (t->defined()) *t = (pin ? t->pin_memory() : *t).to(dev, /*non_blocking=*/pin);
+    if (t->defined()) *t = model::to_device(*t, dev);
   return b;
 }
 
