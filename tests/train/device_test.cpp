@@ -83,6 +83,15 @@ double largest_drift(const std::vector<double>& a, const std::vector<double>& b,
   return drift;
 }
 
+// How many leading iterations agree within the bound.
+size_t agreeing_iterations(const std::vector<double>& a, const std::vector<double>& b) {
+  size_t n = 0;
+  while (n < std::min(a.size(), b.size()) &&
+         std::abs(b[n] - a[n]) <= kRelativeTolerance * std::abs(a[n]))
+    ++n;
+  return n;
+}
+
 // Every iteration logged, and the kAgreeingIterations from `first` on within the bound;
 // returns largest_drift.
 double expect_agreement(const std::vector<double>& a, const std::vector<double>& b,
@@ -103,7 +112,9 @@ TEST(TrainingOnTheCompositePath, GivesTheKernelsLossesForMaxPoolAndBayesian) {
     train(composite, variant, OpsPath::kComposite);
     const double drift = expect_agreement(losses(kernel), losses(composite));
     std::cout << variant << ": kernels vs composite, largest relative loss difference over "
-              << kIterations << " iterations " << drift << "\n";
+              << kIterations << " iterations " << drift << ", leading iterations within "
+              << kRelativeTolerance << ": "
+              << agreeing_iterations(losses(kernel), losses(composite)) << "\n";
     RecordProperty(variant + "_kernels_vs_composite_drift", std::to_string(drift));
     // Not a constant: the losses change, so agreeing lists mean agreeing training.
     const auto l = losses(kernel);
@@ -115,7 +126,8 @@ TEST(TrainingOnTheCompositePath, GivesTheKernelsLossesForMaxPoolAndBayesian) {
     // Reported, not asserted: the peer's own agreement is what is being measured.
     const double peer = largest_drift(losses(kernel), losses(portable));
     std::cout << variant << ": AVX2 vs portable kernels (the peer), largest relative loss "
-              << "difference " << peer << "\n";
+              << "difference " << peer << ", leading iterations within " << kRelativeTolerance
+              << ": " << agreeing_iterations(losses(kernel), losses(portable)) << "\n";
     RecordProperty(variant + "_avx2_vs_portable_drift", std::to_string(peer));
   }
 }
