@@ -10,6 +10,7 @@ model:
   width: 1.0                  # channel multiplier (1 = VGG16)
   fused_blocks: 3             # depth blocks fused into the RGB branch ("SF3")
   dropout: 0.5
+  sync_bn: auto               # several processes: batch norm over all their images (auto: on; README, Several processes)
   depth_normalization: scale  # scale: depth / max_depth; minmax: per image to [0, 1]
   max_depth: 10.0             # metres
   occlusion_tol: 0.05         # relative depth difference of the warping's occlusion test
@@ -49,4 +50,7 @@ train:
   val_every: 1000
   checkpoint_every: 1000
   device: cpu                 # any LibTorch device: cpu, cuda, cuda:1, mps, xpu (README, Training on a GPU)
-  threads: 0                  # 0 = all cores
+  dtype: float32              # float32 | float64 (exactness checks: about 2x slower; exports are float32)
+  threads: 0                  # 0 = all cores (several processes on a machine: shared among them)
+  dist_backend: auto          # several processes: gloo (CPU tensors) | nccl (CUDA, where built) | auto
+  dist_timeout_s: 300         # several processes: a rank that is gone or stuck ends the run after this

@@ -7,7 +7,7 @@
 #      |         |
 #      io        |
 #      |         |
-#     data ------+------------+
+#     data ------+------------+      dist (on io): fusion and train link it too
 #    /    \                   |
 #  model  eval               pose
 #    |  \   |
@@ -53,6 +53,7 @@ endfunction()
 add_subdirectory(geometry)
 add_subdirectory(config)
 add_subdirectory(io)
+add_subdirectory(dist)
 add_subdirectory(data)
 add_subdirectory(pose)
 add_subdirectory(model)

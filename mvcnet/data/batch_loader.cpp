@@ -18,7 +18,8 @@ MultiViewBatch assemble_batch(const SequenceDataset& dataset, const BatchPlan& p
     const auto& item = plan.items[k];
     View key = dataset.keyframe(item.sequence);
     if (options.augment && !multi_view)
-      key = augment(key, options.augment_options, augment_seed * 131 + k);
+      key =
+          augment(key, options.augment_options, augment_seed * 131 + uint64_t(plan.first_item) + k);
     key_rgb.push_back(key.rgb);
     key_depth.push_back(key.depth);
     key_labels.push_back(key.labels);
@@ -52,16 +53,19 @@ MultiViewBatch assemble_batch(const SequenceDataset& dataset, const BatchPlan& p
     b.T_frame_key = torch::stack(T);
     b.frame_K = torch::stack(frame_K);
   }
+  b.first_sequence = plan.first_item;
   return b;
 }
 
 BatchLoader::BatchLoader(const SequenceDataset& dataset, const FrameSampler& sampler,
-                         LoaderOptions options, int64_t epoch, int64_t batch)
-    : dataset_(dataset), sampler_(sampler), options_(options) {
+                         LoaderOptions options, int64_t epoch, int64_t batch, int64_t rank,
+                         int64_t ranks)
+    : dataset_(dataset), sampler_(sampler), options_(options), rank_(rank), ranks_(ranks) {
   if (options.workers < 1 || options.prefetch < 1)
     throw std::invalid_argument("loader: workers and prefetch must be >= 1");
   if (sampler.batches_per_epoch() < 1)
     throw std::invalid_argument("loader: the sampler plans no batch");
+  share_of(sampler.plan(0, 0), rank, ranks);  // throws when the batch does not split
   first_index_ = epoch * sampler.batches_per_epoch() + batch;
   for (int i = 0; i < options.workers; ++i) threads_.emplace_back([this] { work(); });
 }
@@ -103,7 +107,7 @@ void BatchLoader::work() {
     Slot slot;
     try {
       const auto [e, b] = position(index);
-      slot.batch = assemble_batch(dataset_, sampler_.plan(e, b), options_,
+      slot.batch = assemble_batch(dataset_, share_of(sampler_.plan(e, b), rank_, ranks_), options_,
                                   synth::mix64(options_.seed ^ uint64_t(first_index_ + index)));
     } catch (...) {
       slot.error = std::current_exception();

@@ -31,9 +31,10 @@ MultiViewBatch assemble_batch(const SequenceDataset& dataset, const BatchPlan& p
 
 class BatchLoader {
  public:
-  // Starts at (epoch, batch) and runs on through the epochs.
+  // Starts at (epoch, batch) and runs on through the epochs; in a data-parallel run of
+  // `ranks` processes, assembles only rank `rank`'s share of every batch (share_of).
   BatchLoader(const SequenceDataset& dataset, const FrameSampler& sampler, LoaderOptions options,
-              int64_t epoch = 0, int64_t batch = 0);
+              int64_t epoch = 0, int64_t batch = 0, int64_t rank = 0, int64_t ranks = 1);
   ~BatchLoader();
   BatchLoader(const BatchLoader&) = delete;
   BatchLoader& operator=(const BatchLoader&) = delete;
@@ -51,7 +52,8 @@ class BatchLoader {
   const SequenceDataset& dataset_;
   const FrameSampler& sampler_;
   LoaderOptions options_;
-  int64_t first_index_;  // global batch index of the starting position
+  int64_t first_index_;
+  int64_t rank_, ranks_;  // global batch index of the starting position
   int64_t consumed_ = 0, claimed_ = 0;
   bool stop_ = false;
   struct Slot {

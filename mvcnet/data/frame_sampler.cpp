@@ -74,4 +74,20 @@ BatchPlan FrameSampler::plan(int64_t epoch, int64_t batch) const {
   return p;
 }
 
+BatchPlan share_of(const BatchPlan& plan, int64_t rank, int64_t ranks) {
+  const int64_t n = int64_t(plan.items.size());
+  if (ranks < 1 || rank < 0 || rank >= ranks)
+    throw std::invalid_argument("share_of: rank " + std::to_string(rank) + " of " +
+                                std::to_string(ranks));
+  if (n % ranks != 0)
+    throw std::invalid_argument("a batch of " + std::to_string(n) +
+                                " sequences cannot be split evenly over " + std::to_string(ranks) +
+                                " processes");
+  BatchPlan share;
+  const int64_t per = n / ranks;
+  share.first_item = plan.first_item + rank * per;
+  share.items.assign(plan.items.begin() + rank * per, plan.items.begin() + (rank + 1) * per);
+  return share;
+}
+
 }  // namespace mvcnet::data

@@ -26,7 +26,13 @@ struct BatchPlan {
     std::vector<int64_t> frames;  // indices into the sequence's frames
   };
   std::vector<Item> items;
+  int64_t first_item = 0;  // the global batch's index of items[0] (non-zero in a rank's share)
 };
+
+// Rank `rank`'s share of a batch split over `ranks` data-parallel processes: the
+// contiguous items [rank * n / ranks, (rank + 1) * n / ranks); the shares' union is the
+// plan. n must be a multiple of ranks (std::invalid_argument naming both otherwise).
+BatchPlan share_of(const BatchPlan& plan, int64_t rank, int64_t ranks);
 
 class FrameSampler {
  public:

@@ -12,6 +12,15 @@ ConfusionMatrix::ConfusionMatrix(int64_t classes) : K_(classes) {
   c_.assign(K_ * (K_ + 1), 0);
 }
 
+ConfusionMatrix::ConfusionMatrix(int64_t classes, std::vector<int64_t> counts)
+    : ConfusionMatrix(classes) {
+  if (int64_t(counts.size()) != K_ * (K_ + 1))
+    throw std::invalid_argument("ConfusionMatrix: " + std::to_string(counts.size()) +
+                                " counts for " + std::to_string(K_) + " classes (expected " +
+                                std::to_string(K_ * (K_ + 1)) + ")");
+  c_ = std::move(counts);
+}
+
 void ConfusionMatrix::add(int64_t truth, int64_t predicted, int64_t count) {
   if (truth < 0 || truth > K_ || predicted < 0 || predicted > K_)
     throw std::out_of_range("ConfusionMatrix: label outside 0.." + std::to_string(K_) + " (truth " +

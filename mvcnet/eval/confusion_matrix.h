@@ -27,6 +27,8 @@ struct SegmentationScores {
 class ConfusionMatrix {
  public:
   explicit ConfusionMatrix(int64_t classes);
+  // From counts() of a matrix with `classes` classes (e.g. summed over processes).
+  ConfusionMatrix(int64_t classes, std::vector<int64_t> counts);
   // Labels CV_8U of equal size: truth 0 = void (skipped), 1..K; a prediction of 0 (no
   // label) counts as wrong for every class. Values above K are an error.
   void add(const cv::Mat& predicted, const cv::Mat& truth);

@@ -1,5 +1,7 @@
 #include "mvcnet/fusion/fuse_sequences.h"
 
+#include <cstdio>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -68,6 +70,7 @@ void write_summary(const FuseOptions& o, const FuseSummary& s, const model::Pred
   const auto& info = predictor.info();
   io::write_text_atomically((std::filesystem::path(o.out) / "summary.json").string(),
                             io::Json::object()
+                                    .set("processes", s.processes)
                                     .set("keyframes", s.keyframes)
                                     .set("views_per_keyframe", s.views_per_keyframe)
                                     .set("views_requested", o.views)
@@ -110,11 +113,14 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
   if (files.empty()) throw std::runtime_error("no sequence files found in the given --sequences");
   const data::SequenceDataset d(files, info.width, info.height);
   create_output_folders(o.out, o.probabilities);
+  const auto world = o.world ? o.world : dist::World::solo();
+  const int64_t rank = world->rank(), ranks = world->size();
 
   FuseSummary s;
   int64_t total_views = 0;
-  io::Progress progress("fusing", d.size(), "keyframes", o.progress);
-  for (int64_t i = 0; i < d.size(); ++i) {
+  io::Progress progress("fusing", (d.size() - rank + ranks - 1) / ranks, "keyframes",
+                        o.progress && world->leader());
+  for (int64_t i = rank; i < d.size(); i += ranks) {
     // Stages 1 and 2: load the keyframe (at the model's resolution), choose its views.
     auto t = Clock::now();
     const data::View key = d.keyframe(i);
@@ -158,9 +164,31 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
     progress.advance();
   }
   progress.finish();
+  if (ranks > 1) {
+    char mine[256];
+    std::snprintf(mine, sizeof mine, "%d %lld %.17g %.17g %.17g %.17g", s.keyframes,
+                  static_cast<long long>(total_views), s.load_s, s.network_s, s.fusion_s,
+                  s.write_s);
+    FuseSummary all;
+    total_views = 0;
+    for (const auto& r : world->all_gather(mine)) {
+      FuseSummary p;
+      long long views = 0;
+      std::sscanf(r.c_str(), "%d %lld %lg %lg %lg %lg", &p.keyframes, &views, &p.load_s,
+                  &p.network_s, &p.fusion_s, &p.write_s);
+      all.keyframes += p.keyframes;
+      total_views += views;
+      all.load_s += p.load_s;
+      all.network_s += p.network_s;
+      all.fusion_s += p.fusion_s;
+      all.write_s += p.write_s;
+    }
+    s = all;
+    s.processes = int(ranks);
+  }
   s.views_per_keyframe = s.keyframes ? double(total_views) / s.keyframes : 0;
   s.seconds = since(t_start);
-  write_summary(o, s, predictor);
+  if (world->leader()) write_summary(o, s, predictor);
   return s;
 }
 

@@ -6,9 +6,11 @@
 // no frame sees keep the keyframe's prediction).
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "mvcnet/dist/world.h"
 #include "mvcnet/model/predictor.h"
 
 namespace mvcnet::fusion {
@@ -21,12 +23,18 @@ struct FuseOptions {
   int batch = 8;               // views per network call
   bool probabilities = false;  // also write the fused class probabilities (.npy)
   bool progress = true;
+  // Several processes (null: one): rank r fuses the keyframes i with i % size == r and
+  // rank 0 writes the merged summary.json; the keyframe outputs are the files one
+  // process writes.
+  std::shared_ptr<dist::World> world;
 };
 
 struct FuseSummary {
+  int processes = 1;
   int keyframes = 0;
   double views_per_keyframe = 0;
-  double seconds = 0, load_s = 0, network_s = 0, fusion_s = 0, write_s = 0;
+  double seconds = 0;                                           // wall time of the run
+  double load_s = 0, network_s = 0, fusion_s = 0, write_s = 0;  // summed over the processes
   double keyframes_per_s() const { return seconds > 0 ? keyframes / seconds : 0; }
   // Warping + fusion over warping + fusion + network.
   double fusion_share() const {

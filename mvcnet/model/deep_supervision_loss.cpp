@@ -1,26 +1,58 @@
 #include "mvcnet/model/deep_supervision_loss.h"
 
 #include <algorithm>
+#include <mutex>
 #include <stdexcept>
+
+#include <ATen/CPUGeneratorImpl.h>
 
 #include "mvcnet/model/fusenet_options.h"
 #include "mvcnet_ops/ops.h"
 
 namespace mvcnet::model {
+namespace {
 
-std::vector<torch::Tensor> labels_per_scale(const torch::Tensor& labels, int64_t seed) {
+// SplitMix64's finaliser (Steele, Lea, Flood 2014).
+uint64_t mix(uint64_t z) {
+  z += 0x9E3779B97F4A7C15ULL;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+}  // namespace
+
+std::vector<torch::Tensor> labels_per_scale(const torch::Tensor& labels, int64_t seed,
+                                            int64_t first_image) {
+  uint64_t key = uint64_t(seed);
+  if (seed < 0) {
+    auto gen = at::detail::getDefaultCPUGenerator();
+    std::lock_guard<std::mutex> lock(gen.mutex());
+    key = at::check_generator<at::CPUGeneratorImpl>(gen)->random64();
+  }
   std::vector<torch::Tensor> out;
   for (int64_t s = 0; s < kNumScales; ++s) {
     const int64_t f = scale_factor(s);
-    // Distinct seeds per scale, so scales are not drawn from the same stream.
-    const int64_t scale_seed = seed < 0 ? -1 : seed * 8 + s;
-    out.push_back(f == 1 ? labels : ops::stochastic_label_pool(labels, f, 0, scale_seed));
+    if (f == 1) {
+      out.push_back(labels);
+      continue;
+    }
+    std::vector<torch::Tensor> images;
+    for (int64_t n = 0; n < labels.size(0); ++n) {
+      // Distinct seeds per image and scale, so that no two draw from the same stream.
+      const uint64_t image_key = mix(mix(key ^ uint64_t(first_image + n)) + uint64_t(s));
+      images.push_back(
+          ops::stochastic_label_pool(labels.narrow(0, n, 1), f, 0, int64_t(image_key >> 1)));
+    }
+    out.push_back(images.empty() ? ops::stochastic_label_pool(labels, f, 0, 0)
+                                 : torch::cat(images));
   }
   return out;
 }
 
-torch::Tensor masked_cross_entropy(const torch::Tensor& scores, const torch::Tensor& labels,
-                                   const torch::Tensor& class_weights) {
+CrossEntropyTerms masked_cross_entropy_terms(const torch::Tensor& scores,
+                                             const torch::Tensor& labels,
+                                             const torch::Tensor& class_weights) {
   TORCH_CHECK(scores.dim() == 4 && labels.dim() == 3 && scores.size(0) == labels.size(0) &&
                   scores.size(2) == labels.size(1) && scores.size(3) == labels.size(2),
               "masked_cross_entropy: scores [N,K,h,w] and labels [N,h,w] disagree: ",
@@ -30,11 +62,29 @@ torch::Tensor masked_cross_entropy(const torch::Tensor& scores, const torch::Ten
   TORCH_CHECK(labels.numel() == 0 || labels.max().item<int64_t>() <= K,
               "masked_cross_entropy: label ", labels.numel() ? labels.max().item<int64_t>() : 0,
               " exceeds the number of classes ", K);
-  auto target = labels - 1;  // void (0) -> -1, ignored
-  if ((target >= 0).any().item<bool>() == false) return scores.sum() * 0.0;
-  auto opts = torch::nn::functional::CrossEntropyFuncOptions().ignore_index(-1);
-  if (class_weights.defined()) opts.weight(class_weights.to(scores.options()));
-  return torch::nn::functional::cross_entropy(scores, target, opts);
+  const auto target = labels - 1;  // void (0) -> -1, ignored
+  const auto valid = target >= 0;
+  auto opts =
+      torch::nn::functional::CrossEntropyFuncOptions().ignore_index(-1).reduction(torch::kSum);
+  CrossEntropyTerms t;
+  if (class_weights.defined()) {
+    const auto w = class_weights.to(scores.options());
+    opts.weight(w);
+    t.weight = w.index({target.masked_select(valid)}).sum().to(torch::kDouble);
+  } else {
+    t.weight = valid.sum().to(torch::kDouble);
+  }
+  // No labelled pixel: 0, still connected to the graph.
+  t.sum = valid.any().item<bool>() ? torch::nn::functional::cross_entropy(scores, target, opts)
+                                   : scores.sum() * 0.0;
+  return t;
+}
+
+torch::Tensor masked_cross_entropy(const torch::Tensor& scores, const torch::Tensor& labels,
+                                   const torch::Tensor& class_weights) {
+  const auto t = masked_cross_entropy_terms(scores, labels, class_weights);
+  const double w = t.weight.item<double>();
+  return w > 0 ? t.sum / w : t.sum * 0.0;
 }
 
 ScaleLosses deep_supervision_loss(const std::vector<torch::Tensor>& scores,
@@ -43,9 +93,22 @@ ScaleLosses deep_supervision_loss(const std::vector<torch::Tensor>& scores,
   TORCH_CHECK(scores.size() == labels.size() && scores.size() == options.scale_weights.size(),
               "deep_supervision_loss: ", scores.size(), " score maps, ", labels.size(),
               " label maps and ", options.scale_weights.size(), " scale weights");
+  std::vector<torch::Tensor> sums, weights;
+  for (size_t s = 0; s < scores.size(); ++s) {
+    auto t = masked_cross_entropy_terms(scores[s], labels[s], options.class_weights);
+    sums.push_back(t.sum);
+    weights.push_back(t.weight);
+  }
+  auto weight = torch::stack(weights).cpu();
+  double replicas = 1;
+  if (options.replicas) {
+    options.replicas->sum(weight);
+    replicas = double(options.replicas->size());
+  }
   ScaleLosses out;
   for (size_t s = 0; s < scores.size(); ++s) {
-    out.scales.push_back(masked_cross_entropy(scores[s], labels[s], options.class_weights));
+    const double w = weight[int64_t(s)].item<double>();
+    out.scales.push_back(w > 0 ? sums[s] * (replicas / w) : sums[s] * 0.0);
     auto term = out.scales.back() * options.scale_weights[s];
     out.total = out.total.defined() ? out.total + term : term;
   }

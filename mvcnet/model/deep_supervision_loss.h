@@ -4,7 +4,10 @@
 
 #include <torch/torch.h>
 
+#include <memory>
 #include <vector>
+
+#include "mvcnet/model/replica_group.h"
 
 namespace mvcnet::model {
 
@@ -13,16 +16,33 @@ struct LossOptions {
                                     1};  // coarse to fine; the loss is their weighted sum
   torch::Tensor class_weights;           // optional [K] (e.g. median frequency balancing)
   int64_t label_seed = -1;               // -1: draw from the global generator (torch::manual_seed)
+  // Data-parallel replicas (null: one process). Each scale's loss is then normalised by
+  // the labelled-pixel weight of all replicas' batches, times their number, so that the
+  // mean over the replicas is the loss of the whole batch in one process.
+  std::shared_ptr<ReplicaGroup> replicas;
 };
 
 // Labels [N,H,W] (0 = void, 1..K) pooled to every scale's size (factors 16, 8, 4, 2, 1).
-std::vector<torch::Tensor> labels_per_scale(const torch::Tensor& labels, int64_t seed = -1);
+// Image n's draw depends only on the seed (one drawn from the global generator when
+// -1), first_image + n and the scale: a batch split across replicas, each passing the
+// global index of its first image, pools exactly the labels of the whole batch.
+std::vector<torch::Tensor> labels_per_scale(const torch::Tensor& labels, int64_t seed = -1,
+                                            int64_t first_image = 0);
 
 // Mean cross entropy of scores [N,K,h,w] against labels [N,h,w] over non-void pixels
 // (weighted mean when class weights are given). A map without any labelled pixel
 // contributes 0, still connected to the graph.
 torch::Tensor masked_cross_entropy(const torch::Tensor& scores, const torch::Tensor& labels,
                                    const torch::Tensor& class_weights = {});
+
+// Its two parts: the (weighted) sum of the pixels' cross entropies, and the sum of their
+// weights (the number of labelled pixels without class weights; double, on scores' device).
+struct CrossEntropyTerms {
+  torch::Tensor sum, weight;
+};
+CrossEntropyTerms masked_cross_entropy_terms(const torch::Tensor& scores,
+                                             const torch::Tensor& labels,
+                                             const torch::Tensor& class_weights = {});
 
 struct ScaleLosses {
   torch::Tensor total;                // weighted sum over scales

@@ -67,6 +67,15 @@ c10::Device parse_device(const std::string& text) {
   }
 }
 
+void move_to(torch::nn::Module& module, const c10::Device& device, c10::ScalarType floating) {
+  module.to(device);
+  torch::NoGradGuard no_grad;
+  for (auto& p : module.parameters())
+    if (p.is_floating_point() && p.scalar_type() != floating) p.set_data(p.data().to(floating));
+  for (auto& b : module.buffers())
+    if (b.is_floating_point() && b.scalar_type() != floating) b.set_data(b.data().to(floating));
+}
+
 at::Tensor to_device(const at::Tensor& host, const c10::Device& device) {
   if (device.is_cpu()) return host;
   const bool pin = device.is_cuda();

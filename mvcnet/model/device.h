@@ -4,6 +4,7 @@
 
 #include <ATen/core/Tensor.h>
 #include <c10/core/Device.h>
+#include <torch/nn/module.h>
 
 #include <string>
 
@@ -19,5 +20,10 @@ std::string available_devices();
 // A host tensor onto `device`: through page-locked memory and a non-blocking copy on CUDA
 // (pinning is a CUDA facility), a plain copy elsewhere, itself on the CPU.
 at::Tensor to_device(const at::Tensor& host, const c10::Device& device);
+
+// A module's parameters and buffers onto `device`, its floating-point ones converted to
+// `floating`. (Module::to(dtype) in C++ converts integer buffers too, such as batch
+// norm's num_batches_tracked, which Python's does not.)
+void move_to(torch::nn::Module& module, const c10::Device& device, c10::ScalarType floating);
 
 }  // namespace mvcnet::model

@@ -2,6 +2,8 @@
 
 #include <string>
 
+#include "mvcnet/model/sync_batch_norm.h"
+
 namespace mvcnet::model {
 
 namespace F = torch::nn::functional;
@@ -28,7 +30,9 @@ ConvStackImpl::ConvStackImpl(int64_t in_channels, const std::vector<int64_t>& ou
 torch::Tensor ConvStackImpl::forward(torch::Tensor x) {
   for (size_t i = 0; i < convs_.size(); ++i) {
     // In-place ReLU: BatchNorm's backward needs its input, not its output.
-    x = norms_[i]->forward(convs_[i]->forward(x));
+    x = convs_[i]->forward(x);
+    x = replicas_ && is_training() ? sync_batch_norm(x, *norms_[i], *replicas_)
+                                   : norms_[i]->forward(x);
     x.relu_();
     if (i == 0 && dropout_) x = dropout_->forward(x);
   }
@@ -131,6 +135,11 @@ torch::Tensor FuseNetImpl::classify(int64_t scale, const torch::Tensor& features
   TORCH_CHECK(scale >= 0 && scale < kNumScales, "FuseNet::classify: scale must be in [0, 5), got ",
               scale);
   return heads_[scale]->forward(features);
+}
+
+void FuseNetImpl::synchronise_batch_norm(std::shared_ptr<ReplicaGroup> replicas) {
+  for (auto* blocks : {&rgb_blocks_, &depth_blocks_, &decoder_blocks_})
+    for (auto& b : *blocks) b->synchronise_batch_norm(replicas);
 }
 
 }  // namespace mvcnet::model

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mvcnet/model/fusenet_options.h"
+#include "mvcnet/model/replica_group.h"
 
 namespace mvcnet::model {
 
@@ -27,10 +28,14 @@ class ConvStackImpl : public torch::nn::Module {
   torch::Tensor forward(torch::Tensor x);
   std::vector<torch::nn::Conv2d>& convs() { return convs_; }
   std::vector<torch::nn::BatchNorm2d>& norms() { return norms_; }
+  // In training, normalise with the statistics of all replicas' batches (null: this
+  // batch's, as BatchNorm2d does).
+  void synchronise_batch_norm(std::shared_ptr<ReplicaGroup> replicas) { replicas_ = replicas; }
 
  private:
   std::vector<torch::nn::Conv2d> convs_;
   std::vector<torch::nn::BatchNorm2d> norms_;
+  std::shared_ptr<ReplicaGroup> replicas_;
   torch::nn::Dropout dropout_{nullptr};
 };
 TORCH_MODULE(ConvStack);
@@ -48,6 +53,8 @@ class FuseNetImpl : public torch::nn::Module {
   torch::Tensor normalize_depth(const torch::Tensor& depth) const;
 
   const FuseNetOptions& options() const { return options_; }
+  // Synchronised batch norm in every conv stack (model/sync_batch_norm.h); null: off.
+  void synchronise_batch_norm(std::shared_ptr<ReplicaGroup> replicas);
   std::vector<ConvStack>& rgb_encoder() { return rgb_blocks_; }
   std::vector<ConvStack>& depth_encoder() { return depth_blocks_; }
   std::vector<ConvStack>& decoder() { return decoder_blocks_; }

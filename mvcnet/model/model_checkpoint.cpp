@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "mvcnet/io/atomic_file.h"
+#include "mvcnet/model/device.h"
 
 namespace mvcnet::model {
 namespace {
@@ -23,6 +24,10 @@ void write_model(torch::serialize::OutputArchive& archive, FuseNet& net, const M
   info.validate();
   const auto& o = info.options;
   archive.write("info.format_version", c10::IValue(kFormatVersion));
+  // The weights' type: the reader must build its network in it before loading them
+  // (loading float64 weights into float32 tensors reinterprets their bytes).
+  archive.write("info.dtype",
+                c10::IValue(std::string(c10::toString(net->parameters().front().scalar_type()))));
   archive.write("info.num_classes", c10::IValue(o.num_classes));
   archive.write("info.width_multiplier", c10::IValue(o.width));
   archive.write("info.fused_blocks", c10::IValue(o.fused_blocks));
@@ -76,6 +81,13 @@ std::pair<FuseNet, ModelInfo> read_model(torch::serialize::InputArchive& a,
     throw std::runtime_error(source + ": " + e.what());
   }
   FuseNet net(info.options);
+  c10::IValue dtype;  // absent in checkpoints before float64 training: float32
+  if (a.try_read("info.dtype", dtype) && dtype.toStringRef() != "Float") {
+    if (dtype.toStringRef() != "Double")
+      throw std::runtime_error(source + ": weights of type " + dtype.toStringRef() +
+                               " (expected Float or Double)");
+    move_to(*net, torch::kCPU, torch::kDouble);
+  }
   torch::serialize::InputArchive weights;
   if (!a.try_read("model", weights))
     throw std::runtime_error(source + ": checkpoint has no 'model'");
@@ -100,6 +112,19 @@ torch::serialize::InputArchive open_archive(const std::string& path, const torch
   torch::serialize::InputArchive archive;
   try {
     archive.load_from(path, device);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(path + ": neither a checkpoint nor a TorchScript model (" +
+                             e.what_without_backtrace() + ")");
+  }
+  return archive;
+}
+
+torch::serialize::InputArchive open_archive_bytes(const std::string& path,
+                                                  const std::string& contents,
+                                                  const torch::Device& device) {
+  torch::serialize::InputArchive archive;
+  try {
+    archive.load_from(contents.data(), contents.size(), device);
   } catch (const c10::Error& e) {
     throw std::runtime_error(path + ": neither a checkpoint nor a TorchScript model (" +
                              e.what_without_backtrace() + ")");

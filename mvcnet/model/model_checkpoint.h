@@ -22,6 +22,10 @@ std::pair<FuseNet, ModelInfo> read_model(torch::serialize::InputArchive& archive
 // Tensors are mapped onto `device` whatever device wrote them.
 torch::serialize::InputArchive open_archive(const std::string& path,
                                             const torch::Device& device = torch::kCPU);
+// The same for a file's bytes already in memory; errors name `path`.
+torch::serialize::InputArchive open_archive_bytes(const std::string& path,
+                                                  const std::string& contents,
+                                                  const torch::Device& device = torch::kCPU);
 
 // Atomic file write / read of just the model. Errors name the file and the key.
 void save_model_checkpoint(const std::string& path, FuseNet& net, const ModelInfo& info);

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "mvcnet/model/device.h"
 #include "mvcnet/model/model_checkpoint.h"
 
 namespace mvcnet::model {
@@ -71,6 +72,7 @@ std::unique_ptr<Predictor> Predictor::load(const std::string& path, const torch:
     c10::IValue version;
     if (a.try_read("info.format_version", version)) {
       auto [net, info] = read_model(a, path);
+      move_to(*net, torch::kCPU, torch::kFloat);  // a float64 run's checkpoint predicts in float32
       return std::make_unique<CheckpointPredictor>(net, info, device);
     }
   }

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "mvcnet/dist/world.h"
 #include "mvcnet/eval/class_names.h"
 #include "mvcnet/model/device.h"
 #include "mvcnet/model/variants.h"
@@ -27,6 +28,7 @@ TrainConfig read_train_config(config::Section root) {
       "depth_normalization", model::to_string(o.depth_normalization), {"scale", "minmax"}));
   o.max_depth = m.number("max_depth", o.max_depth, 1e-3, 1e4);
   c.info.occlusion_tol = m.number("occlusion_tol", c.info.occlusion_tol, 0, 10);
+  c.sync_bn = m.choice("sync_bn", c.sync_bn, {"auto", "true", "false"});
   c.vgg16 = m.text("vgg16", c.vgg16);
   if (!c.vgg16.empty() && o.width != 1.0)
     throw config::ConfigError(m.where("vgg16") + " needs model.width 1 (VGG16's channels)");
@@ -95,7 +97,15 @@ TrainConfig read_train_config(config::Section root) {
   } catch (const std::invalid_argument& e) {
     throw config::ConfigError(t.where("device") + ": " + e.what());
   }
+  c.dtype = t.choice("dtype", c.dtype, {"float32", "float64"});
   c.threads = t.integer("threads", c.threads, 0, 1024);
+  c.dist_backend = t.choice("dist_backend", c.dist_backend, {"auto", "gloo", "nccl"});
+  try {
+    dist::resolve_backend(c.dist_backend, model::parse_device(c.device));
+  } catch (const std::invalid_argument& e) {
+    throw config::ConfigError(t.where("dist_backend") + ": " + e.what());
+  }
+  c.dist_timeout_s = t.number("dist_timeout_s", c.dist_timeout_s, 1, 86400 * 7);
   c.sampler.seed = c.seed;
   c.loader.seed = c.seed;
   c.info.validate();

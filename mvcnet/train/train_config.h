@@ -40,7 +40,13 @@ struct TrainConfig {
   // schedule
   int64_t log_every = 20, val_every = 1000, checkpoint_every = 1000;
   std::string device = "cpu";  // any device LibTorch parses and this machine has (model/device.h)
-  int threads = 0;             // 0 = all cores
+  std::string dtype = "float32";  // float32 | float64 (for exactness checks; exports are float32)
+  int threads = 0;                // 0 = all cores (shared among the processes on a machine)
+  // several processes (mvcnet/dist): synchronised batch norm ("auto": on when there are
+  // several processes), the c10d backend and the timeout of every collective
+  std::string sync_bn = "auto";
+  std::string dist_backend = "auto";
+  double dist_timeout_s = 300;
 };
 
 // Reads every section (run, model, data, train); Config::check_all_read() afterwards

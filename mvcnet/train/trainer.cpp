@@ -6,11 +6,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <thread>
 
 #include "mvcnet/data/splits.h"
+#include "mvcnet/dist/replica_check.h"
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/json.h"
 #include "mvcnet/io/progress.h"
@@ -61,10 +64,63 @@ torch::Tensor class_weights_of(const data::SequenceDataset& d, int64_t K) {
   return model::median_frequency_weights(pixels, image_pixels);
 }
 
-data::MultiViewBatch to_device(data::MultiViewBatch b, const torch::Device& dev) {
+// The model's view of the other ranks: sums through the process group.
+class WorldReplicas : public model::ReplicaGroup {
+ public:
+  explicit WorldReplicas(std::shared_ptr<dist::World> world) : world_(std::move(world)) {}
+  int64_t size() const override { return world_->size(); }
+  void sum(torch::Tensor& t) override {
+    // Gloo reduces CPU tensors; a tensor elsewhere goes through a CPU copy.
+    if (t.device() == world_device(t)) {
+      world_->sum(t);
+    } else {
+      auto c = t.cpu();
+      world_->sum(c);
+      t.copy_(c);
+    }
+  }
+
+ private:
+  torch::Device world_device(const torch::Tensor& t) const {
+    return world_->backend() == "nccl" ? t.device() : torch::Device(torch::kCPU);
+  }
+  std::shared_ptr<dist::World> world_;
+};
+
+std::vector<std::pair<std::string, torch::Tensor>> state_tensors(model::FuseNet& net) {
+  std::vector<std::pair<std::string, torch::Tensor>> all;
+  for (const auto& p : net->named_parameters()) all.emplace_back(p.key(), p.value());
+  for (const auto& b : net->named_buffers()) all.emplace_back(b.key(), b.value());
+  return all;
+}
+
+std::string rng_bytes(const torch::Tensor& state) {
+  const auto c = state.contiguous();
+  return std::string(static_cast<const char*>(c.data_ptr()), size_t(c.numel()));
+}
+
+torch::Tensor rng_tensor(const std::string& bytes) {
+  auto t = torch::empty({int64_t(bytes.size())}, torch::kUInt8);
+  std::memcpy(t.data_ptr(), bytes.data(), bytes.size());
+  return t;
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot read");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+data::MultiViewBatch to_device(data::MultiViewBatch b, const torch::Device& dev,
+                               torch::Dtype dtype) {
   for (auto* t : {&b.key_rgb, &b.key_depth, &b.key_labels, &b.key_K, &b.frame_rgb, &b.frame_depth,
                   &b.T_frame_key, &b.frame_K})
-    if (t->defined()) *t = model::to_device(*t, dev);
+    if (t->defined()) {
+      *t = model::to_device(*t, dev);
+      if (t->is_floating_point()) *t = t->to(dtype);
+    }
   return b;
 }
 
@@ -89,6 +145,7 @@ void StepStats::add(const StepStats& step) {
   labelled += step.labelled;
   images += step.images;
   seconds += step.seconds;
+  allreduce_seconds += step.allreduce_seconds;
 }
 
 void check_finite_losses(int64_t iteration, const std::vector<double>& scale_losses,
@@ -103,12 +160,36 @@ void check_finite_losses(int64_t iteration, const std::vector<double>& scale_los
 }
 
 Trainer::Trainer(const TrainConfig& config, const TrainOptions& options)
-    : config_(config), options_(options), device_(model::parse_device(config.device)) {
-  at::set_num_threads(config_.threads > 0 ? config_.threads
-                                          : int(std::max(1u, std::thread::hardware_concurrency())));
-  prepare_run_folder();
-  load_data();
-  build();
+    : config_(config),
+      options_(options),
+      device_(model::parse_device(config.device)),
+      dtype_(config.dtype == "float64" ? torch::kDouble : torch::kFloat),
+      env_(dist::read_environment()) {
+  at::set_num_threads(dist::threads_per_process(config_.threads, env_));
+  world_ = dist::World::join(env_, {config_.dist_backend, config_.dist_timeout_s, device_});
+  sync_bn_ = world_->size() > 1 && config_.sync_bn != "false";
+  together("checking the config", [&] {
+    const auto configs = world_->all_gather(options_.config_yaml);
+    for (size_t r = 0; r < configs.size(); ++r)
+      if (configs[r] != configs[0])
+        throw std::runtime_error("rank " + std::to_string(r) + "'s resolved config differs from " +
+                                 "rank 0's (" + config_difference(configs[0], configs[r]) +
+                                 "): every rank must run the same config");
+  });
+  together("preparing the run folder", [&] { prepare_run_folder(); });
+  together("loading the data", [&] { load_data(); });
+  together("building the model", [&] { build(); });
+}
+
+void Trainer::together(const std::string& what, const std::function<void()>& phase) {
+  std::string error;
+  try {
+    phase();
+  } catch (const std::exception& e) {
+    error = e.what();
+    if (world_->size() == 1) throw;
+  }
+  world_->agree(what, error);
 }
 
 Trainer::~Trainer() = default;
@@ -119,12 +200,16 @@ void Trainer::prepare_run_folder() {
   out_ = out.string();
   last_path_ = (checkpoints / "last.pt").string();
   best_path_ = (checkpoints / "best.pt").string();
+  if (!world_->leader()) return;  // rank 0 alone writes the run folder
   if (!options_.resume && fs::exists(last_path_))
     throw std::runtime_error(config_.output + ": holds a run already (" + last_path_ +
                              "); pass --resume to continue it or choose another run.output");
   if (options_.resume && !fs::exists(last_path_))
     throw std::runtime_error(config_.output + ": nothing to resume (no " + last_path_ + ")");
   fs::create_directories(checkpoints);
+  // Rank 0 reads the checkpoint to resume and sends it to the others (build): only rank
+  // 0's machine needs the run folder.
+  if (options_.resume) resume_bytes_ = read_file(last_path_);
 }
 
 void Trainer::load_data() {
@@ -140,6 +225,11 @@ void Trainer::load_data() {
     throw std::runtime_error("data: " + std::to_string(train_set_->size()) +
                              " training sequences, fewer than data.sequences_per_batch (" +
                              std::to_string(config_.sampler.sequences_per_batch) + ")");
+  if (config_.sampler.sequences_per_batch % world_->size() != 0)
+    throw std::runtime_error("data.sequences_per_batch (" +
+                             std::to_string(config_.sampler.sequences_per_batch) +
+                             ", the global batch) does not split evenly over " +
+                             std::to_string(world_->size()) + " processes");
 }
 
 // The model and optimiser, fresh (seeded) or from the last checkpoint; then the loader
@@ -147,7 +237,7 @@ void Trainer::load_data() {
 void Trainer::build() {
   const auto& c = config_;
   auto make_optimizer = [&](model::FuseNet& n) -> torch::optim::Optimizer& {
-    n->to(device_);
+    model::move_to(*n, device_, dtype_);
     if (c.optimizer == "adam")
       state_.optimizer = std::make_unique<torch::optim::Adam>(
           n->parameters(), torch::optim::AdamOptions(c.lr).weight_decay(c.weight_decay));
@@ -163,15 +253,34 @@ void Trainer::build() {
     loss.class_weights = class_weights_of(*train_set_, c.info.options.num_classes).to(device_);
   const fs::path out(out_);
   std::string metrics;
+  if (world_->size() > 1) loss.replicas = std::make_shared<WorldReplicas>(world_);
   if (options_.resume) {
-    auto loaded = load_training_checkpoint(last_path_, make_optimizer, device_);
+    std::string contents = std::move(resume_bytes_);
+    if (world_->size() > 1) {
+      auto size = torch::full({1}, int64_t(contents.size()), torch::kLong);
+      std::vector<torch::Tensor> t{size};
+      world_->broadcast(t);
+      auto bytes = torch::empty({t[0].item<int64_t>()}, torch::kUInt8);
+      if (world_->leader()) std::memcpy(bytes.data_ptr(), contents.data(), contents.size());
+      std::vector<torch::Tensor> b{bytes};
+      world_->broadcast(b);
+      contents.assign(static_cast<const char*>(b[0].data_ptr()), size_t(b[0].numel()));
+    }
+    auto loaded = load_training_checkpoint(last_path_, make_optimizer, device_, &contents);
+    if (loaded.progress.world_size != world_->size())
+      throw std::runtime_error(
+          last_path_ + ": written by a run of " + std::to_string(loaded.progress.world_size) +
+          " processes; this one has " + std::to_string(world_->size()) +
+          ". Resume with the same number (--nproc " + std::to_string(loaded.progress.world_size) +
+          " or WORLD_SIZE=" + std::to_string(loaded.progress.world_size) +
+          "): each rank's random stream (dropout) cannot be redistributed exactly");
     const std::string differs = config_difference(loaded.progress.config, options_.config_yaml);
     if (!differs.empty())
       throw std::runtime_error(last_path_ + ": the run was configured differently (" + differs +
                                "); only train.iterations may change on --resume");
     state_.net = loaded.net;
     state_.progress = std::move(loaded.progress);
-    set_rng_state(state_.progress.rng);
+    set_rng_state(state_.progress.rank_rng[size_t(world_->rank())]);
     for (const auto& h : state_.progress.history) metrics += h + "\n";
     spdlog::info("resuming {} at iteration {} (epoch {}, batch {})", c.output,
                  state_.progress.iteration, state_.progress.epoch, state_.progress.batch);
@@ -182,12 +291,26 @@ void Trainer::build() {
     make_optimizer(state_.net);
   }
   state_.progress.config = options_.config_yaml;
-  io::write_text_atomically((out / "config.resolved.yaml").string(), options_.config_yaml);
-  io::write_text_atomically((out / "metrics.jsonl").string(), metrics);
+  state_.progress.world_size = world_->size();
+  if (world_->leader()) {
+    io::write_text_atomically((out / "config.resolved.yaml").string(), options_.config_yaml);
+    io::write_text_atomically((out / "metrics.jsonl").string(), metrics);
+  }
+  // Every rank starts from rank 0's weights and buffers (they are equal already, by the
+  // seed or the checkpoint: the broadcast makes it the contract, as in DDP).
+  {
+    auto tensors = state_tensors(state_.net);
+    std::vector<torch::Tensor> all;
+    for (auto& [name, t] : tensors) all.push_back(t.data());
+    world_->broadcast(all);
+  }
+  if (sync_bn_) state_.net->synchronise_batch_norm(loss.replicas);
+  buckets_ = std::make_unique<dist::GradientBuckets>(state_.net->parameters(), world_);
   mvcnet_ = model::MVCNet(state_.net, model::variant(c.info.variant), loss, c.info.occlusion_tol);
   mvcnet_->train();
-  loader_ = std::make_unique<data::BatchLoader>(*train_set_, *sampler_, c.loader,
-                                                state_.progress.epoch, state_.progress.batch);
+  loader_ =
+      std::make_unique<data::BatchLoader>(*train_set_, *sampler_, c.loader, state_.progress.epoch,
+                                          state_.progress.batch, world_->rank(), world_->size());
 }
 
 std::string Trainer::last_good_checkpoint() const {
@@ -199,34 +322,55 @@ StepStats Trainer::step(int64_t it) {
   const double lr = learning_rate(config_, it);
   auto& optimizer = *state_.optimizer;
   for (auto& g : optimizer.param_groups()) g.options().set_lr(lr);
-  const auto batch = to_device(loader_->next(), device_);
+  const auto batch = to_device(loader_->next(), device_, dtype_);
+  if (world_->size() > 1 && !sync_bn_) {
+    // Without synchronised batch norm each rank's running statistics would drift apart:
+    // rank 0's are the run's (DDP's broadcast_buffers).
+    std::vector<torch::Tensor> buffers;
+    for (auto& b : state_.net->buffers()) buffers.push_back(b.data());
+    world_->broadcast(buffers);
+  }
   auto result = mvcnet_->forward(batch);
   StepStats s;
-  for (const auto& l : result.scale_losses) s.scale_losses.push_back(l.item<double>());
+  {
+    // The step's numbers over all ranks: losses averaged (each rank's is its share of
+    // the whole batch's, see model::LossOptions::replicas), pixel counts summed.
+    torch::NoGradGuard no_grad;
+    const auto& labels = result.labels.back();
+    const auto pred = result.predictions.back().argmax(1) + 1;
+    const auto valid = labels > 0;
+    std::vector<torch::Tensor> parts;
+    for (const auto& l : result.scale_losses) parts.push_back(l.detach().reshape({1}));
+    parts.push_back(result.loss.detach().reshape({1}));
+    parts.push_back((pred.eq(labels) & valid).sum().reshape({1}));
+    parts.push_back(valid.sum().reshape({1}));
+    auto numbers = torch::cat(parts).to(torch::kCPU, torch::kDouble);
+    world_->sum(numbers);
+    const auto v = numbers.accessor<double, 1>();
+    const size_t n = result.scale_losses.size();
+    const double ranks = double(world_->size());
+    for (size_t k = 0; k < n; ++k) s.scale_losses.push_back(v[int64_t(k)] / ranks);
+    s.loss = v[int64_t(n)] / ranks;
+    s.correct = int64_t(v[int64_t(n) + 1]);
+    s.labelled = int64_t(v[int64_t(n) + 2]);
+  }
   if (!std::all_of(s.scale_losses.begin(), s.scale_losses.end(),
                    [](double v) { return std::isfinite(v); }))
     check_finite_losses(it, s.scale_losses, last_good_checkpoint());  // throws, naming the scale
   optimizer.zero_grad();
   result.loss.backward();
+  buckets_->average();
+  s.allreduce_seconds = world_->size() > 1 ? buckets_->last_seconds() : 0;
   optimizer.step();
   // A finite loss can still give an overflowing update; such weights never reach a
   // checkpoint.
   for (const auto& p : state_.net->named_parameters())
     if (!torch::isfinite(p.value()).all().item<bool>())
-      throw TrainingDiverged(
-          "training diverged at iteration " + std::to_string(it) + ": parameter '" + p.key() +
-          "' is not finite after the update (loss " + std::to_string(result.loss.item<double>()) +
-          "); the last good checkpoint is " + last_good_checkpoint() + " (lower train.lr?)");
-  {
-    torch::NoGradGuard no_grad;
-    const auto& labels = result.labels.back();
-    const auto pred = result.predictions.back().argmax(1) + 1;
-    const auto valid = labels > 0;
-    s.correct = (pred.eq(labels) & valid).sum().item<int64_t>();
-    s.labelled = valid.sum().item<int64_t>();
-  }
-  s.loss = result.loss.item<double>();
-  s.images = batch.sequences() * (1 + batch.frames());
+      throw TrainingDiverged("training diverged at iteration " + std::to_string(it) +
+                             ": parameter '" + p.key() + "' is not finite after the update (loss " +
+                             std::to_string(s.loss) + "); the last good checkpoint is " +
+                             last_good_checkpoint() + " (lower train.lr?)");
+  s.images = batch.sequences() * (1 + batch.frames()) * world_->size();
   s.steps = 1;
   s.seconds = since(t0);
   state_.progress.elapsed_s += s.seconds;
@@ -236,6 +380,7 @@ StepStats Trainer::step(int64_t it) {
 
 void Trainer::append_metrics(const std::string& line) {
   state_.progress.history.push_back(line);
+  if (!world_->leader()) return;
   std::ofstream(fs::path(out_) / "metrics.jsonl", std::ios::app) << line << "\n";
 }
 
@@ -246,16 +391,20 @@ void Trainer::log(int64_t it, double lr) {
   const double images_per_s = interval_.images / std::max(interval_.seconds, 1e-9);
   std::vector<double> scales;
   for (double v : interval_.scale_losses) scales.push_back(v / double(interval_.steps));
-  append_metrics(io::Json::object()
-                     .set("iteration", it)
-                     .set("epoch", loader_->epoch())
-                     .set("loss", mean_loss)
-                     .set("scale_losses", scales)
-                     .set("pixel_accuracy", acc)
-                     .set("lr", lr)
-                     .set("images_per_s", images_per_s)
-                     .set("elapsed_s", state_.progress.elapsed_s)
-                     .dump());
+  append_metrics(
+      io::Json::object()
+          .set("iteration", it)
+          .set("epoch", loader_->epoch())
+          .set("loss", mean_loss)
+          .set("scale_losses", scales)
+          .set("pixel_accuracy", acc)
+          .set("lr", lr)
+          .set("images_per_s", images_per_s)
+          .set("processes", world_->size())
+          .set("allreduce_share", interval_.allreduce_seconds / std::max(interval_.seconds, 1e-9))
+          .set("allreduce_bytes_per_step", world_->size() > 1 ? buckets_->bytes() : 0)
+          .set("elapsed_s", state_.progress.elapsed_s)
+          .dump());
   state_.progress.train_curve.insert(state_.progress.train_curve.end(),
                                      {double(it), mean_loss, acc});
   char buf[96];
@@ -267,9 +416,16 @@ void Trainer::log(int64_t it, double lr) {
 
 bool Trainer::validate(int64_t it) {
   auto& p = state_.progress;
-  const auto v =
-      validate_keyframes(state_.net, *val_set_, config_.val_limit, kValidationBatch, device_)
-          .scores();
+  auto confusion = validate_keyframes(state_.net, *val_set_, config_.val_limit, kValidationBatch,
+                                      device_, world_->rank(), world_->size());
+  if (world_->size() > 1) {
+    auto counts = torch::tensor(confusion.counts(), torch::kLong);
+    world_->sum(counts);
+    confusion = eval::ConfusionMatrix(
+        confusion.classes(),
+        {counts.data_ptr<int64_t>(), counts.data_ptr<int64_t>() + counts.numel()});
+  }
+  const auto v = confusion.scores();
   const bool best = v.mean_iou > p.best_miou;
   if (best) p.best_miou = v.mean_iou, p.best_iteration = it;
   append_metrics(io::Json::object()
@@ -281,34 +437,47 @@ bool Trainer::validate(int64_t it) {
                      .dump());
   p.val_curve.insert(p.val_curve.end(),
                      {double(it), v.pixel_accuracy, v.class_accuracy, v.mean_iou});
-  spdlog::info("iteration {}: validation pixel acc {:.2f}%, class acc {:.2f}%, mIoU {:.2f}%{}", it,
-               100 * v.pixel_accuracy, 100 * v.class_accuracy, 100 * v.mean_iou,
-               best ? " (best)" : "");
-  write_training_curves(p, (fs::path(out_) / "curves.png").string());
+  if (world_->leader())
+    spdlog::info("iteration {}: validation pixel acc {:.2f}%, class acc {:.2f}%, mIoU {:.2f}%{}",
+                 it, 100 * v.pixel_accuracy, 100 * v.class_accuracy, 100 * v.mean_iou,
+                 best ? " (best)" : "");
+  if (world_->leader()) write_training_curves(p, (fs::path(out_) / "curves.png").string());
   return best;
 }
 
 // best.pt when validation just improved; last.pt every checkpoint_every iterations and
 // where this process stops.
 void Trainer::checkpoint(int64_t it, bool best, int64_t last_iteration) {
+  const bool last = it % config_.checkpoint_every == 0 || it == last_iteration;
+  if (!best && !last) return;
+  // Every rank: the replicas are checked bit-identical and their generators gathered;
+  // rank 0 writes.
+  dist::check_replicas_identical(*world_, state_tensors(state_.net),
+                                 "checkpoint at iteration " + std::to_string(it));
+  state_.progress.rank_rng.clear();
+  for (const auto& bytes : world_->all_gather(rng_bytes(rng_state())))
+    state_.progress.rank_rng.push_back(rng_tensor(bytes));
+  if (!world_->leader()) return;
   auto save = [&](const std::string& path) {
     state_.progress.epoch = loader_->epoch();
     state_.progress.batch = loader_->batch();
-    state_.progress.rng = rng_state();
+    state_.progress.rng = state_.progress.rank_rng.front();
     save_training_checkpoint(path, state_.net, config_.info, *state_.optimizer, state_.progress);
   };
   if (best) save(best_path_);
-  if (it % config_.checkpoint_every == 0 || it == last_iteration) save(last_path_);
+  if (last) save(last_path_);
 }
 
 // model.pt from the best validated checkpoint (else the last), curves and summary.json.
 void Trainer::export_model() {
+  if (!world_->leader()) return;
   const fs::path out(out_);
   const auto& p = state_.progress;
   write_training_curves(p, (out / "curves.png").string());
   const bool validated = fs::exists(best_path_);
   auto [export_net, info] = model::load_model_checkpoint(validated ? best_path_ : last_path_);
   export_net->eval();
+  model::move_to(*export_net, torch::kCPU, torch::kFloat);  // exports are float32 (train.dtype)
   model::save_torchscript(export_net, info, (out / "model.pt").string());
   io::write_text_atomically(
       (out / "summary.json").string(),
@@ -332,11 +501,17 @@ TrainResult Trainer::run() {
   const int64_t last = options_.stop_after > 0
                            ? std::min(c.iterations, p.iteration + options_.stop_after)
                            : c.iterations;
-  io::Progress progress("training " + c.name, last - p.iteration, "it", options_.progress);
-  spdlog::info("{}: {} {} training sequences{}, {}x{}, width {}, {} iterations on {}", c.name,
-               train_set_->size(), c.info.variant,
-               val_set_ ? ", " + std::to_string(val_set_->size()) + " validation" : "",
-               c.info.width, c.info.height, c.info.options.width, c.iterations, device_.str());
+  io::Progress progress("training " + c.name, last - p.iteration, "it",
+                        options_.progress && world_->leader());
+  if (world_->leader())
+    spdlog::info("{}: {} {} training sequences{}, {}x{}, width {}, {} iterations on {}{}", c.name,
+                 train_set_->size(), c.info.variant,
+                 val_set_ ? ", " + std::to_string(val_set_->size()) + " validation" : "",
+                 c.info.width, c.info.height, c.info.options.width, c.iterations, device_.str(),
+                 world_->size() > 1
+                     ? ", " + std::to_string(world_->size()) + " processes (" + world_->backend() +
+                           (sync_bn_ ? ", synchronised batch norm)" : ")")
+                     : "");
   for (int64_t it = first; it <= last; ++it) {
     const StepStats s = step(it);
     interval_.add(s);

@@ -1,4 +1,5 @@
-// mvcnet-train's job: a variant trained from a TrainConfig into its run folder:
+// mvcnet-train's job: a variant trained from a TrainConfig into its run folder (by one
+// process, or data-parallel by several under the torchrun contract, mvcnet/dist):
 //   config.resolved.yaml, metrics.jsonl (one JSON object per log interval and per
 //   validation), curves.png, checkpoints/last.pt and checkpoints/best.pt (by validation
 //   mIoU), summary.json, and model.pt (TorchScript, from the best checkpoint, or the
@@ -8,12 +9,15 @@
 #include <torch/optim/optimizer.h>
 
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "mvcnet/data/batch_loader.h"
+#include "mvcnet/dist/gradient_buckets.h"
+#include "mvcnet/dist/world.h"
 #include "mvcnet/model/mvcnet.h"
 #include "mvcnet/train/train_config.h"
 #include "mvcnet/train/training_checkpoint.h"
@@ -57,12 +61,14 @@ struct StepStats {
   int64_t correct = 0, labelled = 0;  // finest-scale keyframe pixels
   int64_t images = 0;
   double seconds = 0;
+  double allreduce_seconds = 0;  // gradient averaging (several processes)
   void add(const StepStats& step);
 };
 
-// The run as named duties. Logging, validation, checkpoints and export each happen in
-// one function, so a multi-process run restricts each to one process in one place; the
-// device is decided once (from train.device) and passed down.
+// The run as named duties. In a run of several processes every rank trains on its share
+// of each batch (data::share_of) with averaged gradients; rank 0 alone writes the run
+// folder (config, metrics, checkpoints, curves, export), validation is sharded over the
+// ranks with the confusion matrices summed. The device is decided once (train.device).
 class Trainer {
  public:
   Trainer(const TrainConfig& config, const TrainOptions& options);
@@ -80,16 +86,24 @@ class Trainer {
   void export_model();
   void append_metrics(const std::string& json_line);
   std::string last_good_checkpoint() const;
+  // Runs `phase` on this rank and makes every rank agree on its outcome (dist::World).
+  void together(const std::string& what, const std::function<void()>& phase);
 
   const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
   const TrainConfig config_;
   const TrainOptions options_;
   const torch::Device device_;
+  const torch::Dtype dtype_;  // of the weights and the batches' images (train.dtype)
+  const dist::Environment env_;
+  std::shared_ptr<dist::World> world_;
+  bool sync_bn_ = false;
   std::string out_, last_path_, best_path_;
+  std::string resume_bytes_;  // rank 0: checkpoints/last.pt, read for --resume
   std::unique_ptr<data::SequenceDataset> train_set_, val_set_;
   std::unique_ptr<data::FrameSampler> sampler_;
   std::unique_ptr<data::BatchLoader> loader_;
   model::MVCNet mvcnet_{nullptr};
+  std::unique_ptr<dist::GradientBuckets> buckets_;
   TrainerState state_;
   StepStats interval_;  // summed since the last log
   std::string note_;    // the progress bar's last metrics

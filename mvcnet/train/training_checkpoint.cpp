@@ -47,14 +47,19 @@ void save_training_checkpoint(const std::string& path, model::FuseNet& net,
   a.write("trainer.val_curve", to_tensor(s.val_curve));
   a.write("trainer.config", c10::IValue(s.config));
   a.write("trainer.rng", s.rng);
+  a.write("trainer.world_size", c10::IValue(s.world_size));
+  a.write("trainer.rank_rng",
+          c10::IValue(c10::List<torch::Tensor>(
+              s.rank_rng.empty() ? std::vector<torch::Tensor>{s.rng} : s.rank_rng)));
   io::write_atomically(path, [&](const std::string& tmp) { a.save_to(tmp); });
 }
 
 LoadedCheckpoint load_training_checkpoint(
     const std::string& path,
     const std::function<torch::optim::Optimizer&(model::FuseNet&)>& optimizer_for,
-    const torch::Device& device) {
-  auto a = model::open_archive(path, device);
+    const torch::Device& device, const std::string* contents) {
+  auto a = contents ? model::open_archive_bytes(path, *contents, device)
+                    : model::open_archive(path, device);
   LoadedCheckpoint c;
   auto& s = c.progress;
   s.iteration = need(a, "trainer.iteration", path).toInt();
@@ -69,6 +74,17 @@ LoadedCheckpoint load_training_checkpoint(
   s.val_curve = from_tensor(need(a, "trainer.val_curve", path).toTensor());
   s.config = need(a, "trainer.config", path).toStringRef();
   s.rng = need(a, "trainer.rng", path).toTensor().cpu();  // the CPU generator's state
+  c10::IValue v;
+  s.world_size = a.try_read("trainer.world_size", v) ? v.toInt() : 1;  // older: one process
+  if (a.try_read("trainer.rank_rng", v))
+    for (const auto& t : v.toTensorList())
+      s.rank_rng.push_back(static_cast<torch::Tensor>(t).cpu());
+  else
+    s.rank_rng = {s.rng};
+  if (int64_t(s.rank_rng.size()) != s.world_size)
+    throw std::runtime_error(path + ": holds " + std::to_string(s.rank_rng.size()) +
+                             " ranks' generator states for a run of " +
+                             std::to_string(s.world_size) + " processes");
   std::tie(c.net, c.info) = model::read_model(a, path);
   torch::serialize::InputArchive opt;
   if (!a.try_read("optimizer", opt))

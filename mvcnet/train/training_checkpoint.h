@@ -25,7 +25,11 @@ struct TrainingProgress {
   std::vector<double> train_curve;   // (iteration, loss, pixel accuracy) triples
   std::vector<double> val_curve;     // (iteration, pixel acc, class acc, mIoU) quadruples
   std::string config;                // the resolved config (YAML)
-  torch::Tensor rng;                 // the default CPU generator's state
+  torch::Tensor rng;                 // the default CPU generator's state (rank 0's)
+  // A run of several processes: their number, and every rank's generator state (rank
+  // order). Checkpoints of one process hold 1 and {rng}.
+  int64_t world_size = 1;
+  std::vector<torch::Tensor> rank_rng;
 };
 
 void save_training_checkpoint(const std::string& path, model::FuseNet& net,
@@ -40,11 +44,12 @@ struct LoadedCheckpoint {
 // Loads model and trainer state; `optimizer_for` is called with the loaded network
 // and returns the optimiser whose state is then restored. The model's weights and the
 // optimiser's state are mapped onto `device`, whatever device wrote the checkpoint.
-// Errors name the file.
+// `contents`, when given, are the file's bytes read elsewhere (by rank 0 of a run of
+// several processes); errors still name `path`.
 LoadedCheckpoint load_training_checkpoint(
     const std::string& path,
     const std::function<torch::optim::Optimizer&(model::FuseNet&)>& optimizer_for,
-    const torch::Device& device = torch::kCPU);
+    const torch::Device& device = torch::kCPU, const std::string* contents = nullptr);
 
 // Just the resolved config stored in a training checkpoint.
 std::string checkpoint_config(const std::string& path);

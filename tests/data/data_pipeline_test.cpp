@@ -126,6 +126,37 @@ TEST(DataPipeline, LoaderOrderIsIndependentOfWorkersAndResumes) {
   EXPECT_TRUE(torch::equal(resumed.next().key_rgb, one[5].key_rgb));
 }
 
+TEST(DataPipeline, RankSharesOfABatchAreDisjointAndTheirUnionIsTheBatch) {
+  auto ds = make_dataset(40, 30);
+  data::FrameSampler sampler(ds, {4, 0, 10, 10, 5, 7});
+  data::LoaderOptions lo{1, 2, /*augment=*/true, {}, 3};
+  data::BatchLoader whole(ds, sampler, lo);
+  data::BatchLoader first(ds, sampler, lo, 0, 0, 0, 2), second(ds, sampler, lo, 0, 0, 1, 2);
+  ASSERT_GE(sampler.batches_per_epoch(), 2);
+  for (int i = 0; i < sampler.batches_per_epoch(); ++i) {
+    const auto plan = sampler.plan(0, i);
+    const auto a = data::share_of(plan, 0, 2), b = data::share_of(plan, 1, 2);
+    ASSERT_EQ(a.items.size(), 2u);
+    EXPECT_EQ(a.first_item, 0);
+    EXPECT_EQ(b.first_item, 2);
+    EXPECT_EQ(a.items[1].sequence, plan.items[1].sequence);
+    EXPECT_EQ(b.items[0].sequence, plan.items[2].sequence);
+    // The shares' batches (augmented, with each item's own seed) are the whole batch's.
+    const auto w = whole.next(), f = first.next(), s = second.next();
+    EXPECT_TRUE(torch::equal(torch::cat({f.key_rgb, s.key_rgb}), w.key_rgb)) << i;
+    EXPECT_TRUE(torch::equal(torch::cat({f.key_labels, s.key_labels}), w.key_labels)) << i;
+    EXPECT_EQ(s.first_sequence, 2);
+  }
+  try {
+    data::share_of(sampler.plan(0, 0), 0, 3);
+    ADD_FAILURE() << "4 sequences split over 3 processes";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("a batch of 4 sequences cannot be split evenly over 3"),
+              std::string::npos);
+  }
+  EXPECT_THROW(data::BatchLoader(ds, sampler, lo, 0, 0, 0, 3), std::invalid_argument);
+}
+
 TEST(DataPipeline, LoaderErrorsNameTheFile) {
   const fs::path copy = fs::temp_directory_path() / "mvcnet_pipeline_broken";
   fs::remove_all(copy);

@@ -44,6 +44,38 @@ TEST(DeepSupervisionLoss, WeightedSumOverScalesWithPooledLabels) {
   EXPECT_NEAR(loss.total.item<double>(), expected, 1e-5);
 }
 
+TEST(DeepSupervisionLoss, PooledLabelsDependOnTheImagesGlobalIndexNotOnTheSplit) {
+  auto labels = torch::randint(0, 5, {4, 32, 48}, torch::kLong);
+  const auto whole = model::labels_per_scale(labels, 7);
+  const auto head = model::labels_per_scale(labels.slice(0, 0, 1), 7, 0);
+  const auto tail = model::labels_per_scale(labels.slice(0, 1), 7, 1);
+  for (int s = 0; s < 5; ++s)
+    EXPECT_TRUE(torch::equal(torch::cat({head[s], tail[s]}), whole[s])) << s;
+  // The index matters: the same image as image 0 and as image 1 pools differently.
+  const auto shifted = model::labels_per_scale(labels.slice(0, 0, 1), 7, 1);
+  EXPECT_FALSE(torch::equal(shifted[1], head[1]));
+}
+
+TEST(DeepSupervisionLoss, ReplicasNormaliseByTheLabelledWeightOfTheWholeBatch) {
+  // Two replicas whose batches together weigh 3 times this one's: each replica's loss
+  // is its cross-entropy sum over the whole batch's weight, times the 2 replicas.
+  struct Tripling : model::ReplicaGroup {
+    int64_t size() const override { return 2; }
+    void sum(torch::Tensor& t) override { t.mul_(3); }
+  };
+  auto labels = torch::randint(0, 4, {2, 32, 48}, torch::kLong);
+  auto per_scale = model::labels_per_scale(labels, 1);
+  std::vector<torch::Tensor> scores;
+  for (const auto& l : per_scale) scores.push_back(torch::randn({2, 3, l.size(1), l.size(2)}));
+  model::LossOptions o;
+  const double local = model::deep_supervision_loss(scores, per_scale, o).total.item<double>();
+  o.replicas = std::make_shared<Tripling>();
+  const double shared = model::deep_supervision_loss(scores, per_scale, o).total.item<double>();
+  EXPECT_NEAR(shared, local * 2 / 3, 1e-5);  // sum / (3 w) * 2
+  const auto t = model::masked_cross_entropy_terms(scores[4], per_scale[4]);
+  EXPECT_EQ(t.weight.item<double>(), (per_scale[4] > 0).sum().item<double>());
+}
+
 TEST(DeepSupervisionLoss, MedianFrequencyWeights) {
   // freq = {100/1000, 50/1000, 10/500} = {0.1, 0.05, 0.02}; class 4 absent; median 0.05.
   auto w = model::median_frequency_weights({100, 50, 10, 0}, {1000, 1000, 500, 0});

@@ -8,8 +8,9 @@
 
 #include "model_fixtures.h"
 #include "mvcnet/model/bayesian_fusion.h"
-#include "mvcnet/model/torchscript_export.h"
+#include "mvcnet/model/device.h"
 #include "mvcnet/model/model_checkpoint.h"
+#include "mvcnet/model/torchscript_export.h"
 
 namespace mvcnet::test {
 namespace {
@@ -88,6 +89,28 @@ TEST(TorchScriptExport, ForwardAndFuseEqualTheCppModulesFor13And40Classes) {
     }
     fs::remove(path);
   }
+}
+
+TEST(ModelCheckpoint, Float64WeightsReadBackBitForBitWithIntegerBuffersIntact) {
+  const int64_t H = 32, W = 48;
+  auto info = info_for(13, H, W);
+  torch::manual_seed(4);
+  model::FuseNet net(info.options);
+  model::move_to(*net, torch::kCPU, torch::kDouble);
+  net->forward(torch::rand({2, 3, H, W}, torch::kDouble), smooth_depth(2, H, W).to(torch::kDouble));
+  const auto ckpt = fs::temp_directory_path() / "mvcnet_checkpoint_f64_test.ckpt";
+  model::save_model_checkpoint(ckpt.string(), net, info);
+  auto [loaded, loaded_info] = model::load_model_checkpoint(ckpt.string());
+  const auto buffers = loaded->named_buffers();
+  for (const auto& b : net->named_buffers()) {
+    EXPECT_EQ(buffers[b.key()].scalar_type(), b.value().scalar_type()) << b.key();
+    EXPECT_TRUE(torch::equal(buffers[b.key()], b.value())) << b.key();
+  }
+  EXPECT_EQ(buffers["rgb1.bn0.num_batches_tracked"].item<int64_t>(), 1);
+  const auto params = loaded->named_parameters();
+  for (const auto& p : net->named_parameters())
+    EXPECT_TRUE(torch::equal(params[p.key()], p.value())) << p.key();
+  fs::remove(ckpt);
 }
 
 TEST(ModelCheckpoint, RoundTripAndExportTool) {

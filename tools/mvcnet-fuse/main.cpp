@@ -1,11 +1,16 @@
 // mvcnet-fuse --model model.pt|CKPT --sequences DIR [--split test] --out DIR [--views 50]
+//             [--nproc N]  (or under torchrun: keyframes split over the ranks)
 #include <ATen/Parallel.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <cstdlib>
+#include <filesystem>
 #include <thread>
 
+#include "mvcnet/dist/environment.h"
+#include "mvcnet/dist/launcher.h"
 #include "mvcnet/fusion/fuse_sequences.h"
 #include "mvcnet/model/device.h"
 
@@ -31,11 +36,37 @@ int main(int argc, char** argv) {
   app.add_flag("--probabilities", o.probabilities, "also write the fused probabilities (.npy)");
   app.add_option("--device", device, "cpu, cuda, cuda:1, mps, ... (network, warping and fusion)")
       ->capture_default_str();
-  app.add_option("--threads", threads, "CPU threads (default: all)");
+  app.add_option("--threads", threads,
+                 "CPU threads per process (default: the cores, shared among the processes)");
+  int nproc = 1;
+  double timeout_s = 300;
+  app.add_option("--nproc", nproc,
+                 "split the keyframes over N processes on this machine (logs in OUT/logs/)")
+      ->check(CLI::Range(1, 1024));
+  app.add_option("--dist-timeout", timeout_s,
+                 "several processes: seconds to wait for another rank before failing")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 604800.0));
   CLI11_PARSE(app, argc, argv);
-  at::set_num_threads(threads > 0 ? threads
-                                  : int(std::max(1u, std::thread::hardware_concurrency())));
   try {
+    const auto env = mvcnet::dist::read_environment();
+    if (nproc > 1) {
+      if (std::getenv("RANK"))
+        throw std::invalid_argument("--nproc " + std::to_string(nproc) +
+                                    ": this process is already a rank (RANK is set): under "
+                                    "torchrun, leave --nproc out");
+      mvcnet::dist::LaunchOptions l;
+      l.nproc = nproc;
+      l.arguments = mvcnet::dist::arguments_without(argc, argv, "--nproc");
+      l.log_dir = (std::filesystem::path(o.out) / "logs").string();
+      return mvcnet::dist::launch_local(l);
+    }
+    at::set_num_threads(mvcnet::dist::threads_per_process(threads, env));
+    if (env.distributed()) {
+      spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [rank " + std::to_string(env.rank) +
+                          "] [%^%l%$] %v");
+      o.world = mvcnet::dist::World::join(env, {"gloo", timeout_s});
+    }
     c10::Device where(c10::kCPU);
     try {
       where = mvcnet::model::parse_device(device);
@@ -44,11 +75,12 @@ int main(int argc, char** argv) {
     }
     auto predictor = mvcnet::model::Predictor::load(model, where);
     const auto s = mvcnet::fusion::fuse_sequences(*predictor, o);
-    spdlog::info(
-        "{} keyframes, {:.1f} views each: {:.2f} keyframes/s (network {:.1f} s, warping + "
-        "fusion {:.2f} s = {:.1f}%, loading {:.1f} s); predictions in {}",
-        s.keyframes, s.views_per_keyframe, s.keyframes_per_s(), s.network_s, s.fusion_s,
-        100 * s.fusion_share(), s.load_s, o.out);
+    if (env.rank == 0)
+      spdlog::info(
+          "{} keyframes, {:.1f} views each: {:.2f} keyframes/s (network {:.1f} s, warping + "
+          "fusion {:.2f} s = {:.1f}%, loading {:.1f} s); predictions in {}",
+          s.keyframes, s.views_per_keyframe, s.keyframes_per_s(), s.network_s, s.fusion_s,
+          100 * s.fusion_share(), s.load_s, o.out);
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

@@ -1,9 +1,16 @@
-// mvcnet-train --config FILE [--set key=value ...] [--resume] [--stop-after N]
+// mvcnet-train --config FILE [--set key=value ...] [--resume] [--stop-after N] [--nproc N]
+// Several processes: --nproc N on this machine, or under torchrun / the same
+// environment variables on several machines (README, Several processes).
 #include <malloc.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include <cstdlib>
+#include <filesystem>
+
 #include "mvcnet/config/config.h"
+#include "mvcnet/dist/environment.h"
+#include "mvcnet/dist/launcher.h"
 #include "mvcnet/train/trainer.h"
 
 int main(int argc, char** argv) {
@@ -23,6 +30,11 @@ int main(int argc, char** argv) {
                  "stop after N iterations in this process, with a checkpoint (time-limited jobs)")
       ->check(CLI::PositiveNumber);
   app.add_flag("--no-progress", no_progress, "log lines instead of a progress bar");
+  int nproc = 1;
+  app.add_option("--nproc", nproc,
+                 "data-parallel over N processes on this machine (threads per process: "
+                 "train.threads, else cores / N); logs in run.output/logs/rank*.log")
+      ->check(CLI::Range(1, 1024));
   CLI11_PARSE(app, argc, argv);
   o.progress = !no_progress;
   // Large tensors reuse freed heap memory instead of a fresh mmap (and its page faults)
@@ -40,8 +52,38 @@ int main(int argc, char** argv) {
     spdlog::error("{}", e.what());
     return 2;
   }
+  mvcnet::dist::Environment env;
+  try {
+    env = mvcnet::dist::read_environment();
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  }
+  if (nproc > 1) {
+    if (std::getenv("RANK")) {
+      spdlog::error(
+          "--nproc {}: this process is already rank {} of {} (RANK is set): under "
+          "torchrun, leave --nproc out",
+          nproc, env.rank, env.world_size);
+      return 2;
+    }
+    mvcnet::dist::LaunchOptions l;
+    l.nproc = nproc;
+    l.arguments = mvcnet::dist::arguments_without(argc, argv, "--nproc");
+    l.log_dir = (std::filesystem::path(config.output) / "logs").string();
+    try {
+      return mvcnet::dist::launch_local(l);
+    } catch (const std::exception& e) {
+      spdlog::error("--nproc {}: {}", nproc, e.what());
+      return 1;
+    }
+  }
+  if (env.distributed())
+    spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [rank " + std::to_string(env.rank) +
+                        "] [%^%l%$] %v");
   try {
     const auto r = mvcnet::train::train(config, o);
+    if (env.rank != 0) return 0;
     if (r.finished)
       spdlog::info(
           "{}: {} iterations in {:.0f} s; best validation mIoU {:.2f}% (iteration {}); "

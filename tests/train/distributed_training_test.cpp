@@ -1,0 +1,297 @@
+// mvcnet-train and mvcnet-fuse as several processes on localhost: 2 ranks x 3 images
+// against 1 process x 6, exact resumption after a rank is killed, a dead rank ending
+// the run, and sharded fusion writing one process's bytes.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <chrono>
+#include <fstream>
+
+#include "../common/synthetic_world.h"
+#include "dist_fixture.h"
+#include "mvcnet/model/model_checkpoint.h"
+#include "mvcnet/model/model_info.h"
+
+namespace mvcnet::test {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+// 12 sequences of 64x48 frames, every one a training sequence (no split).
+const fs::path& dist_world() {
+  auto o = world_options(2, 36, 64, 48, /*seed=*/9);
+  o.keyframe_every = 6;
+  o.radius = 6;
+  return synthetic_world("dist_test_world", o);
+}
+
+fs::path fresh(const std::string& name) {
+  const auto d =
+      fs::temp_directory_path() / ("mvcnet_dist_test_" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d.parent_path());
+  return d;
+}
+
+// A config of `variant` with a global batch of 6 images: 6 keyframes (mono) or 2
+// keyframes with 2 frames each (multi-view); dropout off, synchronised batch norm on, the
+// paper's learning rate. (At 10x that rate this tiny network's training is chaotic:
+// float64 rounding differences grow about 10x per step.)
+fs::path config_file(const fs::path& out, const std::string& variant, int iterations,
+                     int checkpoint_every = 5, double timeout_s = 60,
+                     const std::string& dtype = "float32", int threads = 1) {
+  const bool multi = variant != "mono";
+  const fs::path file = out.string() + ".yaml";
+  std::ofstream(file) << "base: " << MVCNET_SOURCE_DIR << "/configs/base.yaml\n"
+                      << "run: {name: dist, output: " << out.string() << "}\n"
+                      << "model: {variant: " << variant << ", width: 0.0625, dropout: 0, "
+                      << "sync_bn: true}\n"
+                      << "data:\n  width: 64\n  height: 48\n  train: [" << dist_world().string()
+                      << "]\n  val: [" << dist_world().string() << "]\n  val_limit: 5\n"
+                      << "  sequences_per_batch: " << (multi ? 2 : 6) << "\n"
+                      << "  frames_per_sequence: " << (multi ? 2 : 0) << "\n  workers: 1\n"
+                      << "train: {iterations: " << iterations
+                      << ", lr: 0.001, log_every: 5, val_every: 5, checkpoint_every: "
+                      << checkpoint_every << ", threads: " << threads
+                      << ", dist_timeout_s: " << timeout_s << ", dtype: " << dtype << "}\n";
+  return file;
+}
+
+int train(const fs::path& config, int nproc, const std::vector<std::string>& extra = {},
+          double timeout_s = 600) {
+  std::vector<std::string> args{"--config", config.string(), "--no-progress"};
+  if (nproc > 1) args.insert(args.end(), {"--nproc", std::to_string(nproc)});
+  args.insert(args.end(), extra.begin(), extra.end());
+  auto c = spawn("mvcnet-train", args, {}, config.string() + ".log");
+  const int code = wait_for(c, timeout_s);
+  if (code != 0) ADD_FAILURE() << text_of(c.log);
+  return code;
+}
+
+// Largest relative difference ||a - b|| / ||b|| over the parameters and buffers that
+// training moves. A convolution's bias followed by batch norm is not one of them (the
+// norm's mean subtraction gives it zero gradient: its value is rounding noise, ~1e-16
+// in float64); `noise` gets the largest absolute difference of those.
+double largest_relative_difference(const fs::path& a, const fs::path& b, std::string* where,
+                                   double* noise = nullptr) {
+  auto [na, ia] = model::load_model_checkpoint(a.string());
+  auto [nb, ib] = model::load_model_checkpoint(b.string());
+  double worst = 0, worst_noise = 0;
+  auto compare = [&](const std::string& key, const torch::Tensor& x, const torch::Tensor& y) {
+    EXPECT_EQ(x.scalar_type(), y.scalar_type()) << key;
+    const auto xd = x.to(torch::kDouble), yd = y.to(torch::kDouble);
+    const double diff = (xd - yd).norm().item<double>();
+    const bool before_norm = key.find(".conv") != std::string::npos && key.size() > 5 &&
+                             key.compare(key.size() - 5, 5, ".bias") == 0;
+    if (before_norm) {
+      worst_noise = std::max(worst_noise, diff);
+      return;
+    }
+    const double d = diff / std::max(yd.norm().item<double>(), 1e-30);
+    if (d > worst) worst = d, *where = key;
+  };
+  const auto pb = nb->named_parameters();
+  for (const auto& p : na->named_parameters()) compare(p.key(), p.value(), pb[p.key()]);
+  const auto bb = nb->named_buffers();
+  for (const auto& p : na->named_buffers()) compare(p.key(), p.value(), bb[p.key()]);
+  if (noise) *noise = worst_noise;
+  return worst;
+}
+
+class TwoRanksOfThree : public ::testing::TestWithParam<std::string> {};
+
+// In float64, so that what is compared is the algorithm: float32 rounding (a sum over
+// 3 + 3 images is not the sum over 6) is amplified by training, for the CPU kernels'
+// own thread counts as much (printed alongside: 1 process with 1 thread vs 2 threads).
+TEST_P(TwoRanksOfThree, GiveTheWeightsOfOneProcessOfSix) {
+  const std::string variant = GetParam();
+  const auto one = fresh(variant + "_one"), two = fresh(variant + "_two");
+  ASSERT_EQ(train(config_file(one, variant, 10, 5, 60, "float64"), 1), 0);
+  ASSERT_EQ(train(config_file(two, variant, 10, 5, 60, "float64"), 2), 0);
+  std::string where;
+  double noise = 0;
+  const double d = largest_relative_difference(one / "checkpoints/last.pt",
+                                               two / "checkpoints/last.pt", &where, &noise);
+  std::printf(
+      "%s, 10 SGD steps in float64: largest relative weight difference %.3g (%s); "
+      "conv biases before batch norm (rounding noise) differ by %.3g at most\n",
+      variant.c_str(), d, where.c_str(), noise);
+  EXPECT_LT(d, 1e-5) << where;
+  EXPECT_LT(noise, 1e-12);
+  {
+    const auto one32 = fresh(variant + "_one32"), two32 = fresh(variant + "_two32"),
+               peer32 = fresh(variant + "_peer32");
+    ASSERT_EQ(train(config_file(one32, variant, 10), 1), 0);
+    ASSERT_EQ(train(config_file(two32, variant, 10), 2), 0);
+    ASSERT_EQ(train(config_file(peer32, variant, 10, 5, 60, "float32", 2), 1), 0);
+    std::string w1, w2;
+    const double ranks = largest_relative_difference(one32 / "checkpoints/last.pt",
+                                                     two32 / "checkpoints/last.pt", &w1);
+    const double peer = largest_relative_difference(one32 / "checkpoints/last.pt",
+                                                    peer32 / "checkpoints/last.pt", &w2);
+    std::printf(
+        "%s, 10 SGD steps in float32: 2 ranks vs 1 process %.3g (%s); peer, 1 process "
+        "with 2 threads vs 1 thread %.3g (%s)\n",
+        variant.c_str(), ranks, w1.c_str(), peer, w2.c_str());
+  }
+  // The run checked its replicas bit-identical at every checkpoint (else it fails), and
+  // every rank logged into the run folder.
+  EXPECT_TRUE(fs::exists(two / "logs/rank0.log"));
+  EXPECT_TRUE(fs::exists(two / "logs/rank1.log"));
+  EXPECT_TRUE(fs::exists(two / "model.pt"));
+  // Validation sharded over the ranks scores what one process scores.
+  const auto metrics_one = text_of(one / "metrics.jsonl"),
+             metrics_two = text_of(two / "metrics.jsonl");
+  auto val = [](const std::string& m) {
+    const auto at = m.find("\"val_mean_iou\"");
+    return at == std::string::npos ? std::string() : m.substr(at, 30);
+  };
+  EXPECT_FALSE(val(metrics_one).empty());
+  EXPECT_EQ(val(metrics_one).substr(0, 20), val(metrics_two).substr(0, 20));
+}
+
+INSTANTIATE_TEST_SUITE_P(Variants, TwoRanksOfThree, ::testing::Values("mono", "maxpool"));
+
+std::vector<pid_t> children_of(pid_t parent) {
+  std::vector<pid_t> out;
+  for (const auto& e : fs::directory_iterator("/proc")) {
+    const std::string name = e.path().filename();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream stat(e.path() / "stat");
+    std::string line;
+    std::getline(stat, line);
+    const auto close = line.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream rest(line.substr(close + 2));
+    char state;
+    pid_t ppid;
+    if (rest >> state >> ppid && ppid == parent) out.push_back(pid_t(std::stoi(name)));
+  }
+  return out;
+}
+
+bool wait_for_file(const fs::path& f, double seconds) {
+  const auto end = Clock::now() + std::chrono::milliseconds(int64_t(seconds * 1000));
+  while (Clock::now() < end) {
+    if (fs::exists(f)) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+TEST(DistributedTraining, ARunWhoseRankIsKilledResumesToTheUninterruptedRunsWeights) {
+  const auto whole = fresh("whole"), killed = fresh("killed");
+  ASSERT_EQ(train(config_file(whole, "maxpool", 12, 2), 2), 0);
+
+  const auto config = config_file(killed, "maxpool", 12, 2);
+  auto launcher =
+      spawn("mvcnet-train", {"--config", config.string(), "--no-progress", "--nproc", "2"}, {},
+            killed.string() + ".first.log");
+  ASSERT_TRUE(wait_for_file(killed / "checkpoints/last.pt", 120)) << text_of(launcher.log);
+  std::vector<pid_t> ranks;
+  for (int i = 0; i < 100 && ranks.size() < 2; ++i) ranks = children_of(launcher.pid);
+  ASSERT_EQ(ranks.size(), 2u);
+  std::sort(ranks.begin(), ranks.end());
+  ::kill(ranks[1], SIGKILL);
+  EXPECT_NE(wait_for(launcher, 120), 0);
+  const std::string log = text_of(launcher.log);
+  EXPECT_NE(log.find("was killed by signal 9"), std::string::npos) << log;
+  ASSERT_FALSE(fs::exists(killed / "model.pt")) << "the run ended before the kill";
+
+  ASSERT_EQ(train(config, 2, {"--resume"}), 0);
+  auto [a, ia] = model::load_model_checkpoint((whole / "checkpoints/last.pt").string());
+  auto [b, ib] = model::load_model_checkpoint((killed / "checkpoints/last.pt").string());
+  const auto pb = b->named_parameters();
+  for (const auto& p : a->named_parameters())
+    EXPECT_TRUE(torch::equal(p.value(), pb[p.key()])) << p.key();
+  const auto bb = b->named_buffers();
+  for (const auto& p : a->named_buffers())
+    EXPECT_TRUE(torch::equal(p.value(), bb[p.key()])) << p.key();
+
+  // Another number of processes cannot continue the run exactly: refused, naming both.
+  auto three = spawn(
+      "mvcnet-train",
+      {"--config", config.string(), "--no-progress", "--resume", "--set", "train.iterations=14"},
+      {}, killed.string() + ".one.log");
+  EXPECT_NE(wait_for(three, 120), 0);
+  const std::string refused = text_of(three.log);
+  EXPECT_NE(refused.find("written by a run of 2 processes; this one has 1"), std::string::npos)
+      << refused;
+}
+
+TEST(DistributedTraining, ARankKilledMidRunEndsTheOtherWithAMessageWithinTheTimeout) {
+  const auto out = fresh("dead_rank");
+  const double timeout_s = 20;
+  const auto config = config_file(out, "mono", 100000, 2, timeout_s);
+  const std::string port = std::to_string(free_port());
+  std::vector<Child> ranks;
+  for (int r = 0; r < 2; ++r)
+    ranks.push_back(spawn("mvcnet-train", {"--config", config.string(), "--no-progress"},
+                          {{"RANK", std::to_string(r)},
+                           {"WORLD_SIZE", "2"},
+                           {"MASTER_ADDR", "127.0.0.1"},
+                           {"MASTER_PORT", port}},
+                          out.string() + ".rank" + std::to_string(r) + ".log"));
+  ASSERT_TRUE(wait_for_file(out / "checkpoints/last.pt", 120)) << text_of(ranks[0].log);
+  ::kill(ranks[1].pid, SIGKILL);
+  wait_for(ranks[1], 10);
+  const auto t0 = Clock::now();
+  const int code = wait_for(ranks[0], timeout_s + 30);
+  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+  const std::string log = text_of(ranks[0].log);
+  EXPECT_GT(code, 0) << log;  // not 0, and not killed by the test (-1)
+  EXPECT_LT(s, timeout_s + 30);
+  EXPECT_NE(log.find("rank 0:"), std::string::npos) << log;
+  EXPECT_NE(log.find("[error]"), std::string::npos) << log;
+  std::printf("rank 0 exited with %d, %.1f s after rank 1 was killed: %s\n", code, s,
+              log.substr(log.rfind("[error]")).c_str());
+}
+
+TEST(ShardedFusion, TwoRanksWriteTheBytesOfOneProcess) {
+  const auto dir = fresh("fuse");
+  fs::create_directories(dir);
+  torch::manual_seed(3);
+  model::ModelInfo info;
+  info.options.width = 0.0625;
+  info.class_names = model::nyu13_class_names();
+  info.width = 64;
+  info.height = 48;
+  model::FuseNet net(info.options);
+  for (int i = 0; i < 2; ++i)
+    net->forward(torch::rand({2, 3, 48, 64}), torch::rand({2, 1, 48, 64}) * 3 + 0.5);
+  const auto ckpt = (dir / "model.pt").string();
+  model::save_model_checkpoint(ckpt, net, info);
+  auto fuse = [&](const std::string& name, int nproc) {
+    std::vector<std::string> args{"--model",        ckpt,
+                                  "--sequences",    dist_world().string(),
+                                  "--out",          (dir / name).string(),
+                                  "--views",        "6",
+                                  "--threads",      "1",
+                                  "--probabilities"};
+    if (nproc > 1) args.insert(args.end(), {"--nproc", std::to_string(nproc)});
+    auto c = spawn("mvcnet-fuse", args, {}, dir / (name + ".log"));
+    const int code = wait_for(c, 300);
+    EXPECT_EQ(code, 0) << text_of(c.log);
+  };
+  fuse("one", 1);
+  fuse("two", 2);
+  int files = 0;
+  for (const char* sub : {"single", "fused", "color", "gt", "probabilities"})
+    for (const auto& e : fs::directory_iterator(dir / "one" / sub)) {
+      const auto other = dir / "two" / sub / e.path().filename();
+      ASSERT_TRUE(fs::exists(other)) << other;
+      EXPECT_EQ(text_of(e.path()), text_of(other)) << other;
+      ++files;
+    }
+  const auto keyframes = std::distance(fs::directory_iterator(dir / "one" / "fused"), {});
+  EXPECT_GT(keyframes, 2);
+  EXPECT_GE(files, 6 * keyframes);  // single, fused, colour, gt, probabilities for each
+  const std::string summary = text_of(dir / "two" / "summary.json");
+  EXPECT_NE(summary.find("\"processes\": 2"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"keyframes\": " + std::to_string(keyframes)), std::string::npos)
+      << summary;
+}
+
+}  // namespace
+}  // namespace mvcnet::test
