@@ -7,7 +7,10 @@ namespace {
 
 torch::Tensor per_channel(const torch::Tensor& v) { return v.view({1, -1, 1, 1}); }
 
-// Inputs: x, weight, bias; the replicas travel as a pointer in saved_data.
+// Inputs: x, weight, bias; the replicas travel as a pointer in saved_data. The
+// element-wise passes are ATen's fused batch-norm kernels in inference form, fed the
+// global statistics; only the reductions and the correction of the input gradient are
+// written out here.
 struct SyncBatchNormFunction : torch::autograd::Function<SyncBatchNormFunction> {
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
                                const torch::Tensor& weight, const torch::Tensor& bias,
@@ -22,12 +25,11 @@ struct SyncBatchNormFunction : torch::autograd::Function<SyncBatchNormFunction> 
     auto stats = torch::cat(
         {mean_d * n, (var_d + mean_d * mean_d) * n, torch::full({1}, n, mean_d.options())});
     replicas->sum(stats);
-    const double N = stats[2 * C].item<double>();
-    auto global_mean = stats.slice(0, 0, C) / N;
-    auto global_var = (stats.slice(0, C, 2 * C) / N - global_mean * global_mean).clamp_min(0);
+    const auto N = stats.slice(0, 2 * C);
+    const auto global_mean = stats.slice(0, 0, C) / N;
+    const auto global_var = (stats.slice(0, C, 2 * C) / N - global_mean * global_mean).clamp_min(0);
     const double eps = bn.options.eps();
-    auto invstd = (global_var + eps).rsqrt().to(x.scalar_type());
-    auto mean_x = global_mean.to(x.scalar_type());
+    const auto mean_x = global_mean.to(x.scalar_type()), var_x = global_var.to(x.scalar_type());
     {
       torch::NoGradGuard no_grad;
       if (bn.options.track_running_stats()) {
@@ -35,38 +37,41 @@ struct SyncBatchNormFunction : torch::autograd::Function<SyncBatchNormFunction> 
         const double m = bn.options.momentum().has_value()
                              ? *bn.options.momentum()
                              : 1.0 / double(bn.num_batches_tracked.item<int64_t>());
-        const auto unbiased = global_var * (N / std::max(N - 1, 1.0));
+        const auto unbiased = global_var * N / (N - 1).clamp_min(1);
         bn.running_mean.mul_(1 - m).add_(global_mean.to(bn.running_mean.scalar_type()), m);
         bn.running_var.mul_(1 - m).add_(unbiased.to(bn.running_var.scalar_type()), m);
       }
     }
-    ctx->save_for_backward({x, weight, mean_x, invstd});
+    ctx->save_for_backward({x, weight, mean_x, var_x, N});
     ctx->saved_data["replicas"] = int64_t(reinterpret_cast<intptr_t>(replicas));
-    ctx->saved_data["N"] = N;
-    auto y = (x - per_channel(mean_x)) * per_channel(invstd);
-    if (weight.defined()) y = y * per_channel(weight) + per_channel(bias);
-    return y;
+    ctx->saved_data["eps"] = eps;
+    return std::get<0>(at::native_batch_norm(x, weight, bias, mean_x, var_x, /*training=*/false,
+                                             /*momentum=*/0, eps));
   }
 
   static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
                                                  torch::autograd::variable_list grads) {
     const auto saved = ctx->get_saved_variables();
-    const auto &x = saved[0], &weight = saved[1], &mean = saved[2], &invstd = saved[3];
+    const auto &x = saved[0], &weight = saved[1], &mean = saved[2], &var = saved[3], &N = saved[4];
     auto* replicas = reinterpret_cast<ReplicaGroup*>(ctx->saved_data["replicas"].toInt());
-    const double N = ctx->saved_data["N"].toDouble();
-    const auto& dy = grads[0];
+    const double eps = ctx->saved_data["eps"].toDouble();
+    const auto dy = grads[0].contiguous(x.suggest_memory_format());
     const int64_t C = x.size(1);
-    const auto xhat = (x - per_channel(mean)) * per_channel(invstd);
-    // This replica's share of the parameters' gradients (the gradient averaging of the
-    // data-parallel run combines them); the input's needs the sums over all replicas.
-    const auto sum_dy = dy.sum({0, 2, 3});
-    const auto sum_dy_xhat = (dy * xhat).sum({0, 2, 3});
+    // With fixed statistics: dx0 = w invstd dy, and this replica's sums
+    // sum(dy xhat) and sum(dy), its share of the weight's and bias's gradients.
+    auto [dx0, sum_dy_xhat, sum_dy] = at::native_batch_norm_backward(
+        dy, x, weight, mean, var, {}, {}, /*train=*/false, eps, {true, true, true});
+    // The statistics' part needs those sums over all replicas:
+    // dx = dx0 - w invstd (mean(dy) + xhat mean(dy xhat)) = dx0 + a x + b per channel.
     auto g = torch::cat({sum_dy, sum_dy_xhat}).to(torch::kDouble);
     replicas->sum(g);
-    const auto mean_dy = (g.slice(0, 0, C) / N).to(x.scalar_type());
-    const auto mean_dy_xhat = (g.slice(0, C, 2 * C) / N).to(x.scalar_type());
-    auto scale = weight.defined() ? invstd * weight : invstd;
-    auto dx = per_channel(scale) * (dy - per_channel(mean_dy) - xhat * per_channel(mean_dy_xhat));
+    const auto mean_dy = g.slice(0, 0, C) / N, mean_dy_xhat = g.slice(0, C, 2 * C) / N;
+    const auto invstd = (var.to(torch::kDouble) + eps).rsqrt();
+    const auto w = weight.defined() ? weight.to(torch::kDouble) : torch::ones_like(invstd);
+    const auto a = -w * invstd * invstd * mean_dy_xhat;
+    const auto b = -w * invstd * mean_dy - a * mean.to(torch::kDouble);
+    auto dx = dx0.addcmul_(x, per_channel(a.to(x.scalar_type())))
+                  .add_(per_channel(b.to(x.scalar_type())));
     return {dx, weight.defined() ? sum_dy_xhat : torch::Tensor(),
             weight.defined() ? sum_dy : torch::Tensor(), torch::Tensor(), torch::Tensor()};
   }

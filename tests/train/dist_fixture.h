@@ -53,7 +53,7 @@ inline void on_ranks(int n, const std::function<void(dist::World&)>& body, doubl
   for (int r = 0; r < n; ++r) EXPECT_EQ(errors[size_t(r)], "") << "rank " << r;
 }
 
-// A tool of build/bin as a child process, its output in `log`.
+// A tool of build/bin (or a program by absolute path) as a child process, its output in `log`.
 struct Child {
   pid_t pid = -1;
   std::filesystem::path log;
@@ -66,7 +66,7 @@ inline Child spawn(const std::string& tool, const std::vector<std::string>& args
   Child c;
   c.log = log;
   std::filesystem::create_directories(log.parent_path());
-  const std::string program = std::string(MVCNET_BIN_DIR) + "/" + tool;
+  const std::string program = tool[0] == '/' ? tool : std::string(MVCNET_BIN_DIR) + "/" + tool;
   c.pid = ::fork();
   if (c.pid == 0) {
     FILE* f = std::fopen(log.c_str(), "w");

@@ -248,6 +248,40 @@ TEST(DistributedTraining, ARankKilledMidRunEndsTheOtherWithAMessageWithinTheTime
               log.substr(log.rfind("[error]")).c_str());
 }
 
+TEST(DistributedTraining, UnderTorchrunARunEqualsTheLaunchersBitForBit) {
+  if (std::system("/usr/bin/python3 -c 'import torch.distributed.run' > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "no torchrun here (/usr/bin/python3 cannot import torch.distributed.run)";
+  const auto ours = fresh("ours"), theirs = fresh("torchrun");
+  ASSERT_EQ(train(config_file(ours, "mono", 4), 2), 0);
+  // Debian's torchrun (1.13) on Python 3.11 needs --redirects=1 --tee=1 (README).
+  auto c = spawn("/usr/bin/python3",
+                 {"-m", "torch.distributed.run", "--redirects=1", "--tee=1", "--nproc_per_node",
+                  "2", "--no_python", std::string(MVCNET_BIN_DIR) + "/mvcnet-train", "--config",
+                  config_file(theirs, "mono", 4).string(), "--no-progress"},
+                 {}, theirs.string() + ".log");
+  ASSERT_EQ(wait_for(c, 300), 0) << text_of(c.log);
+  std::string where;
+  EXPECT_EQ(largest_relative_difference(ours / "checkpoints/last.pt",
+                                        theirs / "checkpoints/last.pt", &where),
+            0.0)
+      << where;
+}
+
+TEST(DistributedTraining, ASignalToTheLauncherStopsEveryRank) {
+  const auto out = fresh("signalled");
+  auto launcher = spawn(
+      "mvcnet-train",
+      {"--config", config_file(out, "mono", 100000, 2).string(), "--no-progress", "--nproc", "2"},
+      {}, out.string() + ".log");
+  ASSERT_TRUE(wait_for_file(out / "checkpoints/last.pt", 120)) << text_of(launcher.log);
+  const auto ranks = children_of(launcher.pid);
+  ASSERT_EQ(ranks.size(), 2u);
+  ::kill(launcher.pid, SIGTERM);
+  EXPECT_EQ(wait_for(launcher, 60), 128 + SIGTERM) << text_of(launcher.log);
+  for (pid_t r : ranks) EXPECT_NE(::kill(r, 0), 0) << "rank process " << r << " still runs";
+  EXPECT_NE(text_of(launcher.log).find("forwarding it to every rank"), std::string::npos);
+}
+
 TEST(ShardedFusion, TwoRanksWriteTheBytesOfOneProcess) {
   const auto dir = fresh("fuse");
   fs::create_directories(dir);
