@@ -323,13 +323,6 @@ StepStats Trainer::step(int64_t it) {
   auto& optimizer = *state_.optimizer;
   for (auto& g : optimizer.param_groups()) g.options().set_lr(lr);
   const auto batch = to_device(loader_->next(), device_, dtype_);
-  if (world_->size() > 1 && !sync_bn_) {
-    // Without synchronised batch norm each rank's running statistics would drift apart:
-    // rank 0's are the run's (DDP's broadcast_buffers).
-    std::vector<torch::Tensor> buffers;
-    for (auto& b : state_.net->buffers()) buffers.push_back(b.data());
-    world_->broadcast(buffers);
-  }
   auto result = mvcnet_->forward(batch);
   StepStats s;
   {
@@ -370,6 +363,14 @@ StepStats Trainer::step(int64_t it) {
                              ": parameter '" + p.key() + "' is not finite after the update (loss " +
                              std::to_string(s.loss) + "); the last good checkpoint is " +
                              last_good_checkpoint() + " (lower train.lr?)");
+  if (world_->size() > 1 && !sync_bn_) {
+    // Without synchronised batch norm each rank's running statistics follow its own
+    // images: rank 0's are the run's (DDP's broadcast_buffers), so that validation,
+    // checkpoints and the next step see the same buffers on every rank.
+    std::vector<torch::Tensor> buffers;
+    for (auto& b : state_.net->buffers()) buffers.push_back(b.data());
+    world_->broadcast(buffers);
+  }
   s.images = batch.sequences() * (1 + batch.frames()) * world_->size();
   s.steps = 1;
   s.seconds = since(t0);

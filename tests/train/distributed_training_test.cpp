@@ -267,6 +267,16 @@ TEST(DistributedTraining, UnderTorchrunARunEqualsTheLaunchersBitForBit) {
       << where;
 }
 
+TEST(DistributedTraining, WithoutSynchronisedBatchNormRankZerosBuffersAreEveryRanks) {
+  // Each rank's running statistics follow its own images; rank 0's are sent to the others
+  // after every step, so the replica check at every checkpoint passes (it fails a run
+  // whose replicas differ in any bit).
+  const auto out = fresh("nosync");
+  const auto config = config_file(out, "mono", 4, 2);
+  ASSERT_EQ(train(config, 2, {"--set", "model.sync_bn=false"}), 0);
+  EXPECT_NE(text_of(out / "logs/rank0.log").find("2 processes (gloo)"), std::string::npos);
+}
+
 TEST(DistributedTraining, ASignalToTheLauncherStopsEveryRank) {
   const auto out = fresh("signalled");
   auto launcher = spawn(
