@@ -107,8 +107,11 @@ void BatchLoader::work() {
     Slot slot;
     try {
       const auto [e, b] = position(index);
-      slot.batch = assemble_batch(dataset_, share_of(sampler_.plan(e, b), rank_, ranks_), options_,
-                                  synth::mix64(options_.seed ^ uint64_t(first_index_ + index)));
+      const uint64_t key = synth::mix64(options_.seed ^ uint64_t(first_index_ + index));
+      slot.batch = assemble_batch(dataset_, share_of(sampler_.plan(e, b), rank_, ranks_), options_, key);
+      // Label pooling keyed by the global batch: every rank, and a resumed run, pools the
+      // same labels whatever its random generator.
+      slot.batch.label_seed = int64_t(synth::mix64(key ^ 0x6C6162656CULL) >> 1);
     } catch (...) {
       slot.error = std::current_exception();
     }

@@ -17,6 +17,7 @@ struct MultiViewBatch {
   torch::Tensor T_frame_key;   // [S,F,4,4]
   torch::Tensor frame_K;       // [S,F,3,3]
   int64_t first_sequence = 0;  // the global batch's index of sequence 0 (a rank's share)
+  int64_t label_seed = -1;     // the batch's label-pooling seed (-1: the model's own rule)
 
   int64_t sequences() const { return key_rgb.size(0); }
   int64_t frames() const { return frame_rgb.defined() ? frame_rgb.size(1) : 0; }

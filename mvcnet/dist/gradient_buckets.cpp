@@ -38,6 +38,7 @@ GradientBuckets::GradientBuckets(const std::vector<torch::Tensor>& parameters,
 }
 
 void GradientBuckets::average() {
+  if (world_->size() == 1) return;  // one process: its gradients are the mean
   const auto t0 = std::chrono::steady_clock::now();
   torch::NoGradGuard no_grad;
   std::vector<Pending> pending;
@@ -57,7 +58,7 @@ void GradientBuckets::average() {
   for (size_t k = 0; k < buckets_.size(); ++k) {
     pending[k].wait();
     auto& b = buckets_[k];
-    if (world_->size() > 1) b.flat.mul_(scale);
+    b.flat.mul_(scale);
     int64_t offset = 0;
     for (auto p : b.parameters) {
       auto mean = b.flat.slice(0, offset, offset + p.numel()).view(p.sizes());

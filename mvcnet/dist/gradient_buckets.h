@@ -27,7 +27,8 @@ class GradientBuckets {
   GradientBuckets(const std::vector<torch::Tensor>& parameters, std::shared_ptr<World> world,
                   int64_t bucket_bytes = kDefaultBucketBytes);
   // Every parameter's .grad replaced by the mean over the ranks (a parameter without a
-  // gradient on this rank counts as zero, and gets the mean).
+  // gradient on this rank counts as zero, and gets the mean; every parameter of this
+  // project's variants gets one every step). One process: nothing to do.
   void average();
 
   int64_t buckets() const { return int64_t(buckets_.size()); }

@@ -1,6 +1,7 @@
 #include "mvcnet/dist/launcher.h"
 
 #include <fcntl.h>
+#include <algorithm>
 #include <poll.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
@@ -18,6 +19,8 @@
 #include <optional>
 #include <stdexcept>
 
+extern char** environ;
+
 namespace mvcnet::dist {
 namespace {
 
@@ -34,14 +37,15 @@ struct Rank {
   int status = 0;
 };
 
-void write_all(int fd, const char* p, size_t n) {
+bool write_all(int fd, const char* p, size_t n) {
   while (n > 0) {
     const ssize_t w = ::write(fd, p, n);
     if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) return;
+    if (w <= 0) return false;
     p += w;
     n -= size_t(w);
   }
+  return true;
 }
 
 const char* signal_name(int s) {
@@ -94,45 +98,87 @@ int launch_local(const LaunchOptions& o) {
   sigaction(SIGTERM, &sa, &old_term);
   sigaction(SIGHUP, &sa, &old_hup);
 
-  std::vector<Rank> ranks(size_t(o.nproc));
-  for (int r = 0; r < o.nproc; ++r) {
-    auto& k = ranks[size_t(r)];
-    const std::string log = o.log_dir + "/rank" + std::to_string(r) + ".log";
-    k.log = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-    if (k.log < 0) throw std::runtime_error(log + ": cannot open (" + std::strerror(errno) + ")");
-    int fds[2];
-    if (::pipe2(fds, O_CLOEXEC) != 0)
-      throw std::runtime_error("pipe: " + std::string(std::strerror(errno)));
-    const pid_t parent = ::getpid();
-    k.pid = ::fork();
-    if (k.pid < 0) throw std::runtime_error("fork: " + std::string(std::strerror(errno)));
-    if (k.pid == 0) {
-      // The rank: its own process group (a terminal's Ctrl-C reaches it once, through the
-      // launcher), stopped when the launcher dies.
-      ::setpgid(0, 0);
-      ::prctl(PR_SET_PDEATHSIG, SIGTERM);
-      if (::getppid() != parent) ::_exit(128 + SIGTERM);
-      ::dup2(fds[1], 1);
-      ::dup2(fds[1], 2);
-      ::setenv("RANK", std::to_string(r).c_str(), 1);
-      ::setenv("LOCAL_RANK", std::to_string(r).c_str(), 1);
-      ::setenv("WORLD_SIZE", std::to_string(o.nproc).c_str(), 1);
-      ::setenv("LOCAL_WORLD_SIZE", std::to_string(o.nproc).c_str(), 1);
-      ::setenv("GROUP_RANK", "0", 1);
-      ::setenv("MASTER_ADDR", "127.0.0.1", 1);
-      ::setenv("MASTER_PORT", std::to_string(port).c_str(), 1);
-      ::setenv("TORCHELASTIC_USE_AGENT_STORE", "True", 1);
-      std::vector<std::string> args{"mvcnet-rank"};
-      args.insert(args.end(), o.arguments.begin(), o.arguments.end());
-      std::vector<char*> argv;
-      for (auto& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      ::execv("/proc/self/exe", argv.data());
-      std::fprintf(stderr, "rank %d: cannot start /proc/self/exe: %s\n", r, std::strerror(errno));
-      ::_exit(127);
+  // A rank's command line and environment, made before fork: after fork in a process
+  // with threads (the store's server) the child only calls async-signal-safe functions.
+  std::vector<std::string> args{"mvcnet-rank"};
+  args.insert(args.end(), o.arguments.begin(), o.arguments.end());
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  auto environment_of = [&](int r) {
+    const std::vector<std::pair<std::string, std::string>> contract{
+        {"RANK", std::to_string(r)},
+        {"LOCAL_RANK", std::to_string(r)},
+        {"WORLD_SIZE", std::to_string(o.nproc)},
+        {"LOCAL_WORLD_SIZE", std::to_string(o.nproc)},
+        {"GROUP_RANK", "0"},
+        {"MASTER_ADDR", "127.0.0.1"},
+        {"MASTER_PORT", std::to_string(port)},
+        {"TORCHELASTIC_USE_AGENT_STORE", "True"}};
+    std::vector<std::string> env;
+    for (char** e = environ; *e; ++e) {
+      const std::string v = *e;
+      const bool overridden = std::any_of(contract.begin(), contract.end(), [&](const auto& c) {
+        return v.rfind(c.first + "=", 0) == 0;
+      });
+      if (!overridden) env.push_back(v);
     }
-    ::close(fds[1]);
-    k.out = fds[0];
+    for (const auto& [k, v] : contract) env.push_back(k + "=" + v);
+    return env;
+  };
+
+  std::vector<Rank> ranks(size_t(o.nproc));
+  auto restore_signals = [&] {
+    sigaction(SIGINT, &old_int, nullptr);
+    sigaction(SIGTERM, &old_term, nullptr);
+    sigaction(SIGHUP, &old_hup, nullptr);
+    sigaction(SIGPIPE, &old_pipe, nullptr);
+  };
+  try {
+    for (int r = 0; r < o.nproc; ++r) {
+      auto& k = ranks[size_t(r)];
+      const std::string log = o.log_dir + "/rank" + std::to_string(r) + ".log";
+      k.log = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+      if (k.log < 0) throw std::runtime_error(log + ": cannot open (" + std::strerror(errno) + ")");
+      int fds[2];
+      if (::pipe2(fds, O_CLOEXEC) != 0)
+        throw std::runtime_error("pipe: " + std::string(std::strerror(errno)));
+      auto env = environment_of(r);
+      std::vector<char*> envp;
+      for (auto& e : env) envp.push_back(e.data());
+      envp.push_back(nullptr);
+      const pid_t parent = ::getpid();
+      k.pid = ::fork();
+      if (k.pid < 0) {
+        ::close(fds[0]);
+        ::close(fds[1]);
+        throw std::runtime_error("fork: " + std::string(std::strerror(errno)));
+      }
+      if (k.pid == 0) {
+        // The rank: its own process group (a terminal's Ctrl-C reaches it once, through
+        // the launcher), stopped when the launcher dies.
+        ::setpgid(0, 0);
+        ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+        if (::getppid() != parent) ::_exit(128 + SIGTERM);
+        ::dup2(fds[1], 1);
+        ::dup2(fds[1], 2);
+        ::signal(SIGPIPE, SIG_DFL);
+        ::execve("/proc/self/exe", argv.data(), envp.data());
+        static const char msg[] = "rank: cannot start /proc/self/exe\n";
+        write_all(2, msg, sizeof msg - 1);
+        ::_exit(127);
+      }
+      ::close(fds[1]);
+      k.out = fds[0];
+    }
+  } catch (...) {
+    for (auto& k : ranks) {
+      if (k.pid > 0) ::kill(k.pid, SIGKILL), ::waitpid(k.pid, nullptr, 0);
+      if (k.out >= 0) ::close(k.out);
+      if (k.log >= 0) ::close(k.log);
+    }
+    restore_signals();
+    throw;
   }
 
   std::optional<int> failure;  // the first failing rank's exit code
@@ -161,7 +207,7 @@ int launch_local(const LaunchOptions& o) {
       const ssize_t n = ::read(k.out, buffer, sizeof buffer);
       if (n > 0) {
         write_all(k.log, buffer, size_t(n));
-        if (who[i] == 0 && o.echo_rank0) write_all(1, buffer, size_t(n));
+        if (who[i] == 0 && echo && !write_all(1, buffer, size_t(n))) echo = false;
       } else if (n == 0 || errno != EINTR) {
         ::close(k.out);
         k.out = -1;
@@ -199,9 +245,7 @@ int launch_local(const LaunchOptions& o) {
     }
   }
   for (auto& k : ranks) ::close(k.log);
-  sigaction(SIGINT, &old_int, nullptr);
-  sigaction(SIGTERM, &old_term, nullptr);
-  sigaction(SIGHUP, &old_hup, nullptr);
+  restore_signals();
   return failure.value_or(0);
 }
 

@@ -79,6 +79,7 @@ std::shared_ptr<World> World::join(const Environment& env, const WorldOptions& o
                                 std::to_string(o.timeout_s));
   if (!env.distributed()) return w;
   w->backend_ = resolve_backend(o.backend, o.device);
+  w->device_ = w->backend_ == "nccl" ? o.device : torch::Device(torch::kCPU);
   const std::string where =
       "MASTER_ADDR=" + env.master_addr + " MASTER_PORT=" + std::to_string(env.master_port);
   const std::string me = "rank " + std::to_string(env.rank);
@@ -97,7 +98,12 @@ std::shared_ptr<World> World::join(const Environment& env, const WorldOptions& o
                              " the rendezvous store at " + where + " within " +
                              seconds(w->timeout_) + ": " + what(e));
   }
-  w->impl_->store = c10::make_intrusive<c10d::PrefixStore>("mvcnet", tcp);
+  // torchrun's agent store outlives a restart of the workers: every attempt gets its own
+  // keys, as torch.distributed does.
+  const char* attempt = std::getenv("TORCHELASTIC_RESTART_COUNT");
+  const std::string prefix = std::string("mvcnet/attempt_") + (attempt ? attempt : "0");
+  tcp = c10::make_intrusive<c10d::PrefixStore>(prefix, tcp);
+  w->impl_->store = tcp;
 
   // Every rank must agree on the world's size before anyone waits for ranks that will
   // never come; rank order, so the lowest disagreeing pair is reported at once.
@@ -140,6 +146,14 @@ std::shared_ptr<World> World::join(const Environment& env, const WorldOptions& o
 
 Pending World::sum_async(torch::Tensor& t) {
   if (size_ == 1) return Pending();
+  if (t.device() != device_) {
+    auto there = t.to(device_);
+    auto pending = sum_async(there);
+    return Pending([pending, there, target = t]() mutable {
+      pending.wait();
+      target.copy_(there);
+    });
+  }
   std::vector<at::Tensor> v{t};
   c10::intrusive_ptr<c10d::Work> work;
   try {
@@ -167,7 +181,7 @@ void World::broadcast(std::vector<torch::Tensor>& tensors, int64_t root) {
   for (auto& [type, group] : by_type) {
     std::vector<torch::Tensor> flat_parts;
     for (auto* t : group) flat_parts.push_back(t->reshape({-1}));
-    std::vector<at::Tensor> v{torch::cat(flat_parts)};
+    std::vector<at::Tensor> v{torch::cat(flat_parts).to(device_)};
     c10d::BroadcastOptions bo;
     bo.rootRank = root;
     try {
@@ -179,7 +193,7 @@ void World::broadcast(std::vector<torch::Tensor>& tensors, int64_t root) {
     int64_t offset = 0;
     torch::NoGradGuard no_grad;
     for (auto* t : group) {
-      t->copy_(v[0].slice(0, offset, offset + t->numel()).view_as(*t));
+      t->copy_(v[0].slice(0, offset, offset + t->numel()).view(t->sizes()));
       offset += t->numel();
     }
   }
@@ -218,6 +232,13 @@ std::vector<std::string> World::all_gather(const std::string& mine) {
   for (int64_t r = 0; r < size_; ++r)
     all.push_back(r == rank_ ? mine : get(prefix + std::to_string(r)));
   return all;
+}
+
+void World::finish() {
+  if (size_ == 1) return;
+  set("finished/" + std::to_string(rank_), "");
+  if (leader())
+    for (int64_t r = 1; r < size_; ++r) get("finished/" + std::to_string(r));
 }
 
 void World::agree(const std::string& phase, const std::string& error) {

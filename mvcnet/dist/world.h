@@ -53,7 +53,9 @@ class World {
   const std::string& backend() const { return backend_; }
   std::chrono::milliseconds timeout() const { return timeout_; }
 
-  // In-place sum over the ranks of one dense tensor (same shape and dtype on every rank).
+  // In-place sum over the ranks of one dense tensor (same shape and dtype on every rank),
+  // on any device: a tensor the backend cannot reduce where it is (a CUDA tensor on Gloo,
+  // a CPU tensor on NCCL) goes through a copy on the backend's device.
   void sum(torch::Tensor& t);
   Pending sum_async(torch::Tensor& t);
   // Rank `root`'s tensors copied into every rank's (in place; same shapes everywhere).
@@ -63,6 +65,9 @@ class World {
   // Every rank reports the error of a phase ("" = none). If any rank failed, throws on
   // every rank: a failed rank its own message, the others one naming the failed ranks.
   void agree(const std::string& phase, const std::string& error);
+  // The end of a run: rank 0, whose store the others may still be reading (when it
+  // serves it), waits until every rank has arrived here.
+  void finish();
   // The store, for jobs that only exchange small messages (sharded fusion).
   void set(const std::string& key, const std::string& value);
   std::string get(const std::string& key);  // waits for the key at most the timeout
@@ -74,6 +79,7 @@ class World {
   int64_t rank_ = 0, size_ = 1;
   std::string backend_ = "none";
   std::chrono::milliseconds timeout_{0};
+  torch::Device device_ = torch::kCPU;  // where the backend reduces (NCCL: the rank's GPU)
   int64_t gathers_ = 0;  // store collectives so far: their keys are unique
   std::unique_ptr<Impl> impl_;
 };

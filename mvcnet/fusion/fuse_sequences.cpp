@@ -189,6 +189,7 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
   s.views_per_keyframe = s.keyframes ? double(total_views) / s.keyframes : 0;
   s.seconds = since(t_start);
   if (world->leader()) write_summary(o, s, predictor);
+  world->finish();
   return s;
 }
 

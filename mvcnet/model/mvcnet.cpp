@@ -60,7 +60,8 @@ VariantOutput MVCNetImpl::forward(const data::MultiViewBatch& batch) {
   TORCH_CHECK(!variant_.needs_frames || F > 0, "MVCNet ", variant_.name,
               ": the batch has no tracked frames");
   VariantOutput out;
-  out.labels = labels_per_scale(batch.key_labels, loss_.label_seed, batch.first_sequence);
+  const int64_t seed = batch.label_seed >= 0 ? batch.label_seed : loss_.label_seed;
+  out.labels = labels_per_scale(batch.key_labels, seed, batch.first_sequence);
 
   // All views through the shared network in one batch: keyframes first, then frames.
   FuseNetOutput net_out;

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "mvcnet/data/splits.h"
+#include "mvcnet/data/synth/random.h"
 #include "mvcnet/dist/replica_check.h"
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/json.h"
@@ -69,23 +70,19 @@ class WorldReplicas : public model::ReplicaGroup {
  public:
   explicit WorldReplicas(std::shared_ptr<dist::World> world) : world_(std::move(world)) {}
   int64_t size() const override { return world_->size(); }
-  void sum(torch::Tensor& t) override {
-    // Gloo reduces CPU tensors; a tensor elsewhere goes through a CPU copy.
-    if (t.device() == world_device(t)) {
-      world_->sum(t);
-    } else {
-      auto c = t.cpu();
-      world_->sum(c);
-      t.copy_(c);
-    }
-  }
+  void sum(torch::Tensor& t) override { world_->sum(t); }
 
  private:
-  torch::Device world_device(const torch::Tensor& t) const {
-    return world_->backend() == "nccl" ? t.device() : torch::Device(torch::kCPU);
-  }
   std::shared_ptr<dist::World> world_;
 };
+
+// "cuda" in a run of several processes is each rank's own GPU, cuda:LOCAL_RANK (as
+// torchrun users set it); a device with an index is taken as given.
+torch::Device device_of_rank(const torch::Device& d, const dist::Environment& env) {
+  if (d.is_cuda() && !d.has_index() && env.distributed())
+    return torch::Device(torch::kCUDA, c10::DeviceIndex(env.local_rank));
+  return d;
+}
 
 std::vector<std::pair<std::string, torch::Tensor>> state_tensors(model::FuseNet& net) {
   std::vector<std::pair<std::string, torch::Tensor>> all;
@@ -162,23 +159,70 @@ void check_finite_losses(int64_t iteration, const std::vector<double>& scale_los
 Trainer::Trainer(const TrainConfig& config, const TrainOptions& options)
     : config_(config),
       options_(options),
-      device_(model::parse_device(config.device)),
-      dtype_(config.dtype == "float64" ? torch::kDouble : torch::kFloat),
-      env_(dist::read_environment()) {
+      env_(dist::read_environment()),
+      device_(device_of_rank(model::parse_device(config.device), env_)),
+      dtype_(config.dtype == "float64" ? torch::kDouble : torch::kFloat) {
   at::set_num_threads(dist::threads_per_process(config_.threads, env_));
   world_ = dist::World::join(env_, {config_.dist_backend, config_.dist_timeout_s, device_});
   sync_bn_ = world_->size() > 1 && config_.sync_bn != "false";
+  // Collectives first, then the phase that may fail (together: every rank agrees on the
+  // outcome), so that a rank that fails never skips a collective the others enter.
+  const auto configs = world_->all_gather(options_.config_yaml);
+  const auto runs = world_->all_gather(std::string(options_.resume ? "--resume" : "") +
+                                       " --stop-after " + std::to_string(options_.stop_after));
   together("checking the config", [&] {
-    const auto configs = world_->all_gather(options_.config_yaml);
     for (size_t r = 0; r < configs.size(); ++r)
       if (configs[r] != configs[0])
         throw std::runtime_error("rank " + std::to_string(r) + "'s resolved config differs from " +
                                  "rank 0's (" + config_difference(configs[0], configs[r]) +
                                  "): every rank must run the same config");
+    for (size_t r = 0; r < runs.size(); ++r)
+      if (runs[r] != runs[0])
+        throw std::runtime_error("rank " + std::to_string(r) + " runs with '" + runs[r] +
+                                 "', rank 0 with '" + runs[0] +
+                                 "': every rank needs the same command line");
   });
   together("preparing the run folder", [&] { prepare_run_folder(); });
   together("loading the data", [&] { load_data(); });
+  std::string files;
+  for (const auto* set : {train_set_.get(), val_set_.get()})
+    for (int64_t i = 0; set && i < set->size(); ++i) files += set->file(i) + "\n";
+  const auto all_files = world_->all_gather(files);
+  together("checking the data", [&] {
+    for (size_t r = 0; r < all_files.size(); ++r)
+      if (all_files[r] != all_files[0])
+        throw std::runtime_error("rank " + std::to_string(r) +
+                                 " found other sequence files than rank 0 (every machine needs "
+                                 "the same data at the config's paths)");
+  });
+  share_checkpoint();
   together("building the model", [&] { build(); });
+  synchronise();
+}
+
+void Trainer::share_checkpoint() {
+  if (!options_.resume || world_->size() == 1) return;
+  auto size = torch::full({1}, int64_t(resume_bytes_.size()), torch::kLong);
+  std::vector<torch::Tensor> t{size};
+  world_->broadcast(t);
+  auto bytes = torch::empty({t[0].item<int64_t>()}, torch::kUInt8);
+  if (world_->leader()) std::memcpy(bytes.data_ptr(), resume_bytes_.data(), resume_bytes_.size());
+  std::vector<torch::Tensor> b{bytes};
+  world_->broadcast(b);
+  resume_bytes_.assign(static_cast<const char*>(b[0].data_ptr()), size_t(b[0].numel()));
+}
+
+void Trainer::synchronise() {
+  // Every rank starts from rank 0's weights and buffers (they are equal already, by the
+  // seed or the checkpoint: the broadcast makes it the contract, as in DDP).
+  auto tensors = state_tensors(state_.net);
+  std::vector<torch::Tensor> all;
+  for (auto& [name, t] : tensors) all.push_back(t.data());
+  world_->broadcast(all);
+  // Each rank its own random stream from here (dropout masks differ between ranks); a
+  // resumed run has each rank's stream from the checkpoint.
+  if (world_->size() > 1 && !options_.resume)
+    torch::manual_seed(int64_t(data::synth::mix64(config_.seed ^ (uint64_t(world_->rank()) << 32)) >> 1));
 }
 
 void Trainer::together(const std::string& what, const std::function<void()>& phase) {
@@ -255,17 +299,7 @@ void Trainer::build() {
   std::string metrics;
   if (world_->size() > 1) loss.replicas = std::make_shared<WorldReplicas>(world_);
   if (options_.resume) {
-    std::string contents = std::move(resume_bytes_);
-    if (world_->size() > 1) {
-      auto size = torch::full({1}, int64_t(contents.size()), torch::kLong);
-      std::vector<torch::Tensor> t{size};
-      world_->broadcast(t);
-      auto bytes = torch::empty({t[0].item<int64_t>()}, torch::kUInt8);
-      if (world_->leader()) std::memcpy(bytes.data_ptr(), contents.data(), contents.size());
-      std::vector<torch::Tensor> b{bytes};
-      world_->broadcast(b);
-      contents.assign(static_cast<const char*>(b[0].data_ptr()), size_t(b[0].numel()));
-    }
+    const std::string contents = std::move(resume_bytes_);
     auto loaded = load_training_checkpoint(last_path_, make_optimizer, device_, &contents);
     if (loaded.progress.world_size != world_->size())
       throw std::runtime_error(
@@ -295,14 +329,6 @@ void Trainer::build() {
   if (world_->leader()) {
     io::write_text_atomically((out / "config.resolved.yaml").string(), options_.config_yaml);
     io::write_text_atomically((out / "metrics.jsonl").string(), metrics);
-  }
-  // Every rank starts from rank 0's weights and buffers (they are equal already, by the
-  // seed or the checkpoint: the broadcast makes it the contract, as in DDP).
-  {
-    auto tensors = state_tensors(state_.net);
-    std::vector<torch::Tensor> all;
-    for (auto& [name, t] : tensors) all.push_back(t.data());
-    world_->broadcast(all);
   }
   if (sync_bn_) state_.net->synchronise_batch_norm(loss.replicas);
   buckets_ = std::make_unique<dist::GradientBuckets>(state_.net->parameters(), world_);
@@ -529,6 +555,7 @@ TrainResult Trainer::run() {
   r.best_miou = p.best_miou;
   r.best_iteration = p.best_iteration;
   if (r.finished) export_model();
+  world_->finish();
   r.seconds = since(started_);
   return r;
 }

@@ -78,7 +78,9 @@ class Trainer {
  private:
   void prepare_run_folder();
   void load_data();
-  void build();
+  void share_checkpoint();  // rank 0's --resume checkpoint to every rank
+  void build();             // this rank's model, optimiser and loader (no collectives)
+  void synchronise();       // rank 0's weights and buffers to every rank; per-rank generators
   StepStats step(int64_t iteration);
   void log(int64_t iteration, double lr);
   bool validate(int64_t iteration);  // true when this is the best score so far
@@ -92,9 +94,9 @@ class Trainer {
   const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
   const TrainConfig config_;
   const TrainOptions options_;
-  const torch::Device device_;
-  const torch::Dtype dtype_;  // of the weights and the batches' images (train.dtype)
   const dist::Environment env_;
+  const torch::Device device_;  // train.device; "cuda" means each rank's own (LOCAL_RANK)
+  const torch::Dtype dtype_;    // of the weights and the batches' images (train.dtype)
   std::shared_ptr<dist::World> world_;
   bool sync_bn_ = false;
   std::string out_, last_path_, best_path_;

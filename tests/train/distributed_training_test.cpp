@@ -277,6 +277,27 @@ TEST(DistributedTraining, WithoutSynchronisedBatchNormRankZerosBuffersAreEveryRa
   EXPECT_NE(text_of(out / "logs/rank0.log").find("2 processes (gloo)"), std::string::npos);
 }
 
+TEST(DistributedTraining, RanksWithDifferentCommandLinesAreRefusedNamingThem) {
+  const auto out = fresh("mixed");
+  const auto config = config_file(out, "mono", 4, 2, 30);
+  const std::string port = std::to_string(free_port());
+  std::vector<Child> ranks;
+  for (int r = 0; r < 2; ++r) {
+    std::vector<std::string> args{"--config", config.string(), "--no-progress"};
+    if (r == 1) args.insert(args.end(), {"--stop-after", "3"});
+    ranks.push_back(spawn("mvcnet-train", args,
+                          {{"RANK", std::to_string(r)}, {"WORLD_SIZE", "2"},
+                           {"MASTER_ADDR", "127.0.0.1"}, {"MASTER_PORT", port}},
+                          out.string() + ".rank" + std::to_string(r) + ".log"));
+  }
+  for (auto& r : ranks) EXPECT_EQ(wait_for(r, 60), 1) << text_of(r.log);
+  const std::string log = text_of(ranks[0].log);
+  EXPECT_NE(log.find("rank 1 runs with ' --stop-after 3', rank 0 with ' --stop-after 0'"),
+            std::string::npos)
+      << log;
+  EXPECT_FALSE(fs::exists(out / "checkpoints"));
+}
+
 TEST(DistributedTraining, ASignalToTheLauncherStopsEveryRank) {
   const auto out = fresh("signalled");
   auto launcher = spawn(
