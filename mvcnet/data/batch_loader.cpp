@@ -108,7 +108,8 @@ void BatchLoader::work() {
     try {
       const auto [e, b] = position(index);
       const uint64_t key = synth::mix64(options_.seed ^ uint64_t(first_index_ + index));
-      slot.batch = assemble_batch(dataset_, share_of(sampler_.plan(e, b), rank_, ranks_), options_, key);
+      slot.batch =
+          assemble_batch(dataset_, share_of(sampler_.plan(e, b), rank_, ranks_), options_, key);
       // Label pooling keyed by the global batch: every rank, and a resumed run, pools the
       // same labels whatever its random generator.
       slot.batch.label_seed = int64_t(synth::mix64(key ^ 0x6C6162656CULL) >> 1);

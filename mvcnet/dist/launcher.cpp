@@ -1,13 +1,13 @@
 #include "mvcnet/dist/launcher.h"
 
 #include <fcntl.h>
-#include <algorithm>
 #include <poll.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <algorithm>
 
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 
@@ -92,11 +92,16 @@ int launch_local(const LaunchOptions& o) {
   struct sigaction sa {};
   sa.sa_handler = remember_signal;
   sigemptyset(&sa.sa_mask);
-  struct sigaction old_int {
-  }, old_term{}, old_hup{};
+  struct sigaction old_int = {}, old_term = {}, old_hup = {}, old_pipe = {};
   sigaction(SIGINT, &sa, &old_int);
   sigaction(SIGTERM, &sa, &old_term);
   sigaction(SIGHUP, &sa, &old_hup);
+  // A closed terminal pipe (`... | head`) must not kill the launcher: rank 0's echo stops.
+  struct sigaction ignore = {};
+  ignore.sa_handler = SIG_IGN;
+  sigemptyset(&ignore.sa_mask);
+  sigaction(SIGPIPE, &ignore, &old_pipe);
+  bool echo = o.echo_rank0;
 
   // A rank's command line and environment, made before fork: after fork in a process
   // with threads (the store's server) the child only calls async-signal-safe functions.

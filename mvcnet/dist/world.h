@@ -80,7 +80,7 @@ class World {
   std::string backend_ = "none";
   std::chrono::milliseconds timeout_{0};
   torch::Device device_ = torch::kCPU;  // where the backend reduces (NCCL: the rank's GPU)
-  int64_t gathers_ = 0;  // store collectives so far: their keys are unique
+  int64_t gathers_ = 0;                 // store collectives so far: their keys are unique
   std::unique_ptr<Impl> impl_;
 };
 

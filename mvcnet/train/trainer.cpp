@@ -222,7 +222,8 @@ void Trainer::synchronise() {
   // Each rank its own random stream from here (dropout masks differ between ranks); a
   // resumed run has each rank's stream from the checkpoint.
   if (world_->size() > 1 && !options_.resume)
-    torch::manual_seed(int64_t(data::synth::mix64(config_.seed ^ (uint64_t(world_->rank()) << 32)) >> 1));
+    torch::manual_seed(
+        int64_t(data::synth::mix64(config_.seed ^ (uint64_t(world_->rank()) << 32)) >> 1));
 }
 
 void Trainer::together(const std::string& what, const std::function<void()>& phase) {

@@ -43,7 +43,8 @@ TEST(MVCNetVariants, IdentityPosesAndIdenticalFramesGiveTheSingleViewAnswer) {
   model::FuseNet net(tiny_options(5, 0.5));
   net->eval();  // no dropout, BatchNorm running statistics: every view computes the same
   auto run = [&](const char* v) {
-    MVCNet m(net, model::variant(v), model::LossOptions{{1, 1, 1, 1, 1}, {}, /*label_seed=*/5});
+    MVCNet m(net, model::variant(v),
+             model::LossOptions{{1, 1, 1, 1, 1}, {}, /*label_seed=*/5, nullptr});
     m->eval();
     return m->forward(batch);
   };
@@ -102,7 +103,8 @@ TEST(MVCNetVariants, ATinyModelOverfitsOneSequence) {
   batch.frame_rgb = batch.key_rgb.unsqueeze(1).repeat({1, 2, 1, 1, 1});
   for (const auto& v : model::variants()) {
     torch::manual_seed(11);
-    MVCNet m(model::FuseNet(tiny_options(K, 0.0)), v, model::LossOptions{{1, 1, 1, 1, 1}, {}, 3});
+    MVCNet m(model::FuseNet(tiny_options(K, 0.0)), v,
+             model::LossOptions{{1, 1, 1, 1, 1}, {}, 3, nullptr});
     torch::optim::Adam opt(m->parameters(), torch::optim::AdamOptions(1e-2));
     double first = 0, last = 0;
     for (int step = 0; step < 150; ++step) {

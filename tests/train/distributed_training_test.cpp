@@ -286,8 +286,10 @@ TEST(DistributedTraining, RanksWithDifferentCommandLinesAreRefusedNamingThem) {
     std::vector<std::string> args{"--config", config.string(), "--no-progress"};
     if (r == 1) args.insert(args.end(), {"--stop-after", "3"});
     ranks.push_back(spawn("mvcnet-train", args,
-                          {{"RANK", std::to_string(r)}, {"WORLD_SIZE", "2"},
-                           {"MASTER_ADDR", "127.0.0.1"}, {"MASTER_PORT", port}},
+                          {{"RANK", std::to_string(r)},
+                           {"WORLD_SIZE", "2"},
+                           {"MASTER_ADDR", "127.0.0.1"},
+                           {"MASTER_PORT", port}},
                           out.string() + ".rank" + std::to_string(r) + ".log"));
   }
   for (auto& r : ranks) EXPECT_EQ(wait_for(r, 60), 1) << text_of(r.log);
