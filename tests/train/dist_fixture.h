@@ -15,6 +15,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -24,13 +25,18 @@
 
 namespace mvcnet::test {
 
-// Runs body(world) on `n` threads, each a rank of one world.
-inline void on_ranks(int n, const std::function<void(dist::World&)>& body, double timeout_s = 30) {
+// A rendezvous store served by this process on a port the system picks.
+inline std::unique_ptr<c10d::TCPStore> serve_store() {
   c10d::TCPStoreOptions so;
   so.port = 0;
   so.isServer = true;
   so.waitWorkers = false;
-  c10d::TCPStore server("127.0.0.1", so);
+  return std::make_unique<c10d::TCPStore>("127.0.0.1", so);
+}
+
+// Runs body(world) on `n` threads, each a rank of one world.
+inline void on_ranks(int n, const std::function<void(dist::World&)>& body, double timeout_s = 30) {
+  const auto server = serve_store();
   std::vector<std::thread> threads;
   std::vector<std::string> errors(static_cast<size_t>(n));
   for (int r = 0; r < n; ++r)
@@ -41,7 +47,7 @@ inline void on_ranks(int n, const std::function<void(dist::World&)>& body, doubl
         env.world_size = n;
         env.local_rank = r;
         env.local_world_size = n;
-        env.master_port = server.getPort();
+        env.master_port = server->getPort();
         env.agent_store = true;
         auto world = dist::World::join(env, {"gloo", timeout_s});
         body(*world);
@@ -115,13 +121,6 @@ inline std::string text_of(const std::filesystem::path& f) {
 }
 
 // A free TCP port for a rendezvous the test does not serve itself.
-inline int free_port() {
-  c10d::TCPStoreOptions so;
-  so.port = 0;
-  so.isServer = true;
-  so.waitWorkers = false;
-  c10d::TCPStore probe("127.0.0.1", so);
-  return probe.getPort();
-}
+inline int free_port() { return serve_store()->getPort(); }
 
 }  // namespace mvcnet::test

@@ -115,11 +115,7 @@ TEST(World, CollectivesSumBroadcastGatherAndAgree) {
 }
 
 TEST(World, AMismatchedWorldSizeIsNamed) {
-  c10d::TCPStoreOptions so;
-  so.port = 0;
-  so.isServer = true;
-  so.waitWorkers = false;
-  c10d::TCPStore server("127.0.0.1", so);
+  const auto server = serve_store();
   std::string errors[2];
   std::vector<std::thread> ranks;
   for (int r = 0; r < 2; ++r)
@@ -127,7 +123,7 @@ TEST(World, AMismatchedWorldSizeIsNamed) {
       dist::Environment env;
       env.rank = r;
       env.world_size = r == 0 ? 2 : 3;  // rank 1 believes in a third rank
-      env.master_port = server.getPort();
+      env.master_port = server->getPort();
       env.agent_store = true;
       errors[r] = error_of([&] { dist::World::join(env, {"gloo", 5}); });
     });
@@ -154,14 +150,10 @@ TEST(World, AnUnreachableStoreFailsWithinTheTimeoutNamingIt) {
 }
 
 TEST(World, APortInUseIsNamed) {
-  c10d::TCPStoreOptions so;
-  so.port = 0;
-  so.isServer = true;
-  so.waitWorkers = false;
-  c10d::TCPStore taken("127.0.0.1", so);
+  const auto taken = serve_store();
   dist::Environment env;
   env.world_size = 2;
-  env.master_port = taken.getPort();
+  env.master_port = taken->getPort();
   const std::string e = error_of([&] { dist::World::join(env, {"gloo", 2}); });
   EXPECT_NE(e.find("rank 0: cannot serve the rendezvous store at MASTER_ADDR=127.0.0.1 "
                    "MASTER_PORT=" +

@@ -11,6 +11,7 @@
 #include "dist_fixture.h"
 #include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/model/model_info.h"
+#include "train_fixture.h"
 
 namespace mvcnet::test {
 namespace {
@@ -318,17 +319,8 @@ TEST(DistributedTraining, ASignalToTheLauncherStopsEveryRank) {
 TEST(ShardedFusion, TwoRanksWriteTheBytesOfOneProcess) {
   const auto dir = fresh("fuse");
   fs::create_directories(dir);
-  torch::manual_seed(3);
-  model::ModelInfo info;
-  info.options.width = 0.0625;
-  info.class_names = model::nyu13_class_names();
-  info.width = 64;
-  info.height = 48;
-  model::FuseNet net(info.options);
-  for (int i = 0; i < 2; ++i)
-    net->forward(torch::rand({2, 3, 48, 64}), torch::rand({2, 1, 48, 64}) * 3 + 0.5);
   const auto ckpt = (dir / "model.pt").string();
-  model::save_model_checkpoint(ckpt, net, info);
+  write_tiny_model(ckpt);
   auto fuse = [&](const std::string& name, int nproc) {
     std::vector<std::string> args{"--model",        ckpt,
                                   "--sequences",    dist_world().string(),

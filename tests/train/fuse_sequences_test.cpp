@@ -28,18 +28,8 @@ class FuseTest : public ::testing::Test {
     dir_ = fs::temp_directory_path() / "mvcnet_fuse_test";
     fs::remove_all(dir_);
     fs::create_directories(dir_);
-    torch::manual_seed(3);
-    model::ModelInfo info;
-    info.options.width = 0.0625;
-    info.class_names = model::nyu13_class_names();
-    info.width = 64;
-    info.height = 48;
-    model::FuseNet net(info.options);
-    // A few training-mode passes give the batch norms non-trivial statistics.
-    for (int i = 0; i < 2; ++i)
-      net->forward(torch::rand({2, 3, 48, 64}), torch::rand({2, 1, 48, 64}) * 3 + 0.5);
     ckpt_ = (dir_ / "model.pt").string();
-    model::save_model_checkpoint(ckpt_, net, info);
+    write_tiny_model(ckpt_);
   }
   void TearDown() override { fs::remove_all(dir_); }
   fs::path dir_;

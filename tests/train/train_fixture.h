@@ -10,6 +10,8 @@
 
 #include "../common/synthetic_world.h"
 #include "mvcnet/config/config.h"
+#include "mvcnet/model/model_checkpoint.h"
+#include "mvcnet/model/model_info.h"
 #include "mvcnet/train/train_config.h"
 
 namespace mvcnet::test {
@@ -20,6 +22,22 @@ inline const std::filesystem::path& tiny_world() {
   o.radius = 6;
   o.test_fraction = 0.5;
   return synthetic_world("train_test_world", o);
+}
+
+// A freshly initialised width-0.0625 model for 64x48 frames (seeded), written as a
+// checkpoint to `path`; a few training-mode passes give its batch norms non-trivial
+// statistics.
+inline void write_tiny_model(const std::string& path) {
+  torch::manual_seed(3);
+  model::ModelInfo info;
+  info.options.width = 0.0625;
+  info.class_names = model::nyu13_class_names();
+  info.width = 64;
+  info.height = 48;
+  model::FuseNet net(info.options);
+  for (int i = 0; i < 2; ++i)
+    net->forward(torch::rand({2, 3, 48, 64}), torch::rand({2, 1, 48, 64}) * 3 + 0.5);
+  model::save_model_checkpoint(path, net, info);
 }
 
 // A config file for `variant` writing into `out`, plus --set style overrides.
