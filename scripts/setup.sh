@@ -9,6 +9,9 @@ packages=(
   libopencv-dev libopencv-contrib-dev libeigen3-dev libyaml-cpp-dev libspdlog-dev
   libcli11-dev libhdf5-dev libgloo-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  # the checking builds (scripts/test.sh --sanitize, scripts/fuzz.sh): clang, its
+  # sanitizer and libFuzzer runtimes, llvm-symbolizer for readable reports
+  clang libclang-rt-dev llvm
 )
 
 missing=()

@@ -1,8 +1,26 @@
 #!/usr/bin/env bash
 # Configures, builds and runs the whole test suite (GoogleTest and the Python op test,
 # all under ctest). BUILD_DIR overrides the build folder (default: build).
+#
+# --sanitize (or SANITIZE=address,undefined): the same suite built with clang, ASan and
+# UBSan (and libFuzzer coverage, so scripts/fuzz.sh shares the build) in build-sanitize,
+# plus each fuzz target replaying its seed corpus. README "Reliability".
 set -euo pipefail
 cd "$(dirname "$0")/.."
+sanitize="${SANITIZE:-}"
+for arg in "$@"; do
+  case "$arg" in
+    --sanitize) sanitize="${sanitize:-address,undefined}" ;;
+    *) echo "scripts/test.sh: unknown argument '$arg' (known: --sanitize)" >&2; exit 2 ;;
+  esac
+done
+if [[ -n "$sanitize" ]]; then
+  source scripts/sanitize_env.sh
+  configure_sanitized_build "$sanitize"
+  cmake --build "$build"
+  ctest --test-dir "$build" --output-on-failure
+  exit
+fi
 build="${BUILD_DIR:-build}"
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release
 cmake --build "$build"

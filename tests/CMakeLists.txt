@@ -20,6 +20,21 @@ else()
   message(WARNING "No Python interpreter imports torch: the Python tests are left out "
                   "(set MVCNET_PYTHON to one that does)")
 endif()
+# Under sanitizers the op library needs the sanitizer runtime in the interpreter: the
+# Python tests preload clang's shared ASan runtime (which carries UBSan's handlers too).
+# Leaks are not checked there: CPython and torch keep their allocations until exit.
+set(MVCNET_PYTHON_TEST_ENV "")
+if(MVCNET_SANITIZE AND MVCNET_PYTHON)
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libclang_rt.asan-x86_64.so
+                  OUTPUT_VARIABLE asan_runtime OUTPUT_STRIP_TRAILING_WHITESPACE)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND EXISTS "${asan_runtime}")
+    set(MVCNET_PYTHON_TEST_ENV LD_PRELOAD=${asan_runtime} ASAN_OPTIONS=detect_leaks=0)
+  else()
+    message(WARNING "Sanitized build without clang's shared ASan runtime: the Python tests "
+                    "are left out (they need it preloaded)")
+    set(MVCNET_PYTHON "")
+  endif()
+endif()
 include(GoogleTest)
 
 # A GoogleTest binary of every *_test.cpp in the calling folder, linked to the layers

@@ -15,7 +15,10 @@ std::string join(const std::string& parent, const std::string& key) {
 }
 
 std::string describe(const YAML::Node& n) {
-  if (!n.IsDefined() || n.IsNull()) return "nothing";
+  // A key written without a value (`key:`, `~`, `--set key=`) is refused like any wrong
+  // value, never taken as "use the default": remove the key for that.
+  if (!n.IsDefined() || n.IsNull())
+    return "nothing (an empty value; remove the key to use the default)";
   if (n.IsScalar()) return "'" + n.Scalar() + "'";
   if (n.IsSequence()) return "a list";
   return "a mapping";
@@ -198,13 +201,14 @@ Section::Section(std::shared_ptr<Config::State> state, YAML::Node node, std::str
 
 bool Section::has(const std::string& key) const {
   const YAML::Node& map = node_;
-  return map.IsMap() && map[key].IsDefined() && !map[key].IsNull();
+  return map.IsMap() && map[key].IsDefined();
 }
 
 YAML::Node Section::lookup(const std::string& key, const YAML::Node* fallback) {
   state_->known[path_].insert(key);
   if (fallback) state_->fallbacks[join(path_, key)] = *fallback;
-  if (!node_.IsMap()) return YAML::Node();
+  // A missing section reads as empty: every key in it is missing (undefined), not null.
+  if (!node_.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
   const YAML::Node& map = node_;  // const access: a lookup must not insert the key
   YAML::Node n = map[key];
   if (n.IsDefined()) state_->read.insert(join(path_, key));
@@ -224,7 +228,7 @@ void Section::fail(const std::string& key, const std::string& expected,
 
 double Section::number(const std::string& key, double fallback, double lo, double hi) {
   const YAML::Node given(fallback), n = lookup(key, &given);
-  if (!n.IsDefined() || n.IsNull()) return fallback;
+  if (!n.IsDefined()) return fallback;
   double v;
   if (!convert(n, v) || !std::isfinite(v) || v < lo || v > hi)
     fail(key, "a number in " + range_text(lo, hi), n);
@@ -233,7 +237,7 @@ double Section::number(const std::string& key, double fallback, double lo, doubl
 
 int Section::integer(const std::string& key, int fallback, int lo, int hi) {
   const YAML::Node given(fallback), n = lookup(key, &given);
-  if (!n.IsDefined() || n.IsNull()) return fallback;
+  if (!n.IsDefined()) return fallback;
   long long v;
   if (!convert(n, v) || v < lo || v > hi) fail(key, "an integer in " + range_text(lo, hi), n);
   return int(v);
@@ -241,7 +245,7 @@ int Section::integer(const std::string& key, int fallback, int lo, int hi) {
 
 bool Section::boolean(const std::string& key, bool fallback) {
   const YAML::Node given(fallback), n = lookup(key, &given);
-  if (!n.IsDefined() || n.IsNull()) return fallback;
+  if (!n.IsDefined()) return fallback;
   bool v;
   if (!convert(n, v)) fail(key, "true or false", n);
   return v;
@@ -249,7 +253,7 @@ bool Section::boolean(const std::string& key, bool fallback) {
 
 std::string Section::text(const std::string& key, const std::string& fallback) {
   const YAML::Node given(fallback), n = lookup(key, &given);
-  if (!n.IsDefined() || n.IsNull()) return fallback;
+  if (!n.IsDefined()) return fallback;
   if (!n.IsScalar()) fail(key, "a string", n);
   return n.Scalar();
 }
@@ -267,7 +271,7 @@ std::string Section::choice(const std::string& key, const std::string& fallback,
 std::vector<int> Section::integers(const std::string& key, const std::vector<int>& fallback, int lo,
                                    int hi) {
   const YAML::Node given(fallback), n = lookup(key, &given);
-  if (!n.IsDefined() || n.IsNull()) return fallback;
+  if (!n.IsDefined()) return fallback;
   const std::string expected = "a list of integers in " + range_text(lo, hi);
   if (!n.IsSequence() || n.size() == 0) fail(key, expected, n);
   std::vector<int> out;
@@ -282,7 +286,7 @@ std::vector<int> Section::integers(const std::string& key, const std::vector<int
 std::vector<double> Section::numbers(const std::string& key, const std::vector<double>& fallback,
                                      double lo, double hi) {
   const YAML::Node given(fallback), n = lookup(key, &given);
-  if (!n.IsDefined() || n.IsNull()) return fallback;
+  if (!n.IsDefined()) return fallback;
   const std::string expected = "a list of numbers in " + range_text(lo, hi);
   if (!n.IsSequence() || n.size() == 0) fail(key, expected, n);
   std::vector<double> out;
@@ -297,7 +301,7 @@ std::vector<double> Section::numbers(const std::string& key, const std::vector<d
 std::vector<std::string> Section::texts(const std::string& key,
                                         const std::vector<std::string>& fallback) {
   const YAML::Node given(fallback), n = lookup(key, &given);
-  if (!n.IsDefined() || n.IsNull()) return fallback;
+  if (!n.IsDefined()) return fallback;
   if (!n.IsSequence()) fail(key, "a list of strings", n);
   std::vector<std::string> out;
   for (const auto& e : n) {
@@ -309,7 +313,8 @@ std::vector<std::string> Section::texts(const std::string& key,
 
 Section Section::section(const std::string& key) {
   YAML::Node n = lookup(key, nullptr);
-  if (!n.IsDefined() || n.IsNull()) return Section(state_, YAML::Node(), join(path_, key));
+  if (!n.IsDefined())
+    return Section(state_, YAML::Node(YAML::NodeType::Undefined), join(path_, key));
   if (!n.IsMap()) fail(key, "a mapping of keys", n);
   return Section(state_, n, join(path_, key));
 }

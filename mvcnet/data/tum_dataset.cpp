@@ -125,7 +125,8 @@ void write_tum_trajectory(const std::string& path,
       for (double v : geometry::pose_to_tum(T)) f << " " << v;
       f << std::setprecision(6) << "\n";
     }
-    if (!f) throw std::runtime_error(path + ": cannot write");
+    f.close();  // the last buffer is written here: a full disk shows only now
+    if (!f) throw std::runtime_error(path + ": cannot write (disk full or not writable?)");
   });
 }
 
@@ -201,6 +202,9 @@ TumDataset read_tum_dataset(const std::string& dir, double max_dt) {
                                ")");
     }
     d.camera.validate(cam.string());
+    if (!(d.depth_scale > 0 && std::isfinite(d.depth_scale)))
+      throw std::runtime_error(cam.string() + ": depth_scale must be positive and finite, got " +
+                               std::to_string(d.depth_scale));
     d.intrinsics_source = "camera.yaml";
   } else {
     d.camera = tum_intrinsics(fs::absolute(dir).lexically_normal().string(), &d.intrinsics_source);

@@ -6,7 +6,9 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <numeric>
+#include <optional>
 
 #include "mvcnet/data/sequence_dataset.h"
 #include "mvcnet/data/splits.h"
@@ -14,7 +16,9 @@
 #include "mvcnet/geometry/se3.h"
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/json.h"
+#include "mvcnet/io/output_paths.h"
 #include "mvcnet/io/progress.h"
+#include "mvcnet/io/sequence_file.h"
 #include "mvcnet/model/bayesian_fusion.h"
 #include "mvcnet/model/device.h"
 
@@ -112,9 +116,30 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
   const auto files = data::split_sequence_files(o.sequences, o.split);
   if (files.empty()) throw std::runtime_error("no sequence files found in the given --sequences");
   const data::SequenceDataset d(files, info.width, info.height);
-  create_output_folders(o.out, o.probabilities);
+  // Two keyframes of one name would write one file.
+  std::map<std::string, std::string> names;
+  for (int64_t i = 0; i < d.size(); ++i) {
+    const auto [it, fresh] = names.emplace(io::sequence_name(d.file(i)), d.file(i));
+    if (!fresh)
+      throw std::runtime_error(d.file(i) + " and " + it->second + " both give the output name '" +
+                               it->first + "': fuse them into different --out folders");
+  }
   const auto world = o.world ? o.world : dist::World::solo();
   const int64_t rank = world->rank(), ranks = world->size();
+  // Rank 0 claims the folder (and holds its lock); nobody writes before it has.
+  std::optional<io::FolderLock> lock;
+  std::string error;
+  if (world->leader()) try {
+      std::vector<io::InputPath> inputs;
+      for (const auto& s : o.sequences) inputs.push_back({s, "--sequences"});
+      if (!o.model.empty()) inputs.push_back({o.model, "--model"});
+      lock.emplace(io::claim_output_folder(o.out, "--out", "mvcnet-fuse", inputs, {"logs"}));
+      create_output_folders(o.out, o.probabilities);
+    } catch (const std::exception& e) {
+      error = e.what();
+      if (ranks == 1) throw;
+    }
+  world->agree("preparing the output folder", error);
 
   FuseSummary s;
   int64_t total_views = 0;

@@ -18,7 +18,10 @@ namespace mvcnet::fusion {
 struct FuseOptions {
   std::vector<std::string> sequences;  // folders of */sequences/*.yaml, or sequence files
   std::string split;                   // with splits.yaml in those folders: that split's scenes
+  // Written whole: an earlier mvcnet-fuse output there is replaced, any other content
+  // refused (io::claim_output_folder); the folder is locked while fusing.
   std::string out;
+  std::string model;           // the model file, when there is one: never written over
   int views = 50;              // frames fused into each keyframe (all when a sequence has fewer)
   int batch = 8;               // views per network call
   bool probabilities = false;  // also write the fused class probabilities (.npy)

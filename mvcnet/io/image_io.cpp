@@ -11,36 +11,52 @@
 namespace mvcnet::io {
 namespace {
 
-cv::Mat read(const std::string& path, int flags, const char* what) {
+// Read as stored (no conversion), so the checks below see the file's real channels and
+// bit depth: IMREAD_COLOR would turn grey or 16-bit colour into 8-bit BGR, and
+// IMREAD_ANYDEPTH a 3-channel 16-bit image into grey, without a word.
+cv::Mat read(const std::string& path, const char* what) {
   if (!std::filesystem::is_regular_file(path))
     throw std::runtime_error(path + ": " + what + " file does not exist");
-  cv::Mat m = cv::imread(path, flags);
+  cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
   if (m.empty())
     throw std::runtime_error(path + ": cannot decode the " + std::string(what) +
                              " image (corrupt or not an image)");
   return m;
 }
 
+std::string type_text(const cv::Mat& m) {
+  const int bits = m.depth() == CV_8U || m.depth() == CV_8S     ? 8
+                   : m.depth() == CV_16U || m.depth() == CV_16S ? 16
+                   : m.depth() == CV_64F                        ? 64
+                                                                : 32;
+  return std::to_string(m.channels()) + " channel(s) of " + std::to_string(bits) + " bits";
+}
+
+void expect_type(const cv::Mat& m, int depth, int channels, const std::string& path,
+                 const std::string& what) {
+  if (m.depth() != depth || m.channels() != channels)
+    throw std::runtime_error(path + ": " + what + ", got " + type_text(m));
+}
+
 }  // namespace
 
 cv::Mat read_color(const std::string& path) {
-  cv::Mat m = read(path, cv::IMREAD_COLOR, "colour");
+  cv::Mat m = read(path, "colour");
+  expect_type(m, CV_8U, 3, path, "colour must be an 8-bit image with 3 channels");
   return m;
 }
 
 cv::Mat read_depth(const std::string& path, double depth_scale) {
-  cv::Mat raw = read(path, cv::IMREAD_ANYDEPTH, "depth");
-  if (raw.depth() != CV_16U || raw.channels() != 1)
-    throw std::runtime_error(path + ": depth must be a single-channel 16-bit image");
+  cv::Mat raw = read(path, "depth");
+  expect_type(raw, CV_16U, 1, path, "depth must be a single-channel 16-bit image");
   cv::Mat metres;
   raw.convertTo(metres, CV_32F, 1.0 / depth_scale);
   return metres;
 }
 
 cv::Mat read_labels(const std::string& path) {
-  cv::Mat m = read(path, cv::IMREAD_UNCHANGED, "label");
-  if (m.depth() != CV_8U || m.channels() != 1)
-    throw std::runtime_error(path + ": labels must be a single-channel 8-bit image");
+  cv::Mat m = read(path, "label");
+  expect_type(m, CV_8U, 1, path, "labels must be a single-channel 8-bit image");
   return m;
 }
 
@@ -48,9 +64,17 @@ void write_png(const std::string& path, const cv::Mat& image) {
   write_atomically(path, [&](const std::string& tmp) {
     // cv::imwrite picks the format from the extension: keep ".png" last.
     const std::string png = tmp + ".png";
-    if (!cv::imwrite(png, image, {cv::IMWRITE_PNG_COMPRESSION, 1}))
-      throw std::runtime_error(path + ": cannot write the PNG");
-    std::filesystem::rename(png, tmp);
+    bool written = false;
+    try {
+      written = cv::imwrite(png, image, {cv::IMWRITE_PNG_COMPRESSION, 1});
+    } catch (const cv::Exception&) {
+    }
+    std::error_code ec;
+    if (written) std::filesystem::rename(png, tmp, ec);
+    if (!written || ec) {
+      std::filesystem::remove(png, ec);
+      throw std::runtime_error(path + ": cannot write the PNG (disk full or not writable?)");
+    }
   });
 }
 

@@ -28,7 +28,8 @@ void write_npy(const std::string& path, const torch::Tensor& tensor) {
     f.put(char(len >> 8));
     f << header;
     f.write(reinterpret_cast<const char*>(t.data_ptr<float>()), std::streamsize(t.numel() * 4));
-    if (!f) throw std::runtime_error(path + ": could not write");
+    f.close();  // the last buffer is written here: a full disk shows only now
+    if (!f) throw std::runtime_error(path + ": could not write (disk full or not writable?)");
   });
 }
 

@@ -102,7 +102,8 @@ Sequence read_sequence(const std::string& path, bool check_files) {
     throw std::runtime_error(e.what());
   }
   s.depth_scale = c.get<double>(cam, "depth_scale", "camera");
-  if (!(s.depth_scale > 0)) c.fail("camera.depth_scale", "must be positive");
+  if (!(s.depth_scale > 0 && std::isfinite(s.depth_scale)))
+    c.fail("camera.depth_scale", "must be positive and finite");
   const auto key = root["keyframe"];
   if (!key) c.fail("keyframe", "missing");
   c.only_keys(key, "keyframe", {"timestamp", "rgb", "depth", "labels"});
@@ -199,7 +200,8 @@ void write_sequence(const std::string& path, const Sequence& s) {
     f << "# mvcnet sequence file: a labelled keyframe and the frames tracked to it (README: "
          "Sequence files)\n"
       << out.c_str() << "\n";
-    if (!f) throw std::runtime_error(path + ": cannot write");
+    f.close();  // the last buffer is written here: a full disk shows only now
+    if (!f) throw std::runtime_error(path + ": cannot write (disk full or not writable?)");
   });
 }
 

@@ -1,6 +1,7 @@
 #include "mvcnet/model/model_checkpoint.h"
 
 #include <filesystem>
+#include <sstream>
 #include <stdexcept>
 
 #include "mvcnet/io/atomic_file.h"
@@ -103,7 +104,9 @@ std::pair<FuseNet, ModelInfo> read_model(torch::serialize::InputArchive& a,
 void save_model_checkpoint(const std::string& path, FuseNet& net, const ModelInfo& info) {
   torch::serialize::OutputArchive archive;
   write_model(archive, net, info);
-  io::write_atomically(path, [&](const std::string& tmp) { archive.save_to(tmp); });
+  std::ostringstream bytes;
+  archive.save_to(bytes);
+  io::write_bytes_atomically(path, bytes.str());
 }
 
 torch::serialize::InputArchive open_archive(const std::string& path, const torch::Device& device) {

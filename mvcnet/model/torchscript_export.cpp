@@ -5,6 +5,7 @@
 #include <torch/csrc/jit/frontend/tracer.h>
 
 #include <algorithm>
+#include <sstream>
 #include <unordered_map>
 
 #include "mvcnet/io/atomic_file.h"
@@ -109,7 +110,9 @@ torch::jit::Module export_torchscript(FuseNet& net, const ModelInfo& info) {
 
 void save_torchscript(FuseNet& net, const ModelInfo& info, const std::string& path) {
   auto module = export_torchscript(net, info);
-  io::write_atomically(path, [&](const std::string& tmp) { module.save(tmp); });
+  std::ostringstream bytes;
+  module.save(bytes);
+  io::write_bytes_atomically(path, bytes.str());
 }
 
 }  // namespace mvcnet::model

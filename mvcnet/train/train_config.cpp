@@ -15,6 +15,7 @@ TrainConfig read_train_config(config::Section root) {
   TrainConfig c;
   auto run = root.section("run");
   c.name = run.text("name", c.name);
+  if (c.name.empty()) throw config::ConfigError(run.where("name") + " must not be empty");
   c.output = run.text("output", c.output);
   if (c.output.empty()) c.output = "runs/" + c.name;
 

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -145,6 +146,22 @@ void StepStats::add(const StepStats& step) {
   allreduce_seconds += step.allreduce_seconds;
 }
 
+std::vector<double> StepStats::pack() const {
+  std::vector<double> v{double(steps),  loss,    double(correct),  double(labelled),
+                        double(images), seconds, allreduce_seconds};
+  v.insert(v.end(), scale_losses.begin(), scale_losses.end());
+  return v;
+}
+
+StepStats StepStats::unpack(const std::vector<double>& v) {
+  StepStats s;
+  if (v.size() < 7) return s;
+  s.steps = int64_t(v[0]), s.loss = v[1], s.correct = int64_t(v[2]), s.labelled = int64_t(v[3]);
+  s.images = int64_t(v[4]), s.seconds = v[5], s.allreduce_seconds = v[6];
+  s.scale_losses.assign(v.begin() + 7, v.end());
+  return s;
+}
+
 void check_finite_losses(int64_t iteration, const std::vector<double>& scale_losses,
                          const std::string& last_checkpoint) {
   for (size_t s = 0; s < scale_losses.size(); ++s)
@@ -239,19 +256,64 @@ void Trainer::together(const std::string& what, const std::function<void()>& pha
 
 Trainer::~Trainer() = default;
 
-// Refuses to overwrite a run (or to resume a missing one); creates the folders.
+// Locks the run folder for this run; refuses to overwrite a run (or to resume a missing
+// one); creates the folders and removes the temporary files a killed run left.
 void Trainer::prepare_run_folder() {
   const fs::path out(config_.output), checkpoints = out / "checkpoints";
   out_ = out.string();
   last_path_ = (checkpoints / "last.pt").string();
   best_path_ = (checkpoints / "best.pt").string();
   if (!world_->leader()) return;  // rank 0 alone writes the run folder
+  lock_.emplace(out_, "run.output");
+  for (const auto& folder : {out, checkpoints})
+    for (const auto& name : io::remove_stale_temporaries(folder.string()))
+      spdlog::info("removed {}, left by a run that was stopped while writing it",
+                   (folder / name).string());
   if (!options_.resume && fs::exists(last_path_))
     throw std::runtime_error(config_.output + ": holds a run already (" + last_path_ +
                              "); pass --resume to continue it or choose another run.output");
+  // A fresh run starts in an empty folder: files of another run (a best.pt, a model.pt)
+  // would otherwise be mixed with this one's, or exported as its result. What a run
+  // writes before its first checkpoint (it was stopped before one) is replaced.
+  if (!options_.resume) {
+    static const std::set<std::string> replaced = {"config.resolved.yaml", "metrics.jsonl",
+                                                   "curves.png"};
+    std::vector<fs::path> old;
+    for (const auto& entry : fs::directory_iterator(out)) {
+      const std::string name = entry.path().filename().string();
+      if (name == ".lock" || name == "logs") continue;  // ours, the launcher's (this run)
+      if (replaced.count(name) || (name == "checkpoints" && fs::is_empty(entry.path()))) {
+        old.push_back(entry.path());
+        continue;
+      }
+      throw std::runtime_error(config_.output + ": is not empty (" + entry.path().string() +
+                               "); choose another run.output or remove it");
+    }
+    for (const auto& p : old) fs::remove_all(p);
+  }
   if (options_.resume && !fs::exists(last_path_))
     throw std::runtime_error(config_.output + ": nothing to resume (no " + last_path_ + ")");
   fs::create_directories(checkpoints);
+  // A validated run's best.pt is what it exports at the end: a damaged one is found now,
+  // not after the remaining iterations.
+  if (options_.resume && fs::exists(best_path_)) {
+    int64_t best = 0, last = 0;
+    try {
+      best = checkpoint_iteration(best_path_);
+    } catch (const std::exception& e) {
+      throw std::runtime_error(best_path_ + ": cannot be read (" + e.what() +
+                               "); restore it, or remove it to let validation choose a new best");
+    }
+    last = checkpoint_iteration(last_path_);
+    // Written after last.pt (the run died between the two, or validates more often than
+    // it checkpoints): not part of the state resumed, and redone exactly. Kept aside.
+    if (best > last) {
+      const auto aside = (checkpoints / ("best.iteration" + std::to_string(best) + ".unused.pt"));
+      fs::rename(best_path_, aside);
+      spdlog::warn("{} is from iteration {}, after the resumed checkpoint's {}: moved to {}",
+                   best_path_, best, last, aside.string());
+    }
+  }
   // Rank 0 reads the checkpoint to resume and sends it to the others (build): only rank
   // 0's machine needs the run folder.
   if (options_.resume) resume_bytes_ = read_file(last_path_);
@@ -261,10 +323,12 @@ void Trainer::load_data() {
   train_set_ = dataset_of(config_.train, config_.train_split, "data.train", config_.info);
   if (!config_.val.empty())
     val_set_ = dataset_of(config_.val, config_.val_split, "data.val", config_.info);
-  for (int64_t i = 0; i < train_set_->size(); ++i)
-    if (train_set_->sequence(i).keyframe_labels.empty())
-      throw std::runtime_error(train_set_->file(i) +
-                               ": keyframe has no labels (training needs them)");
+  for (const auto* set : {train_set_.get(), val_set_.get()})
+    for (int64_t i = 0; set && i < set->size(); ++i)
+      if (set->sequence(i).keyframe_labels.empty())
+        throw std::runtime_error(set->file(i) + ": keyframe has no labels (" +
+                                 (set == train_set_.get() ? "training" : "validation") +
+                                 " needs them)");
   sampler_ = std::make_unique<data::FrameSampler>(*train_set_, config_.sampler);
   if (sampler_->batches_per_epoch() < 1)
     throw std::runtime_error("data: " + std::to_string(train_set_->size()) +
@@ -316,6 +380,7 @@ void Trainer::build() {
     state_.net = loaded.net;
     state_.progress = std::move(loaded.progress);
     set_rng_state(state_.progress.rank_rng[size_t(world_->rank())]);
+    interval_ = StepStats::unpack(state_.progress.open_interval);
     for (const auto& h : state_.progress.history) metrics += h + "\n";
     spdlog::info("resuming {} at iteration {} (epoch {}, batch {})", c.output,
                  state_.progress.iteration, state_.progress.epoch, state_.progress.batch);
@@ -409,7 +474,13 @@ StepStats Trainer::step(int64_t it) {
 void Trainer::append_metrics(const std::string& line) {
   state_.progress.history.push_back(line);
   if (!world_->leader()) return;
-  std::ofstream(fs::path(out_) / "metrics.jsonl", std::ios::app) << line << "\n";
+  const auto path = fs::path(out_) / "metrics.jsonl";
+  std::ofstream f(path, std::ios::app);
+  f << line << "\n";
+  f.close();
+  if (!f)
+    throw std::runtime_error(path.string() + ": cannot append (disk full or not writable?); " +
+                             "the last checkpoint is " + last_good_checkpoint());
 }
 
 // One metrics line for the interval since the last log; resets the interval.
@@ -490,6 +561,7 @@ void Trainer::checkpoint(int64_t it, bool best, int64_t last_iteration) {
     state_.progress.epoch = loader_->epoch();
     state_.progress.batch = loader_->batch();
     state_.progress.rng = state_.progress.rank_rng.front();
+    state_.progress.open_interval = interval_.pack();
     save_training_checkpoint(path, state_.net, config_.info, *state_.optimizer, state_.progress);
   };
   if (best) save(best_path_);
@@ -502,7 +574,7 @@ void Trainer::export_model() {
   const fs::path out(out_);
   const auto& p = state_.progress;
   write_training_curves(p, (out / "curves.png").string());
-  const bool validated = fs::exists(best_path_);
+  const bool validated = p.best_miou >= 0 && fs::exists(best_path_);
   auto [export_net, info] = model::load_model_checkpoint(validated ? best_path_ : last_path_);
   export_net->eval();
   model::move_to(*export_net, torch::kCPU, torch::kFloat);  // exports are float32 (train.dtype)

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -18,6 +19,7 @@
 #include "mvcnet/data/batch_loader.h"
 #include "mvcnet/dist/gradient_buckets.h"
 #include "mvcnet/dist/world.h"
+#include "mvcnet/io/folder_lock.h"
 #include "mvcnet/model/mvcnet.h"
 #include "mvcnet/train/train_config.h"
 #include "mvcnet/train/training_checkpoint.h"
@@ -63,6 +65,9 @@ struct StepStats {
   double seconds = 0;
   double allreduce_seconds = 0;  // gradient averaging (several processes)
   void add(const StepStats& step);
+  // As numbers, for the checkpoint (TrainingProgress::open_interval); {} is no steps.
+  std::vector<double> pack() const;
+  static StepStats unpack(const std::vector<double>& numbers);
 };
 
 // The run as named duties. In a run of several processes every rank trains on its share
@@ -100,7 +105,8 @@ class Trainer {
   std::shared_ptr<dist::World> world_;
   bool sync_bn_ = false;
   std::string out_, last_path_, best_path_;
-  std::string resume_bytes_;  // rank 0: checkpoints/last.pt, read for --resume
+  std::optional<io::FolderLock> lock_;  // rank 0: run.output, held for the run
+  std::string resume_bytes_;            // rank 0: checkpoints/last.pt, read for --resume
   std::unique_ptr<data::SequenceDataset> train_set_, val_set_;
   std::unique_ptr<data::FrameSampler> sampler_;
   std::unique_ptr<data::BatchLoader> loader_;

@@ -1,6 +1,7 @@
 #include "mvcnet/train/training_checkpoint.h"
 
 #include <filesystem>
+#include <sstream>
 #include <stdexcept>
 
 #include "mvcnet/io/atomic_file.h"
@@ -51,7 +52,10 @@ void save_training_checkpoint(const std::string& path, model::FuseNet& net,
   a.write("trainer.rank_rng",
           c10::IValue(c10::List<torch::Tensor>(
               s.rank_rng.empty() ? std::vector<torch::Tensor>{s.rng} : s.rank_rng)));
-  io::write_atomically(path, [&](const std::string& tmp) { a.save_to(tmp); });
+  a.write("trainer.open_interval", to_tensor(s.open_interval));
+  std::ostringstream bytes;  // see io::write_bytes_atomically
+  a.save_to(bytes);
+  io::write_bytes_atomically(path, bytes.str());
 }
 
 LoadedCheckpoint load_training_checkpoint(
@@ -81,6 +85,8 @@ LoadedCheckpoint load_training_checkpoint(
       s.rank_rng.push_back(static_cast<torch::Tensor>(t).cpu());
   else
     s.rank_rng = {s.rng};
+  if (a.try_read("trainer.open_interval", v))  // older checkpoints: the window restarts
+    s.open_interval = from_tensor(v.toTensor());
   if (int64_t(s.rank_rng.size()) != s.world_size)
     throw std::runtime_error(path + ": holds " + std::to_string(s.rank_rng.size()) +
                              " ranks' generator states for a run of " +
@@ -96,6 +102,12 @@ LoadedCheckpoint load_training_checkpoint(
                              ": optimiser state does not match: " + e.what_without_backtrace());
   }
   return c;
+}
+
+int64_t checkpoint_iteration(const std::string& path) {
+  auto a = model::open_archive(path);
+  model::read_model(a, path);
+  return need(a, "trainer.iteration", path).toInt();
 }
 
 std::string checkpoint_config(const std::string& path) {

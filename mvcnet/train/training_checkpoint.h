@@ -30,6 +30,9 @@ struct TrainingProgress {
   // order). Checkpoints of one process hold 1 and {rng}.
   int64_t world_size = 1;
   std::vector<torch::Tensor> rank_rng;
+  // The log interval still open at the checkpoint (the trainer's sums since its last
+  // metrics line), so that a resumed run logs the same window as one never stopped.
+  std::vector<double> open_interval;
 };
 
 void save_training_checkpoint(const std::string& path, model::FuseNet& net,
@@ -50,6 +53,10 @@ LoadedCheckpoint load_training_checkpoint(
     const std::string& path,
     const std::function<torch::optim::Optimizer&(model::FuseNet&)>& optimizer_for,
     const torch::Device& device = torch::kCPU, const std::string* contents = nullptr);
+
+// The iterations done when the training checkpoint at `path` was written (reading it
+// whole, so a damaged file is found here).
+int64_t checkpoint_iteration(const std::string& path);
 
 // Just the resolved config stored in a training checkpoint.
 std::string checkpoint_config(const std::string& path);

@@ -5,6 +5,7 @@
 
 #include "backend.h"
 #include "checks.h"
+#include "math/size_math.h"
 #include "mvcnet_ops/ops.h"
 
 namespace mvcnet::ops {
@@ -26,7 +27,7 @@ void check_pool_grid_backward_args(const at::Tensor& grad_coarse, const at::Tens
                                    int64_t H, int64_t W, int64_t f) {
   check_pool_grid_args(grad_coarse, valid_coarse, f);
   const int64_t Hc = grad_coarse.size(1), Wc = grad_coarse.size(2);
-  TORCH_CHECK(H >= 0 && W >= 0 && Hc == (H + f - 1) / f && Wc == (W + f - 1) / f,
+  TORCH_CHECK(H >= 0 && W >= 0 && Hc == ceil_div(H, f) && Wc == ceil_div(W, f),
               "mvcnet::_pool_grid_backward: 'grad_coarse' has spatial size ", Hc, "x", Wc,
               ", expected ceil(", H, "/", f, ") x ceil(", W, "/", f, ")");
 }

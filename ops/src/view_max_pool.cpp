@@ -33,6 +33,14 @@ void check_view_max_pool_backward_args(const at::Tensor& grad_pooled, const at::
               ": 'view_index' and 'grad_pooled' must have the same shape, got ",
               shape_str(view_index.sizes()), " and ", shape_str(grad_pooled.sizes()));
   TORCH_CHECK(num_views >= 0, op, ": argument 'num_views' must be >= 0, got ", num_views);
+  // The kernels index views with it (the AVX2 path in 32 bits): out of range is refused,
+  // not wrapped. (A meta tensor has no values to check.)
+  if (view_index.numel() > 0 && !view_index.is_meta()) {
+    const auto [lo, hi] = at::aminmax(view_index);
+    const int64_t min = lo.item<int64_t>(), max = hi.item<int64_t>();
+    TORCH_CHECK(min >= -1 && max < num_views, op, ": argument 'view_index' must lie in [-1, ",
+                num_views, "), got values from ", min, " to ", max);
+  }
 }
 
 void check_view_max_pool_devices(const at::Tensor& feats, const at::Tensor& valid) {

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include "../common/documented_defaults.h"
 #include "mvcnet/config/config.h"
@@ -119,6 +120,38 @@ TEST_F(ConfigTest, MissingKeysGiveTheDefaults) {
   EXPECT_EQ(r.integer("iterations", 7, 1, 10), 7);
   EXPECT_EQ(r.section("train").text("name", "x"), "x");
   EXPECT_NO_THROW(c.check_all_read());
+}
+
+// An empty value is refused, never read as "the default" (issue 14: `--set
+// train.iterations=` trained with the built-in default and recorded `~`).
+TEST_F(ConfigTest, EmptyValuesAreRefusedNamingTheKey) {
+  for (const std::string value : {"", "~", "null"}) {
+    Config c = Config::empty();
+    c.set("train.iterations=" + value);
+    const auto msg = error_of([&] { c.root().section("train").integer("iterations", 7, 1, 100); });
+    EXPECT_NE(msg.find("--set train.iterations=" + value), std::string::npos) << msg;
+    EXPECT_NE(msg.find("empty value"), std::string::npos) << msg;
+  }
+  const auto file =
+      write("empty.yaml", "a:\n  lr:\n  name: ~\n  on:\n  list:\n  names:\n  pick:\nb:\n");
+  Config c = Config::load(file);
+  auto a = c.root().section("a");
+  for (auto read : std::vector<std::function<void()>>{
+           [&] { a.number("lr", 0.1, 0, 1); }, [&] { a.text("name", "x"); },
+           [&] { a.boolean("on", true); }, [&] { a.integers("list", {1}, 0, 9); },
+           [&] { a.texts("names", {"x"}); },
+           [&] {
+             a.choice("pick", "x", {"x", "y"});
+           },
+           [&] { c.root().section("b"); }}) {
+    const auto msg = error_of(read);
+    EXPECT_NE(msg.find(file), std::string::npos) << msg;
+    EXPECT_NE(msg.find("got nothing"), std::string::npos) << msg;
+  }
+  // A whole section emptied from the command line would reset all its keys.
+  Config s = Config::load(write("full.yaml", "train:\n  lr: 0.5\n"));
+  s.set("train=");
+  EXPECT_NE(error_of([&] { s.root().section("train"); }).find("--set train="), std::string::npos);
 }
 
 TEST_F(ConfigTest, SetOverridesAndIsCheckedLikeTheFile) {

@@ -13,12 +13,14 @@ if(MVCNET_PYTHON)
   add_test(NAME python_export_roundtrip
            COMMAND ${MVCNET_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/../python/test_export.py
                    $<TARGET_FILE:mvcnet_ops> ${CMAKE_CURRENT_BINARY_DIR}/python_export)
-  set_tests_properties(python_export_roundtrip PROPERTIES FIXTURES_REQUIRED python_export)
+  set_tests_properties(python_export_roundtrip PROPERTIES FIXTURES_REQUIRED python_export
+                       ENVIRONMENT "${MVCNET_PYTHON_TEST_ENV}")
   # The same models moved with .to() and run on the composite ops, the path a GPU runs:
   # forward and fuse still match the C++ modules (computed with the CPU kernels).
   add_test(NAME python_export_roundtrip_composite
            COMMAND ${MVCNET_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/../python/test_export.py
                    $<TARGET_FILE:mvcnet_ops> ${CMAKE_CURRENT_BINARY_DIR}/python_export)
   set_tests_properties(python_export_roundtrip_composite PROPERTIES
-                       FIXTURES_REQUIRED python_export ENVIRONMENT MVCNET_OPS_COMPOSITE=1)
+                       FIXTURES_REQUIRED python_export
+                       ENVIRONMENT "MVCNET_OPS_COMPOSITE=1;${MVCNET_PYTHON_TEST_ENV}")
 endif()

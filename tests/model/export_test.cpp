@@ -157,6 +157,21 @@ TEST(ModelCheckpoint, RoundTripAndExportTool) {
                               " --out " + none.string() + " > /dev/null 2>&1";
   EXPECT_NE(std::system(bad_cmd.c_str()), 0);
   EXPECT_FALSE(fs::exists(none));
+  // Issue 14: --out equal to --checkpoint (also through another path to the same file)
+  // replaced the training checkpoint. Refused, naming both; the checkpoint is intact.
+  const auto bytes_before = fs::file_size(ckpt);
+  for (const auto& same : {ckpt, dir / "." / ckpt.filename()}) {
+    const auto log = dir / "same.txt";
+    const std::string same_cmd = std::string(MVCNET_EXPORT_TOOL) + " --checkpoint " +
+                                 ckpt.string() + " --out " + same.string() + " > " + log.string() +
+                                 " 2>&1";
+    EXPECT_NE(std::system(same_cmd.c_str()), 0);
+    std::ifstream in(log);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("is --checkpoint"), std::string::npos) << text;
+    EXPECT_EQ(fs::file_size(ckpt), bytes_before);
+    EXPECT_NO_THROW(model::load_model_checkpoint(ckpt.string()));
+  }
   fs::remove_all(dir);
 }
 

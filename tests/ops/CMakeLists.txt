@@ -9,4 +9,5 @@ if(MVCNET_PYTHON)
   add_test(NAME python_ops_roundtrip
            COMMAND ${MVCNET_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/../python/test_ops.py
                    $<TARGET_FILE:mvcnet_ops>)
+  set_tests_properties(python_ops_roundtrip PROPERTIES ENVIRONMENT "${MVCNET_PYTHON_TEST_ENV}")
 endif()

@@ -5,7 +5,11 @@
 
 #include <cmath>
 #include <fstream>
+#include <vector>
 
+#include <unistd.h>
+
+#include "mvcnet/io/folder_lock.h"
 #include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/model/predictor.h"
 #include "mvcnet/train/trainer.h"
@@ -126,6 +130,91 @@ TEST(Trainer, ResumeChecksTheConfigAndARunIsNotOverwritten) {
   EXPECT_EQ(run(c_long, longer, true).iteration, 7);  // more iterations is fine
   const auto fresh = run_dir("fresh");
   EXPECT_THROW(run(tiny_config(fresh, "mono", {}, &yaml), yaml, true), std::runtime_error);
+}
+
+// The metrics lines of a run, as parsed JSON objects.
+std::vector<YAML::Node> metrics_of(const fs::path& out) {
+  std::ifstream in(out / "metrics.jsonl");
+  std::vector<YAML::Node> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(YAML::Load(l));
+  return lines;
+}
+
+// Issue 14: resumed at an iteration that is not a multiple of log_every, the next line
+// averaged only the steps after the resume. The open window is checkpointed now: every
+// line equals the uninterrupted run's (timings aside).
+TEST(Trainer, AResumedRunLogsTheSameWindowsAsAnUninterruptedOne) {
+  const auto straight = run_dir("window_straight"), stopped = run_dir("window_stopped");
+  std::string y1, y2;
+  run(tiny_config(straight, "mono", {}, &y1), y1);
+  const auto c2 = tiny_config(stopped, "mono", {}, &y2);
+  run(c2, y2, false, /*stop_after=*/3);  // log_every 2: iteration 3 is inside a window
+  run(c2, y2, /*resume=*/true);
+  const auto a = metrics_of(straight), b = metrics_of(stopped);
+  ASSERT_EQ(a.size(), b.size());
+  int windows = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i]["iteration"].as<int>(), b[i]["iteration"].as<int>());
+    for (const char* key : {"loss", "pixel_accuracy", "val_mean_iou"})
+      if (a[i][key]) {
+        EXPECT_EQ(a[i][key].as<double>(), b[i][key].as<double>()) << key << " line " << i;
+        windows += std::string(key) == "loss";
+      }
+  }
+  EXPECT_EQ(windows, 3);
+}
+
+// Issue 14: two trainings on one run.output both ran, one overwriting the other. The
+// folder is locked for the run; the second is refused, naming the holder.
+TEST(Trainer, ASecondWriterOfTheRunFolderIsRefusedNamingTheHolder) {
+  const auto out = run_dir("locked");
+  std::string yaml;
+  const auto c = tiny_config(out, "mono", {}, &yaml);
+  {
+    io::FolderLock holder(out.string(), "test");
+    try {
+      run(c, yaml);
+      FAIL() << "trained into a folder another writer holds";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("in use by another process (pid " +
+                                           std::to_string(::getpid()) + ")"),
+                std::string::npos)
+          << e.what();
+    }
+    EXPECT_FALSE(fs::exists(out / "checkpoints"));
+  }
+  EXPECT_TRUE(run(c, yaml, false, 1).iteration == 1);  // released: the folder is free
+}
+
+// Issue 14: temporary files of a run killed while writing a checkpoint stayed for ever;
+// a damaged best.pt was found only when the run ended. Both are dealt with at the start.
+TEST(Trainer, ResumeRemovesStaleTemporariesAndRefusesADamagedBestCheckpoint) {
+  const auto out = run_dir("stale");
+  std::string yaml;
+  const auto c = tiny_config(out, "mono", {}, &yaml);
+  run(c, yaml, false, /*stop_after=*/3);  // validated at 3: best.pt exists
+  ASSERT_TRUE(fs::exists(out / "checkpoints/best.pt"));
+  for (const char* f :
+       {"checkpoints/last.pt.tmp.4242", "metrics.jsonl.tmp.17", "curves.png.tmp.9.png"})
+    std::ofstream(out / f) << "half";
+  std::ofstream(out / "notes.tmp.txt") << "mine";  // not ours: kept
+  const auto best = out / "checkpoints/best.pt";
+  const auto size = fs::file_size(best);
+  fs::resize_file(best, size / 2);  // damaged
+  try {
+    run(c, yaml, /*resume=*/true);
+    FAIL() << "resumed with a damaged best.pt";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(best.string() + ": cannot be read"), std::string::npos)
+        << e.what();
+  }
+  for (const char* f :
+       {"checkpoints/last.pt.tmp.4242", "metrics.jsonl.tmp.17", "curves.png.tmp.9.png"})
+    EXPECT_FALSE(fs::exists(out / f)) << f;
+  EXPECT_TRUE(fs::exists(out / "notes.tmp.txt"));
+  EXPECT_EQ(train::checkpoint_iteration((out / "checkpoints/last.pt").string()), 3);
+  fs::remove(best);  // the user's way out: validation chooses a new best
+  EXPECT_TRUE(run(c, yaml, /*resume=*/true).finished);
 }
 
 TEST(Trainer, ANonFiniteScaleLossIsNamed) {

@@ -10,6 +10,7 @@
 #include "mvcnet/eval/compare_reports.h"
 #include "mvcnet/eval/evaluation_report.h"
 #include "mvcnet/io/atomic_file.h"
+#include "mvcnet/io/output_paths.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"Confusion matrix, pixel / class accuracy and IoU of label predictions"};
@@ -32,6 +33,8 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   if (!compare.empty()) {
     try {
+      for (const auto& report : compare)
+        if (!o.out.empty()) mvcnet::io::check_not_input(o.out, "--out", {report, "--compare"});
       const std::string table = mvcnet::eval::compare_reports(compare);
       std::printf("%s", table.c_str());
       if (!o.out.empty()) mvcnet::io::write_text_atomically(o.out, table);
@@ -49,6 +52,10 @@ int main(int argc, char** argv) {
   o.error_maps = !no_error_maps;
   try {
     o.class_names = mvcnet::eval::class_names_from(classes);
+    std::vector<mvcnet::io::InputPath> inputs{{o.pred, "--pred", /*output_may_be_inside=*/true},
+                                              {o.gt, "--gt"}};
+    if (std::filesystem::is_regular_file(classes)) inputs.push_back({classes, "--classes"});
+    const auto lock = mvcnet::io::claim_output_folder(o.out, "--out", "mvcnet-eval", inputs);
     const auto ev = mvcnet::eval::evaluate_predictions(o);
     mvcnet::eval::write_report(ev, o);
     std::printf("%-28s %10s %10s %8s\n", "", "pixel acc", "class acc", "mIoU");

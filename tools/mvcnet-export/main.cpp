@@ -3,8 +3,9 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
-#include "mvcnet/model/torchscript_export.h"
+#include "mvcnet/io/output_paths.h"
 #include "mvcnet/model/model_checkpoint.h"
+#include "mvcnet/model/torchscript_export.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"Export a trained MVCNet/FuseNet checkpoint as a TorchScript module"};
@@ -15,6 +16,7 @@ int main(int argc, char** argv) {
   app.add_option("--out", out, "TorchScript file to write (e.g. model.pt)")->required();
   CLI11_PARSE(app, argc, argv);
   try {
+    mvcnet::io::check_not_input(out, "--out", {checkpoint, "--checkpoint"});
     auto [net, info] = mvcnet::model::load_model_checkpoint(checkpoint);
     spdlog::info("exporting {} ({} classes, width {}, SF{}) at {}x{}", checkpoint,
                  info.options.num_classes, info.options.width, info.options.fused_blocks,

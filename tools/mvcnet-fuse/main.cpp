@@ -73,6 +73,7 @@ int main(int argc, char** argv) {
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(std::string("--device: ") + e.what());
     }
+    o.model = model;
     auto predictor = mvcnet::model::Predictor::load(model, where);
     const auto s = mvcnet::fusion::fuse_sequences(*predictor, o);
     if (env.rank == 0)

@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 
 #include "mvcnet/data/nyu/prepare.h"
+#include "mvcnet/io/output_paths.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"NYU Depth v2 downloads -> frames and keyframe lists for mvcnet-track and training"};
@@ -23,6 +24,8 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     o.classes = mvcnet::data::nyu::class_set_from_string(classes);
+    const auto lock = mvcnet::io::claim_output_folder(o.out, "--out", "mvcnet-prepare-nyu",
+                                                      {{o.raw, "--raw"}, {o.labeled, "--labeled"}});
     const auto s = mvcnet::data::nyu::prepare_nyu(o);
     spdlog::info("wrote {} keyframes and {} raw frames to {} ({} raw scene folders missing)",
                  s.keyframes, s.raw_frames, o.out, s.missing_raw_scenes);

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "mvcnet/data/synth/dataset_writer.h"
+#include "mvcnet/io/output_paths.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"Procedural indoor RGB-D dataset with labels and true poses (TUM layout)"};
@@ -37,6 +38,7 @@ int main(int argc, char** argv) {
                                   : int(std::max(1u, std::thread::hardware_concurrency())));
   if (clean) o.sensor.depth_noise = o.sensor.depth_holes = false;
   try {
+    const auto lock = mvcnet::io::claim_output_folder(o.out, "--out", "mvcnet-synth", {});
     const auto s = mvcnet::data::synth::write_dataset(o);
     spdlog::info(
         "wrote {} frames and {} sequence files of {} scenes to {} in {:.1f} s ({:.1f} frames/s)",

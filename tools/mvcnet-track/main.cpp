@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <thread>
 
+#include "mvcnet/io/output_paths.h"
 #include "mvcnet/pose/odometry_config.h"
 #include "mvcnet/pose/track_dataset.h"
 
@@ -47,6 +48,11 @@ int main(int argc, char** argv) {
     o.tracker = mvcnet::pose::read_tracker_options(config.root().section("tracker"));
     config.check_all_read();
     if (radius >= 0) o.tracker.radius = radius;
+    std::vector<mvcnet::io::InputPath> inputs{{o.dataset, "--tum"}};
+    if (!o.keyframes_file.empty()) inputs.push_back({o.keyframes_file, "--keyframes"});
+    if (!o.evaluate.empty()) inputs.push_back({o.evaluate, "--evaluate"});
+    if (!config_file.empty()) inputs.push_back({config_file, "--config"});
+    const auto lock = mvcnet::io::claim_output_folder(o.out, "--out", "mvcnet-track", inputs);
     const auto s = mvcnet::pose::track_dataset(o);
     spdlog::info("{} frames, {} keyframes, {} frames tracked, {} failed, {:.1f} ms per frame pair",
                  s.frames, s.keyframes, s.tracked, s.failed, s.ms_per_pair);

@@ -31,9 +31,16 @@ cv::Mat read_raw_depth(const std::string& path) {
   f >> h;
   skip_comments();
   f >> maxval;
-  if (magic != "P5" || w <= 0 || h <= 0 || maxval != 65535)
+  if (!f || magic != "P5" || w <= 0 || h <= 0 || maxval != 65535)
     throw std::runtime_error(path + ": not a 16-bit binary PGM (P5, maxval 65535)");
   f.get();  // the single whitespace after the header
+  // The samples must be in the file before anything is allocated for them (a header
+  // may claim any size).
+  const auto header_end = f.tellg();
+  const auto file_size = fs::file_size(path);
+  if (header_end < 0 || uint64_t(w) * uint64_t(h) * 2 > file_size - uint64_t(header_end))
+    throw std::runtime_error(path + ": truncated (expected " + std::to_string(w) + "x" +
+                             std::to_string(h) + " samples)");
   std::vector<unsigned char> bytes(size_t(w) * h * 2);
   if (!f.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(bytes.size())))
     throw std::runtime_error(path + ": truncated (expected " + std::to_string(w) + "x" +

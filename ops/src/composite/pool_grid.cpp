@@ -7,13 +7,14 @@
 
 #include "../checks.h"
 #include "../math/grid_math.h"
+#include "../math/size_math.h"
 #include "../pool_grid.h"
 #include "composite.h"
 
 namespace mvcnet::ops::composite {
 namespace {
 
-int64_t ceil_div(int64_t a, int64_t b) { return (a + b - 1) / b; }
+using detail::ceil_div;
 
 // Number of fine cells of every coarse cell along one axis: [n_coarse] in dtype.
 at::Tensor block_lengths(int64_t fine, int64_t factor, const at::TensorOptions& options) {

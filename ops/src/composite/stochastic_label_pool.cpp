@@ -7,6 +7,7 @@
 
 #include <algorithm>
 
+#include "../math/size_math.h"
 #include "../stochastic_label_pool.h"
 #include "composite.h"
 
@@ -50,7 +51,7 @@ at::Tensor stochastic_label_pool(const at::Tensor& labels, int64_t f, int64_t vo
   detail::check_stochastic_label_pool_args(labels, f, seed);
   detail::check_stochastic_label_pool_devices(labels);
   const int64_t B = labels.size(0), H = labels.size(1), W = labels.size(2);
-  const int64_t Hc = (H + f - 1) / f, Wc = (W + f - 1) / f;
+  const int64_t Hc = detail::ceil_div(H, f), Wc = detail::ceil_div(W, f);
   if (B * Hc * Wc == 0) return at::empty({B, Hc, Wc}, labels.options());
   const int64_t fh = std::min(f, H), fw = std::min(f, W);
   TORCH_CHECK(fh * fw < kMaxBlockPixels, "mvcnet::stochastic_label_pool: blocks of ", fh, "x", fw,

@@ -3,13 +3,12 @@
 
 #include "../composite/composite.h"
 #include "../math/grid_math.h"
+#include "../math/size_math.h"
 #include "../pool_grid.h"
 #include "route.h"
 
 namespace mvcnet::ops::detail {
 namespace {
-
-inline int64_t ceil_div(int64_t a, int64_t b) { return (a + b - 1) / b; }
 
 std::tuple<at::Tensor, at::Tensor> pool_grid_cpu(const at::Tensor& grid_in,
                                                  const at::Tensor& valid_in, int64_t f) {

@@ -3,6 +3,7 @@
 
 #include "../composite/composite.h"
 #include "../math/counter_hash.h"
+#include "../math/size_math.h"
 #include "../stochastic_label_pool.h"
 #include "route.h"
 
@@ -14,7 +15,7 @@ at::Tensor stochastic_label_pool_cpu(const at::Tensor& labels_in, int64_t f, int
   check_stochastic_label_pool_args(labels_in, f, seed);
   auto labels = labels_in.contiguous();
   const int64_t B = labels.size(0), H = labels.size(1), W = labels.size(2);
-  const int64_t Hc = (H + f - 1) / f, Wc = (W + f - 1) / f;
+  const int64_t Hc = ceil_div(H, f), Wc = ceil_div(W, f);
   auto out = at::empty({B, Hc, Wc}, labels.options());
   if (out.numel() == 0) return out;
   // Block i draws splitmix64(key ^ i): the same for any thread count.

@@ -5,7 +5,9 @@
 // taps lie inside the source (almost all valid ones) are described by their top-left
 // tap and the fractional offsets, and interpolated with branch-free lerps; the few
 // valid pixels at the border (some tap outside, or a source narrower than 2 pixels)
-// carry four explicit taps with zero weight outside.
+// carry four explicit taps with zero weight outside. A source with no pixels reads 0
+// everywhere; the branch-free lerps run only on a source of at least 2x2 pixels, where
+// even a non-interior pixel's dummy taps (corner 0) stay inside the plane.
 #pragma once
 
 #include <cstdint>
@@ -19,7 +21,8 @@ constexpr int64_t kTile = 1024;
 
 template <typename scalar_t>
 struct BilinearTaps {
-  int64_t n = 0;  // pixels in the tile
+  int64_t n = 0;         // pixels in the tile
+  bool lerp_ok = false;  // source at least 2x2: corner + Ws + 1 stays inside the plane
   // Dense over the tile; interior[k] false means "not interpolated here" (the output
   // is 0 unless k is a border pixel), with corner 0 and fractions 0 so reads are safe.
   int32_t corner[kTile];
@@ -37,7 +40,8 @@ struct BilinearTaps {
                                   int64_t Hs, int64_t Ws) {
     n = n_pixels;
     n_interior = n_border = 0;
-    const bool lerp_ok = Hs >= 2 && Ws >= 2;  // so that corner + Ws + 1 stays inside
+    lerp_ok = Hs >= 2 && Ws >= 2;
+    const bool empty = Hs <= 0 || Ws <= 0;
     for (int64_t k = 0; k < n; ++k) {
       corner[k] = 0;
       fx[k] = fy[k] = scalar_t(0);
@@ -45,8 +49,8 @@ struct BilinearTaps {
       const scalar_t ix = unnormalize_coord(grid[2 * k], Ws);
       const scalar_t iy = unnormalize_coord(grid[2 * k + 1], Hs);
       // Also rejects NaN: no tap of such a point lies inside the source.
-      if (!(valid[k] && ix > scalar_t(-1) && ix < scalar_t(Ws) && iy > scalar_t(-1) &&
-            iy < scalar_t(Hs)))
+      if (empty || !(valid[k] && ix > scalar_t(-1) && ix < scalar_t(Ws) && iy > scalar_t(-1) &&
+                     iy < scalar_t(Hs)))
         continue;
       const scalar_t flx = ::floor(ix), fly = ::floor(iy);
       const int64_t x0 = static_cast<int64_t>(flx), y0 = static_cast<int64_t>(fly);
@@ -78,7 +82,9 @@ struct BilinearTaps {
 
   // out[k] for every pixel of the tile from one source channel plane.
   MVCNET_HOST_DEVICE void gather(const scalar_t* src, int64_t Ws, scalar_t* out) const {
-    for (int64_t k = 0; k < n; ++k) {
+    if (!lerp_ok)
+      for (int64_t k = 0; k < n; ++k) out[k] = scalar_t(0);
+    for (int64_t k = 0; lerp_ok && k < n; ++k) {
       const scalar_t* p = src + corner[k];
       const scalar_t top = p[0] + fx[k] * (p[1] - p[0]);
       const scalar_t bottom = p[Ws] + fx[k] * (p[Ws + 1] - p[Ws]);

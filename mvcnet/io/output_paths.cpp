@@ -1,0 +1,69 @@
+#include "mvcnet/io/output_paths.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include "mvcnet/io/atomic_file.h"
+
+namespace mvcnet::io {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kMarker = ".mvcnet-output";
+
+bool within(const fs::path& inner, const fs::path& outer) {
+  const auto m = std::mismatch(outer.begin(), outer.end(), inner.begin(), inner.end());
+  return !outer.empty() && m.first == outer.end();
+}
+
+}  // namespace
+
+void check_not_input(const std::string& output, const std::string& output_option,
+                     const InputPath& input) {
+  std::error_code ec;
+  const fs::path out = fs::weakly_canonical(fs::absolute(output), ec);
+  const fs::path in = fs::weakly_canonical(fs::absolute(input.path), ec);
+  std::string relation;
+  if (out == in || (fs::exists(out, ec) && fs::exists(in, ec) && fs::equivalent(out, in, ec)))
+    relation = " is ";
+  else if (within(in, out))
+    relation = " holds ";
+  else if (within(out, in) && !input.output_may_be_inside)
+    relation = " is inside ";
+  if (relation.empty()) return;
+  throw std::runtime_error(output_option + " " + output + relation + input.option + " " +
+                           input.path + ": a tool never writes over its input; choose another " +
+                           output_option);
+}
+
+FolderLock claim_output_folder(const std::string& out, const std::string& option,
+                               const std::string& tool, const std::vector<InputPath>& inputs,
+                               const std::vector<std::string>& keep) {
+  for (const auto& input : inputs) check_not_input(out, option, input);
+  if (fs::exists(out) && !fs::is_directory(out))
+    throw std::runtime_error(option + " " + out + ": exists and is not a folder");
+  FolderLock lock(out, option);
+  const fs::path marker = fs::path(out) / kMarker;
+  std::string owner;
+  if (std::ifstream m(marker); m) std::getline(m, owner);
+  std::vector<fs::path> old;
+  for (const auto& e : fs::directory_iterator(out)) {
+    const std::string name = e.path().filename().string();
+    if (name == ".lock" || name == kMarker ||
+        std::find(keep.begin(), keep.end(), name) != keep.end())
+      continue;
+    old.push_back(e.path());
+  }
+  if (!old.empty() && owner != tool)
+    throw std::runtime_error(option + " " + out + ": is not empty (" + old.front().string() +
+                             ") and was not written by " + tool +
+                             "; choose an empty or new folder");
+  for (const auto& p : old) fs::remove_all(p);
+  write_text_atomically(marker.string(), tool + "\n");
+  return lock;
+}
+
+}  // namespace mvcnet::io
