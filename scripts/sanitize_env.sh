@@ -14,6 +14,7 @@ configure_sanitized_build() {
 }
 
 # Reports name the source line; a finding fails the program. LibTorch's own allocations
-# at exit (static registries) are not ours: the suppressions file names them.
+# on its error paths are not ours: scripts/lsan_suppressions.txt names them.
 export ASAN_OPTIONS="${ASAN_OPTIONS:-abort_on_error=0:halt_on_error=1:detect_odr_violation=0}"
+export LSAN_OPTIONS="${LSAN_OPTIONS:-suppressions=$PWD/scripts/lsan_suppressions.txt:print_suppressions=0}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"

@@ -7,7 +7,7 @@ packages=(
   build-essential cmake ninja-build clang-format
   libtorch-dev python3-torch python3-numpy
   libopencv-dev libopencv-contrib-dev libeigen3-dev libyaml-cpp-dev libspdlog-dev
-  libcli11-dev libhdf5-dev libgloo-dev
+  libcli11-dev libhdf5-dev libgloo-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   # the checking builds (scripts/test.sh --sanitize, scripts/fuzz.sh): clang, its
   # sanitizer and libFuzzer runtimes, llvm-symbolizer for readable reports

@@ -6,4 +6,6 @@ mvcnet_layer(mvcnet_io io)
 mvcnet_torch_layer(mvcnet_io)
 # spdlog is public: its compile definitions must reach every layer that reuses the PCH.
 target_link_libraries(mvcnet_io PUBLIC mvcnet_geometry ${OpenCV_LIBS} yaml-cpp spdlog::spdlog)
+find_package(ZLIB REQUIRED)  # CRC-32 of model archives (zip_integrity)
+target_link_libraries(mvcnet_io PRIVATE ZLIB::ZLIB)
 target_include_directories(mvcnet_io PUBLIC ${OpenCV_INCLUDE_DIRS})

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 #include "mvcnet/geometry/se3.h"
 #include "mvcnet/io/atomic_file.h"
@@ -16,6 +17,25 @@
 namespace mvcnet::io {
 namespace fs = std::filesystem;
 namespace {
+
+// YAML is UTF-8: other bytes in a string would not read back as written, and a
+// control character has no place in a path or a name.
+bool is_utf8_text(const std::string& s) {
+  for (size_t i = 0; i < s.size();) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    const int extra = c < 0x80           ? 0
+                      : (c >> 5) == 0x6  ? 1
+                      : (c >> 4) == 0xe  ? 2
+                      : (c >> 3) == 0x1e ? 3
+                                         : -1;
+    if (extra < 0 || (extra == 0 && (c < 0x20 || c == 0x7f)) || i + size_t(extra) >= s.size())
+      return false;
+    for (int k = 1; k <= extra; ++k)
+      if ((static_cast<unsigned char>(s[i + k]) >> 6) != 0x2) return false;
+    i += size_t(extra) + 1;
+  }
+  return true;
+}
 
 struct Context {
   std::string file;
@@ -35,11 +55,15 @@ struct Context {
     const auto child = node[key];
     const std::string name = field.empty() ? key : field + "." + key;
     if (!child) fail(name, "missing");
+    T value;
     try {
-      return child.as<T>();
+      value = child.as<T>();
     } catch (const YAML::Exception&) {
       fail(name, "has the wrong type");
     }
+    if constexpr (std::is_same_v<T, std::string>)
+      if (!is_utf8_text(value)) fail(name, "is not UTF-8 text (or holds a control character)");
+    return value;
   }
 };
 

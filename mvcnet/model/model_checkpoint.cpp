@@ -1,10 +1,12 @@
 #include "mvcnet/model/model_checkpoint.h"
 
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 #include "mvcnet/io/atomic_file.h"
+#include "mvcnet/io/zip_integrity.h"
 #include "mvcnet/model/device.h"
 
 namespace mvcnet::model {
@@ -112,19 +114,17 @@ void save_model_checkpoint(const std::string& path, FuseNet& net, const ModelInf
 torch::serialize::InputArchive open_archive(const std::string& path, const torch::Device& device) {
   if (!std::filesystem::is_regular_file(path))
     throw std::runtime_error(path + ": file does not exist");
-  torch::serialize::InputArchive archive;
-  try {
-    archive.load_from(path, device);
-  } catch (const c10::Error& e) {
-    throw std::runtime_error(path + ": neither a checkpoint nor a TorchScript model (" +
-                             e.what_without_backtrace() + ")");
-  }
-  return archive;
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream contents;
+  contents << in.rdbuf();
+  if (!in) throw std::runtime_error(path + ": cannot read");
+  return open_archive_bytes(path, contents.str(), device);
 }
 
 torch::serialize::InputArchive open_archive_bytes(const std::string& path,
                                                   const std::string& contents,
                                                   const torch::Device& device) {
+  io::check_zip_integrity(contents, path);  // before LibTorch parses any of it
   torch::serialize::InputArchive archive;
   try {
     archive.load_from(contents.data(), contents.size(), device);

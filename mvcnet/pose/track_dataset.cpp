@@ -13,6 +13,7 @@
 #include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/image_io.h"
+#include "mvcnet/io/json.h"
 #include "mvcnet/io/progress.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/pose/trajectory_metrics.h"
@@ -154,15 +155,19 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
   }
   kprogress.finish();
 
-  std::ostringstream j;
-  j << "{\n  \"dataset\": \"" << o.dataset << "\",\n  \"frames\": " << s.frames
-    << ",\n  \"keyframes\": " << s.keyframes << ",\n  \"frames_tracked\": " << s.tracked
-    << ",\n  \"frames_failed\": " << s.failed
-    << ",\n  \"odometry_failures\": " << s.odometry_failures
-    << ",\n  \"ms_per_frame_pair\": " << s.ms_per_pair << ",\n  \"failures\": [";
-  for (size_t i = 0; i < reasons.size(); ++i) j << (i ? ", " : "") << "\"" << reasons[i] << "\"";
-  j << "]\n}\n";
-  io::write_text_atomically((fs::path(o.out) / "summary.json").string(), j.str());
+  // io::Json escapes what it writes (a dataset path with a quote in it, say).
+  io::write_text_atomically((fs::path(o.out) / "summary.json").string(),
+                            io::Json::object()
+                                    .set("dataset", o.dataset)
+                                    .set("frames", int64_t(s.frames))
+                                    .set("keyframes", int64_t(s.keyframes))
+                                    .set("frames_tracked", int64_t(s.tracked))
+                                    .set("frames_failed", int64_t(s.failed))
+                                    .set("odometry_failures", int64_t(s.odometry_failures))
+                                    .set("ms_per_frame_pair", s.ms_per_pair)
+                                    .set("failures", reasons)
+                                    .dump(2) +
+                                "\n");
 
   if (!o.evaluate.empty()) {
     const auto truth = data::read_tum_trajectory(o.evaluate);

@@ -49,6 +49,9 @@ TrainConfig read_train_config(config::Section root) {
   c.val = d.texts("val", c.val);
   c.train_split = d.text("train_split", c.train_split);
   c.val_split = d.text("val_split", c.val_split);
+  if (c.val.empty() && !c.val_split.empty())
+    throw config::ConfigError(d.where("val_split") +
+                              " is set but data.val lists no folders: validation would be off");
   c.val_limit = d.integer("val_limit", int(c.val_limit), 0, 1000000);
   auto& s = c.sampler;
   s.sequences_per_batch = d.integer("sequences_per_batch", int(s.sequences_per_batch), 1, 1024);

@@ -18,6 +18,7 @@
 #include "mvcnet/dist/replica_check.h"
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/json.h"
+#include "mvcnet/io/output_paths.h"
 #include "mvcnet/io/progress.h"
 #include "mvcnet/model/device.h"
 #include "mvcnet/model/model_checkpoint.h"
@@ -264,6 +265,9 @@ void Trainer::prepare_run_folder() {
   last_path_ = (checkpoints / "last.pt").string();
   best_path_ = (checkpoints / "best.pt").string();
   if (!world_->leader()) return;  // rank 0 alone writes the run folder
+  for (const auto& [folders, key] :
+       {std::pair{&config_.train, "data.train"}, {&config_.val, "data.val"}})
+    for (const auto& folder : *folders) io::check_not_input(out_, "run.output", {folder, key});
   lock_.emplace(out_, "run.output");
   for (const auto& folder : {out, checkpoints})
     for (const auto& name : io::remove_stale_temporaries(folder.string()))

@@ -101,6 +101,14 @@ TEST(SequenceFile, ValidationErrorsNameTheFileAndTheField) {
                "T_key_frame: [2, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]\n    old: ["),
       "frames[0].old");
   expect_error(f.edited("T_key_frame: [", "T_key_frame: [.nan, "), "frames[0].T_key_frame");
+  // Issue 14, found by the fuzzer: a path that is not UTF-8 did not read back as written
+  // (tests/fuzz/corpus/sequence/finding_non_utf8_path.yaml).
+  expect_error(f.edited("depth: depth/", "depth: depth/\xff\x01"), "is not UTF-8 text");
+  expect_error(f.edited("depth: depth/", "depth: \"depth/\\x01\"\n    #"), "is not UTF-8 text");
+  // Cameras that cannot project, and depth scales that are not one.
+  expect_error(f.edited("cx: 15.5", "cx: .nan"), "finite cx");
+  expect_error(f.edited("fx: 50", "fx: .inf"), "finite fx");
+  expect_error(f.edited("depth_scale: 5000", "depth_scale: .inf"), "camera.depth_scale");
   // A pose that is not a rotation: refused by the reader and by the writer.
   io::write_sequence(f.path(), f.seq);
   {

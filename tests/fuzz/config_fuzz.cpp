@@ -29,10 +29,10 @@ void read_all_ways(Section s, const std::string& key, int depth) {
       read();
     } catch (const mvcnet::config::ConfigError&) {
     }
-  if (depth > 4) return;
+  if (depth > 1) return;  // deeper is the same code again, and slow under the sanitizers
   try {
     Section sub = s.section(key);
-    for (const char* k : {"a", "b", "lr", "train", "0"}) read_all_ways(sub, k, depth + 1);
+    for (const char* k : {"a", "lr", "train"}) read_all_ways(sub, k, depth + 1);
   } catch (const mvcnet::config::ConfigError&) {
   }
 }

@@ -42,7 +42,7 @@ Tensor tensor(FuzzedDataProvider& in, std::vector<int64_t> sizes, at::ScalarType
               double hi) {
   int64_t n = 1;
   for (auto s : sizes) n *= s;
-  std::vector<double> v(size_t(n));
+  std::vector<double> v(static_cast<size_t>(n));
   for (auto& x : v) x = value(in, lo, hi);
   Tensor t = at::tensor(v, at::kDouble).view(sizes).to(type);
   switch (in.ConsumeIntegralInRange<int>(0, 2)) {
@@ -67,7 +67,7 @@ Tensor tensor(FuzzedDataProvider& in, std::vector<int64_t> sizes, at::ScalarType
 Tensor mask(FuzzedDataProvider& in, std::vector<int64_t> sizes) {
   int64_t n = 1;
   for (auto s : sizes) n *= s;
-  std::vector<int64_t> v(size_t(n));
+  std::vector<int64_t> v(static_cast<size_t>(n));
   for (auto& x : v) x = in.ConsumeIntegralInRange<int>(0, 4) != 0;
   return at::tensor(v, at::kLong).view(sizes).to(at::kBool);
 }
@@ -92,7 +92,12 @@ Outcome run(bool composite, F f) {
   return o;
 }
 
-void expect_same(const char* op, const Outcome& kernel, const Outcome& composite, double tol) {
+// With `finite_only`, outputs are compared where both are finite: on a source holding
+// infinities the lerp form of bilinear interpolation (a + f (b - a), the kernels') and the
+// weighted sum (grid_sampler's) give different infinities and NaNs, each the IEEE result
+// of its formula.
+void expect_same(const char* op, const Outcome& kernel, const Outcome& composite, double tol,
+                 bool finite_only = false) {
   if (kernel.refused != composite.refused)
     mvcnet::fuzz::finding(std::string(op) + ": the CPU kernel " +
                           (kernel.refused ? "refused (" + kernel.error + ")" : "accepted") +
@@ -106,7 +111,9 @@ void expect_same(const char* op, const Outcome& kernel, const Outcome& composite
       mvcnet::fuzz::finding(std::string(op) + ": output " + std::to_string(i) +
                             " differs in shape or dtype");
     if (a.is_floating_point()) {
-      if (!at::allclose(a, b, tol, tol, /*equal_nan=*/true))
+      const Tensor both = at::isfinite(a) & at::isfinite(b);
+      if (finite_only ? !at::allclose(a.masked_select(both), b.masked_select(both), tol, tol)
+                      : !at::allclose(a, b, tol, tol, /*equal_nan=*/true))
         mvcnet::fuzz::finding(
             std::string(op) + ": output " + std::to_string(i) + " differs: max |diff| " +
             std::to_string((a - b).abs().nan_to_num(0, 0, 0).max().item<double>()));
@@ -153,10 +160,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       };
       // The gradient w.r.t. the grid is not defined at NaN/inf coordinates or taps.
       Outcome kernel = run(false, f), composite = run(true, f);
-      if (!(at::isfinite(src).all().item<bool>() && at::isfinite(grid).all().item<bool>()))
+      const bool finite =
+          at::isfinite(src).all().item<bool>() && at::isfinite(grid).all().item<bool>();
+      if (!finite)
         kernel.values.resize(std::min<size_t>(kernel.values.size(), 2)),
             composite.values.resize(std::min<size_t>(composite.values.size(), 2));
-      expect_same("warp_bilinear", kernel, composite, tol);
+      expect_same("warp_bilinear", kernel, composite, tol, !at::isfinite(src).all().item<bool>());
       break;
     }
     case 1: {  // pool_grid

@@ -5,11 +5,13 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include "model_fixtures.h"
 #include "mvcnet/model/bayesian_fusion.h"
 #include "mvcnet/model/device.h"
 #include "mvcnet/model/model_checkpoint.h"
+#include "mvcnet/model/predictor.h"
 #include "mvcnet/model/torchscript_export.h"
 
 namespace mvcnet::test {
@@ -171,6 +173,44 @@ TEST(ModelCheckpoint, RoundTripAndExportTool) {
     EXPECT_NE(text.find("is --checkpoint"), std::string::npos) << text;
     EXPECT_EQ(fs::file_size(ckpt), bytes_before);
     EXPECT_NO_THROW(model::load_model_checkpoint(ckpt.string()));
+  }
+  fs::remove_all(dir);
+}
+
+// Issue 14, found by the checkpoint fuzz target: LibTorch does not check its records'
+// CRC-32, and one changed byte in a TorchScript source record crashed its parser. Every
+// model file is checked first: a damaged one is refused naming the file and the record.
+TEST(ModelCheckpoint, ADamagedRecordIsRefusedBeforeLibTorchParsesIt) {
+  auto info = info_for(13, 32, 48);
+  torch::manual_seed(2);
+  model::FuseNet net(info.options);
+  const auto dir = fs::temp_directory_path() / "mvcnet_damaged_test";
+  fs::create_directories(dir);
+  for (const bool script : {true, false}) {
+    const auto file = (dir / (script ? "export.pt" : "model.ckpt")).string();
+    if (script)
+      model::save_torchscript(net, info, file);
+    else
+      model::save_model_checkpoint(file, net, info);
+    std::string bytes;
+    {
+      std::ifstream in(file, std::ios::binary);
+      bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+    // A byte in the middle: inside the weights' records.
+    bytes[bytes.size() / 2] ^= 0x20;
+    std::ofstream(file, std::ios::binary) << bytes;
+    for (const auto& load : std::vector<std::function<void()>>{
+             [&] { model::Predictor::load(file); }, [&] { model::load_model_checkpoint(file); }}) {
+      try {
+        load();
+        ADD_FAILURE() << "read a damaged " << file;
+      } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find(file + ": damaged model file ("), std::string::npos)
+            << e.what();
+        EXPECT_NE(std::string(e.what()).find("fails its CRC-32 check"), std::string::npos);
+      }
+    }
   }
   fs::remove_all(dir);
 }

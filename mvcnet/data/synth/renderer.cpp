@@ -23,7 +23,7 @@ Eigen::Vector3f albedo_at(const Material& m, const Eigen::Vector3d& local, uint3
     case Pattern::kGrain: {  // planks with a grain
       const double g = 0.5 + 0.5 * std::sin(u * 12.0 + 3.0 * std::sin(v * 2.0));
       const float w =
-          float(0.35 * g + 0.15 * hash_uniform(uint64_t(std::floor(v)) * 977 + instance));
+          float(0.35 * g + 0.15 * hash_uniform(uint64_t(int64_t(std::floor(v))) * 977 + instance));
       return m.albedo * (1 - w) + m.albedo2 * w;
     }
     case Pattern::kNoise: {  // blotchy value noise on a grid of `scale`

@@ -59,6 +59,11 @@ std::tuple<at::Tensor, at::Tensor> view_max_pool_cpu(const at::Tensor& feats_in,
   auto pooled = at::empty({B, C, feats.size(3), feats.size(4)}, feats.options());
   auto index = at::empty(pooled.sizes(), feats.options().dtype(at::kLong));
   if (pooled.numel() == 0) return {pooled, index};
+  if (V == 0) {  // no views: feats has no data (its pointer may be null), nothing is valid
+    pooled.zero_();
+    index.fill_(-1);
+    return {pooled, index};
+  }
   advise_huge_pages(pooled);
   advise_huge_pages(index);
   AT_DISPATCH_FLOATING_TYPES(feats.scalar_type(), "view_max_pool_cpu", [&] {
