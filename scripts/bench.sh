@@ -32,26 +32,58 @@ cmake --build "$build" --target mvcnet_bench_odometry
 "$build/bin/mvcnet_bench_odometry" --threads "$threads" --data ../shared/data --json "$build/bench/odometry.json"
 
 echo
-echo "== mvcnet-fuse: keyframes/s with 50 views at 320x240 =="
-cmake --build "$build" --target mvcnet_bench_fuse
-"$build/bin/mvcnet_bench_fuse" --threads "$threads" --json "$build/bench/fuse.json"
-
-echo
-echo "== training step: 6 images per step (Mono: 6 single views; multi-view: 2 x (1 + 2)) =="
-cmake --build "$build" --target mvcnet_bench_train
-results="$build/bench/train.jsonl"
-: > "$results.tmp"
-run_case() {  # each case in its own process, so that its peak memory is its own
+reuse_env=(env MALLOC_MMAP_THRESHOLD_=4294967296 MALLOC_TRIM_THRESHOLD_=17179869184)
+run_case() {  # each case in its own process: its allocator setting and peak memory are its own
   echo "$@" >&2
   "$@" | tee -a "$results.tmp"
 }
+
+echo "== mvcnet-fuse: keyframes/s with 50 views at 320x240, plain PyTorch beside it =="
+# "plain, default": mvcnet-fuse before issue 15; "frozen, reuse": as users run it now.
+cmake --build "$build" --target mvcnet_bench_fuse
+results="$build/bench/fuse.jsonl"
+: > "$results.tmp"
+for width in 1.0 0.25; do
+  for setting in "plain default" "plain reuse" "frozen default" "frozen reuse"; do
+    set -- $setting
+    run_case "$build/bin/mvcnet_bench_fuse" --width "$width" --graph "$1" --alloc "$2" \
+      --threads "$threads"
+  done
+  keyframes=$([ "$width" = 1.0 ] && echo 1 || echo 2)  # as many as mvcnet_bench_fuse fuses
+  run_case /usr/bin/python3 tests/bench/fusion_pytorch.py "$width" eager "$threads" "$keyframes"
+  for mode in frozen onednn; do
+    run_case "${reuse_env[@]}" /usr/bin/python3 tests/bench/fusion_pytorch.py "$width" "$mode" \
+      "$threads" "$keyframes"
+  done
+done
+mv "$results.tmp" "$results"
+/usr/bin/python3 tests/bench/summarize_fuse.py "$results"
+
+echo
+echo "== training step: 6 images per step (Mono: 6 single views; multi-view: 2 x (1 + 2)) =="
+# "channels_last reuse": mvcnet-train as users run it; "contiguous default": before issue 15.
+cmake --build "$build" --target mvcnet_bench_train
+results="$build/bench/train.jsonl"
+: > "$results.tmp"
 for size in "1.0 240 320 2" "0.25 120 160 3"; do
   set -- $size
+  w=$1 h=$2 iw=$3 steps=$4
   for variant in mono augment bayesian maxpool; do
-    run_case "$build/bin/mvcnet_bench_train" --case "$variant" --width "$1" --height "$2" \
-      --image-width "$3" --steps "$4" --threads "$threads"
+    run_case "$build/bin/mvcnet_bench_train" --case "$variant" --width "$w" --height "$h" \
+      --image-width "$iw" --steps "$steps" --threads "$threads" \
+      --memory-format channels_last --alloc reuse
   done
-  run_case /usr/bin/python3 tests/bench/fusenet_pytorch.py "$1" "$2" "$3" "$4" "$threads"
+  for variant in mono maxpool; do
+    for setting in "contiguous default" "contiguous reuse"; do
+      set -- $setting
+      run_case "$build/bin/mvcnet_bench_train" --case "$variant" --width "$w" --height "$h" \
+        --image-width "$iw" --steps "$steps" --threads "$threads" --memory-format "$1" --alloc "$2"
+    done
+  done
+  run_case /usr/bin/python3 tests/bench/fusenet_pytorch.py "$w" "$h" "$iw" "$steps" "$threads" \
+    contiguous
+  run_case "${reuse_env[@]}" /usr/bin/python3 tests/bench/fusenet_pytorch.py "$w" "$h" "$iw" \
+    "$steps" "$threads" channels_last
 done
 mv "$results.tmp" "$results"
 /usr/bin/python3 tests/bench/summarize_train.py "$results"

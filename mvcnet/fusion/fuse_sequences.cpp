@@ -79,6 +79,7 @@ void write_summary(const FuseOptions& o, const FuseSummary& s, const model::Pred
                                     .set("views_per_keyframe", s.views_per_keyframe)
                                     .set("views_requested", o.views)
                                     .set("model_kind", predictor.kind())
+                                    .set("graph", model::to_string(predictor.graph()))
                                     .set("variant", info.variant)
                                     .set("width", info.width)
                                     .set("height", info.height)

@@ -3,6 +3,23 @@
 #include "mvcnet_ops/ops.h"
 
 namespace mvcnet::model {
+namespace {
+
+// [S*F,K,h,w] -> the sum over each keyframe's F frames, [S,K,h,w], in the input's layout.
+// Channels-last is summed as the [S,F,h*w*K] array it is in memory: ATen's sum over dim 1
+// of the 5-D view is 8x slower there (measured at 320x240, K = 13).
+at::Tensor sum_over_frames(const at::Tensor& warped, int64_t S, int64_t F) {
+  const int64_t K = warped.size(1), h = warped.size(2), w = warped.size(3);
+  if (warped.is_contiguous() || !warped.is_contiguous(at::MemoryFormat::ChannelsLast))
+    return warped.view({S, F, K, h, w}).sum(1);
+  return warped.permute({0, 2, 3, 1})
+      .view({S, F, h * w * K})
+      .sum(1)
+      .view({S, h, w, K})
+      .permute({0, 3, 1, 2});
+}
+
+}  // namespace
 
 at::Tensor warped_score_sum(const at::Tensor& frame_scores, const at::Tensor& grid,
                             const at::Tensor& valid, int64_t frames_per_keyframe) {
@@ -11,7 +28,10 @@ at::Tensor warped_score_sum(const at::Tensor& frame_scores, const at::Tensor& gr
               " frame score maps are not a multiple of ", F, " frames per keyframe");
   const int64_t S = frame_scores.size(0) / F, K = frame_scores.size(1);
   const int64_t h = valid.size(1), w = valid.size(2);
-  return ops::warp_bilinear(frame_scores, grid, valid).view({S, F, K, h, w}).sum(1);
+  const auto warped = ops::warp_bilinear(frame_scores, grid, valid);
+  TORCH_CHECK(warped.size(2) == h && warped.size(3) == w && warped.size(1) == K,
+              "warped_score_sum: unexpected warped shape ", warped.sizes());
+  return sum_over_frames(warped, S, F);
 }
 
 at::Tensor warped_score_sum(const at::Tensor& frame_scores, const at::Tensor& key_depth,

@@ -76,6 +76,12 @@ void move_to(torch::nn::Module& module, const c10::Device& device, c10::ScalarTy
     if (b.is_floating_point() && b.scalar_type() != floating) b.set_data(b.data().to(floating));
 }
 
+void set_memory_format(torch::nn::Module& module, c10::MemoryFormat format) {
+  torch::NoGradGuard no_grad;
+  for (auto& p : module.parameters())
+    if (p.dim() == 4) p.set_data(p.data().contiguous(format));
+}
+
 at::Tensor to_device(const at::Tensor& host, const c10::Device& device) {
   if (device.is_cpu()) return host;
   const bool pin = device.is_cuda();

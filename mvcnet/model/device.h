@@ -26,4 +26,9 @@ at::Tensor to_device(const at::Tensor& host, const c10::Device& device);
 // norm's num_batches_tracked, which Python's does not.)
 void move_to(torch::nn::Module& module, const c10::Device& device, c10::ScalarType floating);
 
+// A module's 4-D parameters (convolution weights) in `format` (ChannelsLast: NHWC in
+// memory). The convolutions' outputs follow their weights' layout, so the whole network
+// then runs in it; values, and what checkpoints store, are unchanged.
+void set_memory_format(torch::nn::Module& module, c10::MemoryFormat format);
+
 }  // namespace mvcnet::model

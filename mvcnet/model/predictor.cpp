@@ -5,6 +5,7 @@
 
 #include "mvcnet/model/device.h"
 #include "mvcnet/model/model_checkpoint.h"
+#include "mvcnet/model/torchscript_export.h"
 
 namespace mvcnet::model {
 namespace {
@@ -30,10 +31,11 @@ class CheckpointPredictor : public Predictor {
 
 class ScriptPredictor : public Predictor {
  public:
-  ScriptPredictor(torch::jit::Module m, const std::string& path, const torch::Device& device)
+  ScriptPredictor(torch::jit::Module m, const std::string& path, const torch::Device& device,
+                  InferenceGraph graph, std::string kind)
       : module_(std::move(m)) {
     device_ = device;
-    kind_ = "torchscript";
+    kind_ = std::move(kind);
     try {
       auto& o = info_.options;
       o.num_classes = module_.attr("num_classes").toInt();
@@ -51,8 +53,12 @@ class ScriptPredictor : public Predictor {
                                ": a TorchScript module without mvcnet-export's attributes (" +
                                e.what_without_backtrace() + ")");
     }
-    module_.to(device_);
-    module_.eval();
+    if (!is_frozen(module_)) {
+      module_.to(device_);
+      module_.eval();
+      if (graph == InferenceGraph::frozen) module_ = freeze_for_inference(module_);
+    }
+    graph_ = is_frozen(module_) ? InferenceGraph::frozen : InferenceGraph::plain;
   }
   torch::Tensor scores(const torch::Tensor& rgb, const torch::Tensor& depth) override {
     torch::NoGradGuard no_grad;
@@ -65,7 +71,8 @@ class ScriptPredictor : public Predictor {
 
 }  // namespace
 
-std::unique_ptr<Predictor> Predictor::load(const std::string& path, const torch::Device& device) {
+std::unique_ptr<Predictor> Predictor::load(const std::string& path, const torch::Device& device,
+                                           InferenceGraph graph) {
   // Both kinds are TorchScript-format archives; a checkpoint has mvcnet's info keys.
   {
     auto a = open_archive(path);  // on the CPU: a TorchScript file is only probed here
@@ -73,7 +80,11 @@ std::unique_ptr<Predictor> Predictor::load(const std::string& path, const torch:
     if (a.try_read("info.format_version", version)) {
       auto [net, info] = read_model(a, path);
       move_to(*net, torch::kCPU, torch::kFloat);  // a float64 run's checkpoint predicts in float32
-      return std::make_unique<CheckpointPredictor>(net, info, device);
+      if (graph == InferenceGraph::plain)
+        return std::make_unique<CheckpointPredictor>(net, info, device);
+      net->eval();
+      return std::make_unique<ScriptPredictor>(export_torchscript(net, info), path, device, graph,
+                                               "checkpoint");
     }
   }
   torch::jit::Module m;
@@ -83,7 +94,7 @@ std::unique_ptr<Predictor> Predictor::load(const std::string& path, const torch:
     throw std::runtime_error(path + ": not a TorchScript model (" + e.what_without_backtrace() +
                              ")");
   }
-  return std::make_unique<ScriptPredictor>(std::move(m), path, device);
+  return std::make_unique<ScriptPredictor>(std::move(m), path, device, graph, "torchscript");
 }
 
 }  // namespace mvcnet::model

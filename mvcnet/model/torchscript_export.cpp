@@ -67,6 +67,9 @@ torch::jit::Module export_torchscript(FuseNet& net, const ModelInfo& info) {
     module.register_buffer(attribute_name(b.key()), b.value());
     names[b.value().unsafeGetTensorImpl()] = attribute_name(b.key());
   }
+  // What nn.Module has and a Module built here does not: eval() and torch.jit.freeze
+  // read it.
+  module.register_attribute("training", c10::BoolType::get(), false);
   const auto& o = info.options;
   module.register_attribute("class_names", c10::ListType::ofStrings(),
                             c10::List<std::string>(info.class_names));
@@ -108,8 +111,10 @@ torch::jit::Module export_torchscript(FuseNet& net, const ModelInfo& info) {
   return module;
 }
 
-void save_torchscript(FuseNet& net, const ModelInfo& info, const std::string& path) {
+void save_torchscript(FuseNet& net, const ModelInfo& info, const std::string& path,
+                      InferenceGraph graph) {
   auto module = export_torchscript(net, info);
+  if (graph == InferenceGraph::frozen) module = freeze_for_inference(module);
   std::ostringstream bytes;
   module.save(bytes);
   io::write_bytes_atomically(path, bytes.str());

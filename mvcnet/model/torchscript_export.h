@@ -8,6 +8,7 @@
 #include <string>
 
 #include "mvcnet/model/fusenet.h"
+#include "mvcnet/model/inference_graph.h"
 #include "mvcnet/model/model_info.h"
 
 namespace mvcnet::model {
@@ -20,10 +21,14 @@ namespace mvcnet::model {
 //     (Bayesian fusion, the same rule as model::bayesian_fuse, tested against it)
 // Attributes: class_names, num_classes, height, width, input_rgb_mean, input_rgb_std,
 // depth_normalization, max_depth, occlusion_tol, variant.
-// Loading needs libmvcnet_ops (torch.ops.load_library in Python).
+// Loading needs libmvcnet_ops (torch.ops.load_library in Python). The module is plain
+// (InferenceGraph::plain): parameters and buffers are attributes.
 torch::jit::Module export_torchscript(FuseNet& net, const ModelInfo& info);
 
-// export_torchscript + an atomic save.
-void save_torchscript(FuseNet& net, const ModelInfo& info, const std::string& path);
+// export_torchscript, frozen for inference unless `graph` is plain, and an atomic save.
+// A frozen file loads on any device with torch.jit.load(path, map_location) but cannot be
+// trained or moved with .to(); the plain one can.
+void save_torchscript(FuseNet& net, const ModelInfo& info, const std::string& path,
+                      InferenceGraph graph = InferenceGraph::frozen);
 
 }  // namespace mvcnet::model

@@ -30,9 +30,17 @@ ScaleSupervision bayesian(const ScaleViews& v) {
 ScaleSupervision maxpool(const ScaleViews& v) {
   const int64_t S = v.S, F = v.F, C = v.key_features.size(1);
   const int64_t h = v.valid.size(1), w = v.valid.size(2);
-  auto warped = ops::warp_bilinear(v.frame_features, v.grid, v.valid);
-  auto views =
-      torch::cat({v.key_features.unsqueeze(0), warped.view({S, F, C, h, w}).transpose(0, 1)});
+  auto warped = ops::warp_bilinear(v.frame_features, v.grid, v.valid).view({S, F, C, h, w});
+  // [1 + F, S, C, h, w]; channels-last features stay so per view (torch::cat would make
+  // the 5-D result NCHW, and view_max_pool runs on either without a copy).
+  torch::Tensor views;
+  if (v.key_features.suggest_memory_format() == torch::MemoryFormat::ChannelsLast) {
+    views = torch::empty({1 + F, S, h, w, C}, v.key_features.options()).permute({0, 1, 4, 2, 3});
+    views[0].copy_(v.key_features);
+    views.slice(0, 1).copy_(warped.transpose(0, 1));
+  } else {
+    views = torch::cat({v.key_features.unsqueeze(0), warped.transpose(0, 1)});
+  }
   auto masks = torch::cat(
       {torch::ones({1, S, h, w}, v.valid.options()), v.valid.view({S, F, h, w}).transpose(0, 1)});
   auto pooled = std::get<0>(ops::view_max_pool(views, masks));

@@ -102,6 +102,7 @@ TrainConfig read_train_config(config::Section root) {
     throw config::ConfigError(t.where("device") + ": " + e.what());
   }
   c.dtype = t.choice("dtype", c.dtype, {"float32", "float64"});
+  c.memory_format = t.choice("memory_format", c.memory_format, {"contiguous", "channels_last"});
   c.threads = t.integer("threads", c.threads, 0, 1024);
   c.dist_backend = t.choice("dist_backend", c.dist_backend, {"auto", "gloo", "nccl"});
   try {

@@ -301,21 +301,11 @@ void Trainer::prepare_run_folder() {
   // A validated run's best.pt is what it exports at the end: a damaged one is found now,
   // not after the remaining iterations.
   if (options_.resume && fs::exists(best_path_)) {
-    int64_t best = 0, last = 0;
     try {
-      best = checkpoint_iteration(best_path_);
+      best_on_disk_ = checkpoint_iteration(best_path_);
     } catch (const std::exception& e) {
       throw std::runtime_error(best_path_ + ": cannot be read (" + e.what() +
                                "); restore it, or remove it to let validation choose a new best");
-    }
-    last = checkpoint_iteration(last_path_);
-    // Written after last.pt (the run died between the two, or validates more often than
-    // it checkpoints): not part of the state resumed, and redone exactly. Kept aside.
-    if (best > last) {
-      const auto aside = (checkpoints / ("best.iteration" + std::to_string(best) + ".unused.pt"));
-      fs::rename(best_path_, aside);
-      spdlog::warn("{} is from iteration {}, after the resumed checkpoint's {}: moved to {}",
-                   best_path_, best, last, aside.string());
     }
   }
   // Rank 0 reads the checkpoint to resume and sends it to the others (build): only rank
@@ -351,6 +341,8 @@ void Trainer::build() {
   const auto& c = config_;
   auto make_optimizer = [&](model::FuseNet& n) -> torch::optim::Optimizer& {
     model::move_to(*n, device_, dtype_);
+    if (c.memory_format == "channels_last")
+      model::set_memory_format(*n, torch::MemoryFormat::ChannelsLast);
     if (c.optimizer == "adam")
       state_.optimizer = std::make_unique<torch::optim::Adam>(
           n->parameters(), torch::optim::AdamOptions(c.lr).weight_decay(c.weight_decay));
@@ -385,6 +377,16 @@ void Trainer::build() {
     state_.progress = std::move(loaded.progress);
     set_rng_state(state_.progress.rank_rng[size_t(world_->rank())]);
     interval_ = StepStats::unpack(state_.progress.open_interval);
+    // A best.pt written after last.pt (the run died between the two, or validates more
+    // often than it checkpoints) is not part of the state resumed, and is redone
+    // exactly: kept aside.
+    if (world_->leader() && best_on_disk_ > state_.progress.iteration) {
+      const auto aside = fs::path(best_path_).parent_path() /
+                         ("best.iteration" + std::to_string(best_on_disk_) + ".unused.pt");
+      fs::rename(best_path_, aside);
+      spdlog::warn("{} is from iteration {}, after the resumed checkpoint's {}: moved to {}",
+                   best_path_, best_on_disk_, state_.progress.iteration, aside.string());
+    }
     for (const auto& h : state_.progress.history) metrics += h + "\n";
     spdlog::info("resuming {} at iteration {} (epoch {}, batch {})", c.output,
                  state_.progress.iteration, state_.progress.epoch, state_.progress.batch);

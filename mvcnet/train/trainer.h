@@ -107,6 +107,7 @@ class Trainer {
   std::string out_, last_path_, best_path_;
   std::optional<io::FolderLock> lock_;  // rank 0: run.output, held for the run
   std::string resume_bytes_;            // rank 0: checkpoints/last.pt, read for --resume
+  int64_t best_on_disk_ = 0;            // rank 0, --resume: the iteration of checkpoints/best.pt
   std::unique_ptr<data::SequenceDataset> train_set_, val_set_;
   std::unique_ptr<data::FrameSampler> sampler_;
   std::unique_ptr<data::BatchLoader> loader_;

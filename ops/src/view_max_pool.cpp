@@ -34,8 +34,11 @@ void check_view_max_pool_backward_args(const at::Tensor& grad_pooled, const at::
               shape_str(view_index.sizes()), " and ", shape_str(grad_pooled.sizes()));
   TORCH_CHECK(num_views >= 0, op, ": argument 'num_views' must be >= 0, got ", num_views);
   // The kernels index views with it (the AVX2 path in 32 bits): out of range is refused,
-  // not wrapped. (A meta tensor has no values to check.)
-  if (view_index.numel() > 0 && !view_index.is_meta()) {
+  // not wrapped. Checked on CPU tensors (kernels and composite path alike). Elsewhere
+  // the composite path only compares indices (nothing is indexed with them), so an
+  // out-of-range one gets no gradient; checking would synchronise a GPU on every
+  // backward. A meta tensor has no values.
+  if (view_index.numel() > 0 && view_index.device().is_cpu()) {
     const auto [lo, hi] = at::aminmax(view_index);
     const int64_t min = lo.item<int64_t>(), max = hi.item<int64_t>();
     TORCH_CHECK(min >= -1 && max < num_views, op, ": argument 'view_index' must lie in [-1, ",

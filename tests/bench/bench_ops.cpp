@@ -242,6 +242,56 @@ int main(int argc, char** argv) {
     (void)out;
     (void)pooled;
   }
+  // The same ops on channels-last (NHWC) inputs, which the kernels take without a layout
+  // copy (issue 15), against NCHW. Target: NHWC no slower.
+  struct LayoutRow {
+    std::string op;
+    double nchw_s, nhwc_s;
+  };
+  std::vector<LayoutRow> layout_rows;
+  {
+    at::NoGradGuard no_grad;
+    constexpr auto kNhwc = at::MemoryFormat::ChannelsLast;
+    auto [grid, valid] = mvcnet::ops::depth_warp_grid(depth_key, T, K, K, H, W, depth_src, 0.05);
+    auto s = src.detach();
+    auto s_cl = s.contiguous(kNhwc), g_cl = grad_out.contiguous(kNhwc);
+    auto f = feats.detach();
+    auto f_cl = at::empty({V, 1, H, W, C}).permute({0, 1, 4, 2, 3}).copy_(f);
+    auto index = std::get<1>(mvcnet::ops::view_max_pool(f, fvalid));
+    auto index_cl = std::get<1>(mvcnet::ops::view_max_pool(f_cl, fvalid));
+    auto gp_cl = grad_pooled.contiguous(kNhwc);
+    static auto warp_bwd = c10::Dispatcher::singleton()
+                               .findSchemaOrThrow("mvcnet::_warp_bilinear_backward", "")
+                               .typed<std::tuple<at::Tensor, at::Tensor>(
+                                   const at::Tensor&, const at::Tensor&, const at::Tensor&,
+                                   const at::Tensor&, std::array<bool, 2>)>();
+    static auto max_bwd = c10::Dispatcher::singleton()
+                              .findSchemaOrThrow("mvcnet::_view_max_pool_backward", "")
+                              .typed<at::Tensor(const at::Tensor&, const at::Tensor&, int64_t)>();
+    const std::array<bool, 2> both{true, true};
+    auto row = [&](const char* op, const std::function<void()>& nchw,
+                   const std::function<void()>& nhwc) {
+      layout_rows.push_back({op, median_seconds(nchw, reps), median_seconds(nhwc, reps)});
+    };
+    row(
+        "warp_bilinear", [&] { mvcnet::ops::warp_bilinear(s, grid, valid); },
+        [&] { mvcnet::ops::warp_bilinear(s_cl, grid, valid); });
+    row(
+        "_warp_bilinear_backward (src, grid)",
+        [&] { warp_bwd.call(grad_out, s, grid, valid, both); },
+        [&] { warp_bwd.call(g_cl, s_cl, grid, valid, both); });
+    row(
+        "view_max_pool", [&] { mvcnet::ops::view_max_pool(f, fvalid); },
+        [&] { mvcnet::ops::view_max_pool(f_cl, fvalid); });
+    row(
+        "_view_max_pool_backward", [&] { max_bwd.call(grad_pooled, index, V); },
+        [&] { max_bwd.call(gp_cl, index_cl, V); });
+  }
+  std::printf("\n%-42s %10s %10s %10s\n", "op (CPU kernels)", "NCHW ms", "NHWC ms", "NHWC/NCHW");
+  for (const auto& r : layout_rows)
+    std::printf("%-42s %10.1f %10.1f %9.2fx\n", r.op.c_str(), r.nchw_s * 1e3, r.nhwc_s * 1e3,
+                r.nhwc_s / r.nchw_s);
+
   std::printf("\n%-42s %12s %14s %8s\n", "op (CPU)", "kernels ms", "composite ms", "ratio");
   for (const auto& r : composite_rows)
     std::printf("%-42s %12.1f %14.1f %7.1fx\n", r.op.c_str(), r.kernel_s * 1e3, r.composite_s * 1e3,
@@ -286,6 +336,13 @@ int main(int argc, char** argv) {
       f << "    {\"op\": \"" << r.op << "\", \"kernels_ms\": " << r.kernel_s * 1e3
         << ", \"composite_ms\": " << r.composite_s * 1e3 << "}"
         << (i + 1 < composite_rows.size() ? "," : "") << "\n";
+    }
+    f << "  ],\n  \"nhwc_vs_nchw\": [\n";
+    for (size_t i = 0; i < layout_rows.size(); ++i) {
+      const auto& r = layout_rows[i];
+      f << "    {\"op\": \"" << r.op << "\", \"nchw_ms\": " << r.nchw_s * 1e3
+        << ", \"nhwc_ms\": " << r.nhwc_s * 1e3 << "}" << (i + 1 < layout_rows.size() ? "," : "")
+        << "\n";
     }
     f << "  ]\n}\n";
     f.close();

@@ -1,6 +1,9 @@
 // One training step (forward + backward + SGD with momentum) of FuseNet / MVCNet.
 // Usage: mvcnet_bench_train --case mono|augment|bayesian|maxpool [--width W] [--height H]
-//        [--image-width W] [--steps N] [--threads N]
+//        [--image-width W] [--steps N] [--threads N] [--memory-format channels_last|contiguous]
+//        [--alloc reuse|default]
+// "--memory-format channels_last --alloc reuse" is mvcnet-train as users run it (its
+// defaults); "contiguous, default" is the step before issue 15.
 // Mono runs 6 single views; the multi-view variants 2 sequences x (1 keyframe + 2
 // frames), the same 6 images. Prints one JSON line (images/s, peak memory), so that
 // scripts/bench.sh can run every case in a fresh process for a clean peak.
@@ -14,6 +17,8 @@
 #include <fstream>
 #include <string>
 
+#include "mvcnet/model/device.h"
+#include "mvcnet/model/heap_reuse.h"
 #include "mvcnet/model/mvcnet.h"
 
 namespace {
@@ -38,6 +43,7 @@ int main(int argc, char** argv) {
   double width = 1.0;
   int64_t H = 240, W = 320, steps = 2;
   int threads = 2;
+  std::string memory_format = "contiguous", alloc = "default";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
     if (k == "--case")
@@ -52,11 +58,16 @@ int main(int argc, char** argv) {
       steps = std::stol(v);
     else if (k == "--threads")
       threads = std::stoi(v);
+    else if (k == "--memory-format")
+      memory_format = v;
+    else if (k == "--alloc")
+      alloc = v;
     else {
       std::fprintf(stderr, "unknown option %s\n", k.c_str());
       return 2;
     }
   }
+  if (alloc == "reuse") mvcnet::model::reuse_freed_heap_memory();
   at::set_num_threads(threads);
   torch::manual_seed(0);
   using namespace mvcnet;
@@ -65,6 +76,8 @@ int main(int argc, char** argv) {
   const auto& v = model::variant(variant);
   model::MVCNet net(model::FuseNet(options), v);
   net->train();
+  if (memory_format == "channels_last")
+    model::set_memory_format(*net, torch::MemoryFormat::ChannelsLast);
   torch::optim::SGD sgd(net->parameters(),
                         torch::optim::SGDOptions(1e-3).momentum(0.9).weight_decay(5e-4));
 
@@ -90,6 +103,7 @@ int main(int argc, char** argv) {
   }
   const int64_t images = S * (1 + F);
 
+  rusage u0{};
   auto step = [&] {
     sgd.zero_grad();
     auto out = net->forward(b);
@@ -99,17 +113,27 @@ int main(int argc, char** argv) {
   const double rss_before = rss_mib();
   step();  // warm-up: allocations, momentum buffers
   double total = 0;
+  getrusage(RUSAGE_SELF, &u0);
   for (int64_t i = 0; i < steps; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
     step();
     total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   const double per_step = total / steps;
+  rusage u1{};
+  getrusage(RUSAGE_SELF, &u1);
+  // Kernel time per step: almost all of it zeroing fresh pages (minor faults).
+  const double sys_per_step = (u1.ru_stime.tv_sec - u0.ru_stime.tv_sec +
+                               1e-6 * (u1.ru_stime.tv_usec - u0.ru_stime.tv_usec)) /
+                              steps;
   std::printf(
-      "{\"case\": \"%s\", \"width\": %.3f, \"height\": %ld, \"image_width\": %ld, \"images\": %ld, "
+      "{\"case\": \"%s\", \"memory_format\": \"%s\", \"alloc\": \"%s\", \"width\": %.3f, "
+      "\"height\": %ld, \"image_width\": %ld, \"images\": %ld, "
       "\"threads\": %d, \"step_s\": %.3f, \"images_per_s\": %.3f, \"s_per_image\": %.3f, "
+      "\"system_s_per_step\": %.3f, \"minor_faults_per_step\": %ld, "
       "\"peak_rss_mib\": %.0f, \"peak_above_model_mib\": %.0f}\n",
-      variant.c_str(), width, H, W, images, threads, per_step, images / per_step, per_step / images,
-      peak_rss_mib(), peak_rss_mib() - rss_before);
+      variant.c_str(), memory_format.c_str(), alloc.c_str(), width, H, W, images, threads,
+      per_step, images / per_step, per_step / images, sys_per_step,
+      (u1.ru_minflt - u0.ru_minflt) / steps, peak_rss_mib(), peak_rss_mib() - rss_before);
   return 0;
 }

@@ -2,9 +2,11 @@
 BatchNorm, in-place ReLU, ceil-mode pooling with indices, max-unpooling, dropout,
 1x1 heads at five scales and deep supervision (nearest-subsampled labels stand in
 for stochastic pooling; the cost is the same). The peer of mvcnet_bench_train's
-"mono" case for time and peak memory. Prints one JSON line.
-Usage: fusenet_pytorch.py WIDTH HEIGHT IMAGE_WIDTH STEPS THREADS"""
+"mono" case for time and peak memory. Prints one JSON line. FORMAT: contiguous (a PyTorch
+user's default) or channels_last (model and inputs; the allocator is the environment's).
+Usage: fusenet_pytorch.py WIDTH HEIGHT IMAGE_WIDTH STEPS THREADS [FORMAT]"""
 import json
+import os
 import resource
 import sys
 import time
@@ -75,12 +77,14 @@ def rss_mib():
         return int(f.read().split()[1]) * 4096 / 2**20
 
 
-def main(width, H, W, steps, threads):
+def main(width, H, W, steps, threads, fmt="contiguous"):
     torch.set_num_threads(threads)
     torch.manual_seed(0)
-    net = FuseNet(width=width).train()
+    layout = {"contiguous": torch.contiguous_format, "channels_last": torch.channels_last}[fmt]
+    net = FuseNet(width=width).train().to(memory_format=layout)
     opt = torch.optim.SGD(net.parameters(), lr=1e-3, momentum=0.9, weight_decay=5e-4)
-    rgb, depth = torch.rand(6, 3, H, W), torch.rand(6, 1, H, W)
+    rgb = torch.rand(6, 3, H, W).contiguous(memory_format=layout)
+    depth = torch.rand(6, 1, H, W).contiguous(memory_format=layout)
     labels = torch.randint(0, 14, (6, H, W))
 
     def step():
@@ -100,11 +104,14 @@ def main(width, H, W, steps, threads):
         step()
     per_step = (time.perf_counter() - t0) / steps
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(json.dumps({"case": "pytorch-fusenet", "width": width, "height": H, "image_width": W,
+    print(json.dumps({"case": "pytorch-fusenet", "memory_format": fmt,
+                      "alloc": "reuse" if os.environ.get("MALLOC_MMAP_THRESHOLD_") else "default",
+                      "width": width, "height": H, "image_width": W,
                       "images": 6, "threads": threads, "step_s": round(per_step, 3),
                       "images_per_s": round(6 / per_step, 3), "s_per_image": round(per_step / 6, 3),
                       "peak_rss_mib": round(peak), "peak_above_model_mib": round(peak - before)}))
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]))
+    main(float(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]),
+         *sys.argv[6:7])

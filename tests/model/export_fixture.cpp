@@ -43,8 +43,12 @@ int main(int argc, char** argv) {
     model::FuseNet net(info.options);
     net->forward(rgb, depth);  // move BatchNorm statistics
     net->eval();
+    // The frozen export (mvcnet-export's default) and the plain one (--plain).
     model::save_torchscript(net, info,
                             (dir / ("model" + std::to_string(classes) + ".pt")).string());
+    model::save_torchscript(net, info,
+                            (dir / ("plain" + std::to_string(classes) + ".pt")).string(),
+                            model::InferenceGraph::plain);
     torch::NoGradGuard no_grad;
     auto scores = net->forward(rgb, depth).scores.back();
     expected.register_attribute("forward" + std::to_string(classes), c10::TensorType::get(),

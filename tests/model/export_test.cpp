@@ -43,8 +43,12 @@ Views make_views(int64_t N, int64_t H, int64_t W) {
   return v;
 }
 
+// Both graphs an export can hold: the frozen one (BatchNorm folded into the convolutions,
+// so equal within float rounding) and the plain one.
 TEST(TorchScriptExport, ForwardAndFuseEqualTheCppModulesFor13And40Classes) {
+  for (const auto graph : {model::InferenceGraph::frozen, model::InferenceGraph::plain})
   for (int64_t classes : {13, 40}) {
+    SCOPED_TRACE(model::to_string(graph));
     const int64_t H = 40, W = 56;
     torch::manual_seed(classes);
     auto info = info_for(classes, H, W);
@@ -54,8 +58,11 @@ TEST(TorchScriptExport, ForwardAndFuseEqualTheCppModulesFor13And40Classes) {
     net->eval();
     const auto path =
         fs::temp_directory_path() / ("mvcnet_export_" + std::to_string(classes) + ".pt");
-    model::save_torchscript(net, info, path.string());
+    model::save_torchscript(net, info, path.string(), graph);
     auto loaded = torch::jit::load(path.string());
+    EXPECT_EQ(model::is_frozen(loaded), graph == model::InferenceGraph::frozen);
+    // Frozen: the weights are graph constants, nothing is left to train.
+    EXPECT_EQ(loaded.parameters().size() == 0, graph == model::InferenceGraph::frozen);
 
     auto views = make_views(4, H, W);
     torch::NoGradGuard no_grad;
@@ -91,6 +98,51 @@ TEST(TorchScriptExport, ForwardAndFuseEqualTheCppModulesFor13And40Classes) {
     }
     fs::remove(path);
   }
+}
+
+// What mvcnet-fuse runs by default (a checkpoint or plain export frozen at load) against
+// what it ran before issue 15 (the C++ module, the export's own graph): probabilities
+// within 1e-4, the same labels wherever the top two scores are not within rounding.
+TEST(Predictor, TheFrozenGraphPredictsWhatThePlainOneDoes) {
+  const int64_t H = 40, W = 56;
+  auto info = info_for(13, H, W);
+  torch::manual_seed(6);
+  model::FuseNet net(info.options);
+  for (int i = 0; i < 2; ++i) net->forward(torch::rand({2, 3, H, W}), smooth_depth(2, H, W));
+  net->eval();
+  const auto dir = fs::temp_directory_path() / "mvcnet_predictor_graph_test";
+  fs::create_directories(dir);
+  const auto ckpt = (dir / "model.ckpt").string(), plain = (dir / "plain.pt").string(),
+             frozen = (dir / "frozen.pt").string();
+  model::save_model_checkpoint(ckpt, net, info);
+  model::save_torchscript(net, info, plain, model::InferenceGraph::plain);
+  model::save_torchscript(net, info, frozen, model::InferenceGraph::frozen);
+  const auto views = make_views(5, H, W);
+  using G = model::InferenceGraph;
+  auto reference = model::Predictor::load(ckpt, torch::kCPU, G::plain);
+  EXPECT_EQ(reference->graph(), G::plain);
+  const auto want = reference->scores(views.rgb, views.depth);
+  const auto p_want = want.softmax(1);
+  const auto top2 = std::get<0>(want.topk(2, 1));
+  const auto clear = (top2.select(1, 0) - top2.select(1, 1)) > 1e-4;
+  struct Case {
+    std::string file;
+    G requested, runs;
+  };
+  for (const auto& c : {Case{ckpt, G::frozen, G::frozen}, Case{plain, G::frozen, G::frozen},
+                        Case{plain, G::plain, G::plain}, Case{frozen, G::plain, G::frozen},
+                        Case{frozen, G::frozen, G::frozen}}) {
+    SCOPED_TRACE(c.file + " as " + model::to_string(c.requested));
+    auto p = model::Predictor::load(c.file, torch::kCPU, c.requested);
+    EXPECT_EQ(p->graph(), c.runs);
+    EXPECT_EQ(p->info().class_names, info.class_names);
+    const auto got = p->scores(views.rgb, views.depth);
+    if (c.runs == G::frozen)
+      EXPECT_EQ(got.suggest_memory_format(), torch::MemoryFormat::ChannelsLast);
+    EXPECT_LT((got.softmax(1) - p_want).abs().max().item<double>(), 1e-4);
+    EXPECT_TRUE(torch::equal(got.argmax(1).masked_select(clear), want.argmax(1).masked_select(clear)));
+  }
+  fs::remove_all(dir);
 }
 
 TEST(ModelCheckpoint, Float64WeightsReadBackBitForBitWithIntegerBuffersIntact) {

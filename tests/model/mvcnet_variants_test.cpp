@@ -2,6 +2,7 @@
 #include <torch/torch.h>
 
 #include "model_fixtures.h"
+#include "mvcnet/model/device.h"
 #include "mvcnet/model/mvcnet.h"
 
 namespace mvcnet::test {
@@ -32,6 +33,44 @@ TEST(MVCNetVariants, LossIsFiniteAndGradientsReachBothEncodersAndTheDecoder) {
     EXPECT_GT(grad_norm(net->depth_encoder()[0]->parameters()), 0) << v.name;
     EXPECT_GT(grad_norm(net->decoder()[0]->parameters()), 0) << v.name;
     EXPECT_GT(grad_norm(net->decoder()[4]->parameters()), 0) << v.name;
+  }
+}
+
+// train.memory_format channels_last: the network runs in NHWC (its outputs say so) and
+// every variant's loss and gradients are the NCHW ones. Compared in float64, where the
+// convolutions' other summation order is invisible (in float32 the gradients of the
+// biases before BatchNorm, analytically 0, are pure rounding noise in either layout);
+// the custom ops' NHWC kernels are bit-identical to NCHW in float32 (tests/ops).
+TEST(MVCNetVariants, ChannelsLastGivesTheContiguousLossAndGradients) {
+  for (const auto& v : model::variants()) {
+    SCOPED_TRACE(v.name);
+    auto batch = make_batch(2, 2, 32, 48, 5, /*identical=*/false);
+    for (auto* t : {&batch.key_rgb, &batch.key_depth, &batch.key_K, &batch.frame_rgb,
+                    &batch.frame_depth, &batch.T_frame_key, &batch.frame_K})
+      *t = t->to(torch::kDouble);
+    auto make = [&](bool channels_last) {
+      torch::manual_seed(0);
+      MVCNet m(model::FuseNet(tiny_options(5, 0.0)), v,
+               model::LossOptions{{1, 1, 1, 1, 1}, {}, /*label_seed=*/5, nullptr});
+      model::move_to(*m, torch::kCPU, torch::kDouble);
+      if (channels_last) model::set_memory_format(*m, torch::MemoryFormat::ChannelsLast);
+      return m;
+    };
+    auto nchw = make(false), nhwc = make(true);
+    auto a = nchw->forward(batch), b = nhwc->forward(batch);
+    EXPECT_EQ(b.predictions.back().suggest_memory_format(), torch::MemoryFormat::ChannelsLast);
+    EXPECT_NEAR(b.loss.item<double>(), a.loss.item<double>(), 1e-12 * a.loss.item<double>());
+    a.loss.backward();
+    b.loss.backward();
+    const auto pa = nchw->named_parameters(), pb = nhwc->named_parameters();
+    double largest = 0;
+    for (const auto& p : pa) largest = std::max(largest, p.value().grad().abs().max().item<double>());
+    for (const auto& p : pa) {
+      const auto& ga = p.value().grad();
+      const auto& gb = pb[p.key()].grad();
+      ASSERT_TRUE(gb.defined()) << p.key();
+      EXPECT_LT((gb - ga).abs().max().item<double>(), 1e-10 * largest) << p.key();
+    }
   }
 }
 

@@ -10,8 +10,7 @@
 
 #include <limits>
 
-#include "mvcnet_cpu/cpu_features.h"
-#include "mvcnet_ops/composite_on_cpu.h"
+#include "every_path.h"
 #include "mvcnet_ops/ops.h"
 
 namespace mvcnet::test {
@@ -42,20 +41,6 @@ class Guarded {
   void* base_ = nullptr;
   size_t pages_ = 0, size_ = 0;
 };
-
-// Every path a CPU tensor can take: AVX2 kernels, portable kernels, composite.
-template <class F>
-void on_every_path(F f) {
-  const bool simd = cpu::simd_enabled();
-  for (int path = 0; path < 3; ++path) {
-    SCOPED_TRACE(path == 0 ? "simd" : path == 1 ? "portable" : "composite");
-    cpu::set_simd_enabled(path == 0 && cpu::simd_available());
-    ops::set_composite_on_cpu(path == 2);
-    f();
-  }
-  ops::set_composite_on_cpu(false);
-  cpu::set_simd_enabled(simd);
-}
 
 TEST(DegenerateSizes, WarpBilinearOnSourcesOfZeroAndOneRowsOrColumns) {
   for (const auto dtype : {torch::kFloat, torch::kDouble})

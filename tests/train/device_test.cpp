@@ -55,12 +55,13 @@ std::vector<double> losses(const fs::path& run) {
 }
 
 void train(const fs::path& out, const std::string& variant, OpsPath path, bool resume = false,
-           int64_t stop_after = 0) {
+           int64_t stop_after = 0, const std::string& memory_format = "channels_last") {
   std::string yaml;
   const auto c =
       tiny_config(out, variant,
                   {"train.iterations=" + std::to_string(kIterations), "train.log_every=1",
-                   "train.val_every=1000", "train.checkpoint_every=1000"},
+                   "train.val_every=1000", "train.checkpoint_every=1000",
+                   "train.memory_format=" + memory_format},
                   &yaml);
   const bool composite_before = ops::composite_on_cpu(), simd_before = cpu::simd_enabled();
   ops::set_composite_on_cpu(path == OpsPath::kComposite);
@@ -95,34 +96,41 @@ size_t agreeing_iterations(const std::vector<double>& a, const std::vector<doubl
 // Every iteration logged, and the kAgreeingIterations from `first` on within the bound;
 // returns largest_drift.
 double expect_agreement(const std::vector<double>& a, const std::vector<double>& b,
-                        size_t first = 0) {
+                        size_t first = 0, size_t agreeing = kAgreeingIterations) {
   EXPECT_EQ(a.size(), size_t(kIterations));
   EXPECT_EQ(b.size(), a.size());
-  for (size_t i = first; i < std::min(first + kAgreeingIterations, std::min(a.size(), b.size()));
-       ++i)
+  for (size_t i = first; i < std::min(first + agreeing, std::min(a.size(), b.size())); ++i)
     EXPECT_NEAR(b[i], a[i], kRelativeTolerance * std::abs(a[i])) << "iteration " << i + 1;
   return largest_drift(a, b, first);
 }
 
+// In both memory formats. Channels-last agrees for 2 iterations, not 3: the composite
+// ops return NCHW where the kernels keep NHWC, so the convolutions after them run in the
+// other layout and round differently (the layouts' equality itself: MVCNetVariants.
+// ChannelsLastGivesTheContiguousLossAndGradients, float64 to 1e-10).
 TEST(TrainingOnTheCompositePath, GivesTheKernelsLossesForMaxPoolAndBayesian) {
+  for (const std::string format : {"contiguous", "channels_last"})
   for (const std::string variant : {"maxpool", "bayesian"}) {
-    SCOPED_TRACE(variant);
+    SCOPED_TRACE(variant + ", " + format);
     const auto kernel = run_dir(variant + "_kernel"), composite = run_dir(variant + "_composite");
-    train(kernel, variant, OpsPath::kKernels);
-    train(composite, variant, OpsPath::kComposite);
-    const double drift = expect_agreement(losses(kernel), losses(composite));
-    std::cout << variant << ": kernels vs composite, largest relative loss difference over "
+    train(kernel, variant, OpsPath::kKernels, false, 0, format);
+    train(composite, variant, OpsPath::kComposite, false, 0, format);
+    const double drift = expect_agreement(losses(kernel), losses(composite), 0,
+                                          format == "contiguous" ? kAgreeingIterations : 2);
+    std::cout << variant << " (" << format
+              << "): kernels vs composite, largest relative loss difference over "
               << kIterations << " iterations " << drift << ", leading iterations within "
               << kRelativeTolerance << ": "
               << agreeing_iterations(losses(kernel), losses(composite)) << "\n";
-    RecordProperty(variant + "_kernels_vs_composite_drift", std::to_string(drift));
+    RecordProperty(variant + "_" + format + "_kernels_vs_composite_drift", std::to_string(drift));
     // Not a constant: the losses change, so agreeing lists mean agreeing training.
     const auto l = losses(kernel);
     EXPECT_NE(l.front(), l.back());
 
-    if (!cpu::simd_available()) continue;  // the peer needs the AVX2 path
+    // The peer needs the AVX2 path; measured in the layout the README's table reports.
+    if (!cpu::simd_available() || format != "contiguous") continue;
     const auto portable = run_dir(variant + "_portable");
-    train(portable, variant, OpsPath::kPortableKernels);
+    train(portable, variant, OpsPath::kPortableKernels, false, 0, format);
     // Reported, not asserted: the peer's own agreement is what is being measured.
     const double peer = largest_drift(losses(kernel), losses(portable));
     std::cout << variant << ": AVX2 vs portable kernels (the peer), largest relative loss "

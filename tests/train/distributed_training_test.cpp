@@ -201,14 +201,7 @@ TEST(DistributedTraining, ARunWhoseRankIsKilledResumesToTheUninterruptedRunsWeig
   ASSERT_FALSE(fs::exists(killed / "model.pt")) << "the run ended before the kill";
 
   ASSERT_EQ(train(config, 2, {"--resume"}), 0);
-  auto [a, ia] = model::load_model_checkpoint((whole / "checkpoints/last.pt").string());
-  auto [b, ib] = model::load_model_checkpoint((killed / "checkpoints/last.pt").string());
-  const auto pb = b->named_parameters();
-  for (const auto& p : a->named_parameters())
-    EXPECT_TRUE(torch::equal(p.value(), pb[p.key()])) << p.key();
-  const auto bb = b->named_buffers();
-  for (const auto& p : a->named_buffers())
-    EXPECT_TRUE(torch::equal(p.value(), bb[p.key()])) << p.key();
+  expect_same_weights(whole / "checkpoints/last.pt", killed / "checkpoints/last.pt");
 
   // Another number of processes cannot continue the run exactly: refused, naming both.
   auto three = spawn(

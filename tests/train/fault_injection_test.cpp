@@ -135,14 +135,7 @@ TEST(FaultInjection, TrainingKilledAtRandomPointsResumesToTheUninterruptedWeight
         << text_of(killed.string() + ".rest.log");
   }
   EXPECT_EQ(temporaries_in(killed), 0);
-  auto [a, ia] = model::load_model_checkpoint((whole / "checkpoints/last.pt").string());
-  auto [b, ib] = model::load_model_checkpoint((killed / "checkpoints/last.pt").string());
-  const auto pb = b->named_parameters();
-  for (const auto& p : a->named_parameters())
-    EXPECT_TRUE(torch::equal(p.value(), pb[p.key()])) << p.key();
-  const auto bb = b->named_buffers();
-  for (const auto& p : a->named_buffers())
-    EXPECT_TRUE(torch::equal(p.value(), bb[p.key()])) << p.key();
+  expect_same_weights(whole / "checkpoints/last.pt", killed / "checkpoints/last.pt");
 }
 
 TEST(FaultInjection, FusionAndTrackingKilledLeaveOnlyWholeFilesAndARerunFinishes) {

@@ -40,6 +40,17 @@ inline void write_tiny_model(const std::string& path) {
   model::save_model_checkpoint(path, net, info);
 }
 
+// Every parameter and buffer of two checkpoints, bit for bit.
+inline void expect_same_weights(const std::filesystem::path& a, const std::filesystem::path& b) {
+  auto [na, ia] = model::load_model_checkpoint(a.string());
+  auto [nb, ib] = model::load_model_checkpoint(b.string());
+  const auto pa = na->named_parameters(), pb = nb->named_parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (const auto& p : pa) EXPECT_TRUE(torch::equal(p.value(), pb[p.key()])) << p.key();
+  const auto ba = na->named_buffers(), bb = nb->named_buffers();
+  for (const auto& p : ba) EXPECT_TRUE(torch::equal(p.value(), bb[p.key()])) << p.key();
+}
+
 // A config file for `variant` writing into `out`, plus --set style overrides.
 inline train::TrainConfig tiny_config(const std::filesystem::path& out, const std::string& variant,
                                       const std::vector<std::string>& sets,

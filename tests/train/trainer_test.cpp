@@ -36,17 +36,6 @@ train::TrainResult run(const train::TrainConfig& c, const std::string& yaml, boo
   return train::train(c, o);
 }
 
-// Every parameter and buffer of two checkpoints, bit for bit.
-void expect_same_weights(const fs::path& a, const fs::path& b) {
-  auto [na, ia] = model::load_model_checkpoint(a.string());
-  auto [nb, ib] = model::load_model_checkpoint(b.string());
-  const auto pa = na->named_parameters(), pb = nb->named_parameters();
-  ASSERT_EQ(pa.size(), pb.size());
-  for (const auto& p : pa) EXPECT_TRUE(torch::equal(p.value(), pb[p.key()])) << p.key();
-  const auto ba = na->named_buffers(), bb = nb->named_buffers();
-  for (const auto& p : ba) EXPECT_TRUE(torch::equal(p.value(), bb[p.key()])) << p.key();
-}
-
 int lines_of(const fs::path& f) {
   std::ifstream in(f);
   int n = 0;

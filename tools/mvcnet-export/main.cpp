@@ -1,5 +1,6 @@
-// mvcnet-export --checkpoint CKPT --out model.pt: TorchScript module for C++
-// (torch::jit::load) and Python (torch.jit.load after loading libmvcnet_ops).
+// mvcnet-export --checkpoint CKPT --out model.pt [--plain]: TorchScript module for C++
+// (torch::jit::load) and Python (torch.jit.load after loading libmvcnet_ops); frozen for
+// inference unless --plain (trainable, movable with .to()).
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
@@ -14,14 +15,20 @@ int main(int argc, char** argv) {
       ->required()
       ->check(CLI::ExistingFile);
   app.add_option("--out", out, "TorchScript file to write (e.g. model.pt)")->required();
+  bool plain = false;
+  app.add_flag("--plain", plain,
+               "parameters as attributes (fine-tuning, .to(device)) instead of the frozen "
+               "inference graph");
   CLI11_PARSE(app, argc, argv);
   try {
     mvcnet::io::check_not_input(out, "--out", {checkpoint, "--checkpoint"});
     auto [net, info] = mvcnet::model::load_model_checkpoint(checkpoint);
-    spdlog::info("exporting {} ({} classes, width {}, SF{}) at {}x{}", checkpoint,
+    const auto graph = plain ? mvcnet::model::InferenceGraph::plain
+                             : mvcnet::model::InferenceGraph::frozen;
+    spdlog::info("exporting {} ({} classes, width {}, SF{}) at {}x{}, {} graph", checkpoint,
                  info.options.num_classes, info.options.width, info.options.fused_blocks,
-                 info.width, info.height);
-    mvcnet::model::save_torchscript(net, info, out);
+                 info.width, info.height, mvcnet::model::to_string(graph));
+    mvcnet::model::save_torchscript(net, info, out, graph);
     spdlog::info("wrote {}", out);
   } catch (const c10::Error& e) {
     spdlog::error("{}", e.what_without_backtrace());

@@ -13,10 +13,11 @@
 #include "mvcnet/dist/launcher.h"
 #include "mvcnet/fusion/fuse_sequences.h"
 #include "mvcnet/model/device.h"
+#include "mvcnet/model/heap_reuse.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"Bayesian multi-view fusion of a model's predictions into keyframes"};
-  std::string model, device = "cpu";
+  std::string model, device = "cpu", graph = "frozen";
   mvcnet::fusion::FuseOptions o;
   int threads = 0;
   app.add_option("--model", model, "model.pt (TorchScript, mvcnet-export) or a checkpoint")
@@ -36,6 +37,11 @@ int main(int argc, char** argv) {
   app.add_flag("--probabilities", o.probabilities, "also write the fused probabilities (.npy)");
   app.add_option("--device", device, "cpu, cuda, cuda:1, mps, ... (network, warping and fusion)")
       ->capture_default_str();
+  app.add_option("--graph", graph,
+                 "frozen: BatchNorm folded, channels-last constants (fastest); plain: the "
+                 "model's own graph, or the C++ module for a checkpoint")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"frozen", "plain"}));
   app.add_option("--threads", threads,
                  "CPU threads per process (default: the cores, shared among the processes)");
   int nproc = 1;
@@ -48,6 +54,7 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1.0, 604800.0));
   CLI11_PARSE(app, argc, argv);
+  mvcnet::model::reuse_freed_heap_memory();
   try {
     const auto env = mvcnet::dist::read_environment();
     if (nproc > 1) {
@@ -74,7 +81,8 @@ int main(int argc, char** argv) {
       throw std::invalid_argument(std::string("--device: ") + e.what());
     }
     o.model = model;
-    auto predictor = mvcnet::model::Predictor::load(model, where);
+    auto predictor = mvcnet::model::Predictor::load(
+        model, where, mvcnet::model::inference_graph_from_string(graph));
     const auto s = mvcnet::fusion::fuse_sequences(*predictor, o);
     if (env.rank == 0)
       spdlog::info(

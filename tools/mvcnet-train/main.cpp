@@ -1,7 +1,6 @@
 // mvcnet-train --config FILE [--set key=value ...] [--resume] [--stop-after N] [--nproc N]
 // Several processes: --nproc N on this machine, or under torchrun / the same
 // environment variables on several machines (README, Several processes).
-#include <malloc.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
@@ -11,6 +10,7 @@
 #include "mvcnet/config/config.h"
 #include "mvcnet/dist/environment.h"
 #include "mvcnet/dist/launcher.h"
+#include "mvcnet/model/heap_reuse.h"
 #include "mvcnet/train/trainer.h"
 
 int main(int argc, char** argv) {
@@ -37,10 +37,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 1024));
   CLI11_PARSE(app, argc, argv);
   o.progress = !no_progress;
-  // Large tensors reuse freed heap memory instead of a fresh mmap (and its page faults)
-  // every step: about 10% faster training steps on CPU.
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  mvcnet::model::reuse_freed_heap_memory();
   mvcnet::train::TrainConfig config;
   try {
     auto c = mvcnet::config::Config::load(config_file);

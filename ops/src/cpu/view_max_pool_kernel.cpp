@@ -1,8 +1,11 @@
 #include <ATen/Parallel.h>
 #include <torch/library.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <type_traits>
+#include <vector>
 
 #include "../checks.h"
 #include "../composite/composite.h"
@@ -49,15 +52,51 @@ void view_max_backward_range(const scalar_t* g, const int64_t* idx, int64_t n, i
     for (int64_t v = 0; v < V; ++v) out[v * stride + i] = idx[i] == v ? g[i] : scalar_t(0);
 }
 
+// Every view of feats [V,B,C,H,W] channels-last ([V,B,H,W,C] in memory) and not also
+// NCHW-contiguous (C or H*W of 1).
+bool views_channels_last(const at::Tensor& feats) {
+  const int64_t B = feats.size(1), C = feats.size(2), H = feats.size(3), W = feats.size(4);
+  const auto s = feats.strides();
+  return !feats.is_contiguous() && s[4] == C && s[3] == W * C && s[2] == 1 &&
+         s[1] == H * W * C && (feats.size(0) == 1 || s[0] == B * H * W * C);
+}
+
+// Channels-last views: one task per chunk of pixels, whose channels are contiguous. The
+// mask bytes are repeated over the channels into a small scratch block, so that the NCHW
+// loops (and their AVX2 version) run unchanged on the chunk's pixel-channel elements.
+template <typename scalar_t>
+void view_max_channels_last(const scalar_t* f, const bool* m, int64_t V, int64_t B, int64_t C,
+                            int64_t HW, scalar_t* out, int64_t* idx) {
+  const int64_t pixels = std::max<int64_t>(1, kChunk / C);
+  const int64_t chunks = (HW + pixels - 1) / pixels;
+  at::parallel_for(0, B * chunks, 1, [&](int64_t begin, int64_t end) {
+    thread_local std::vector<char> mask;
+    mask.resize(std::max<size_t>(mask.size(), size_t(V * pixels * C)));
+    bool* mv = reinterpret_cast<bool*>(mask.data());
+    for (int64_t job = begin; job < end; ++job) {
+      const int64_t b = job / chunks, p0 = (job % chunks) * pixels;
+      const int64_t np = std::min(pixels, HW - p0), n = np * C;
+      for (int64_t v = 0; v < V; ++v)
+        for (int64_t k = 0; k < np; ++k)
+          std::memset(mv + v * n + k * C, m[(v * B + b) * HW + p0 + k] ? 1 : 0, size_t(C));
+      const int64_t e = (b * HW + p0) * C;  // the chunk's first element, view 0
+      view_max_chunk(f + e, B * C * HW, mv, n, V, n, out + e, idx + e);
+    }
+  });
+}
+
 std::tuple<at::Tensor, at::Tensor> view_max_pool_cpu(const at::Tensor& feats_in,
                                                      const at::Tensor& valid_in) {
   check_view_max_pool_args(feats_in, valid_in);
-  auto feats = feats_in.contiguous();
+  const bool nhwc = views_channels_last(feats_in);
+  auto feats = nhwc ? feats_in : feats_in.contiguous();
   auto valid = valid_in.contiguous();
   const int64_t V = feats.size(0), B = feats.size(1), C = feats.size(2);
   const int64_t HW = feats.size(3) * feats.size(4);
-  auto pooled = at::empty({B, C, feats.size(3), feats.size(4)}, feats.options());
-  auto index = at::empty(pooled.sizes(), feats.options().dtype(at::kLong));
+  const auto format = nhwc ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous;
+  auto pooled =
+      at::empty({B, C, feats.size(3), feats.size(4)}, feats.options().memory_format(format));
+  auto index = at::empty(pooled.sizes(), feats.options().dtype(at::kLong).memory_format(format));
   if (pooled.numel() == 0) return {pooled, index};
   if (V == 0) {  // no views: feats has no data (its pointer may be null), nothing is valid
     pooled.zero_();
@@ -71,6 +110,7 @@ std::tuple<at::Tensor, at::Tensor> view_max_pool_cpu(const at::Tensor& feats_in,
     const bool* m = valid.data_ptr<bool>();
     scalar_t* out = pooled.data_ptr<scalar_t>();
     int64_t* idx = index.data_ptr<int64_t>();
+    if (nhwc) return view_max_channels_last(f, m, V, B, C, HW, out, idx);
     const int64_t chunks = (HW + kChunk - 1) / kChunk;
     at::parallel_for(0, B * C * chunks, 1, [&](int64_t begin, int64_t end) {
       for (int64_t job = begin; job < end; ++job) {
@@ -90,11 +130,16 @@ std::tuple<at::Tensor, at::Tensor> view_max_pool_cpu(const at::Tensor& feats_in,
 at::Tensor view_max_pool_backward_cpu(const at::Tensor& grad_in, const at::Tensor& index_in,
                                       int64_t V) {
   check_view_max_pool_backward_args(grad_in, index_in, V);
-  auto g = grad_in.contiguous();
-  auto index = index_in.contiguous();
-  std::vector<int64_t> shape{V};
-  for (auto s : g.sizes()) shape.push_back(s);
-  auto grad = at::empty(shape, g.options());
+  // Elementwise over memory: grad_pooled, view_index and each view of the result share
+  // one layout, the index's (channels-last where the forward pass's views were).
+  const bool nhwc = index_in.dim() == 4 && !index_in.is_contiguous() &&
+                    index_in.is_contiguous(at::MemoryFormat::ChannelsLast);
+  const auto format = nhwc ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous;
+  auto g = grad_in.contiguous(format);
+  auto index = index_in.contiguous(format);
+  const auto& z = g.sizes();
+  auto grad = nhwc ? at::empty({V, z[0], z[2], z[3], z[1]}, g.options()).permute({0, 1, 4, 2, 3})
+                   : at::empty({V, z[0], z[1], z[2], z[3]}, g.options());
   if (grad.numel() == 0) return grad;
   advise_huge_pages(grad);
   const int64_t N = g.numel();

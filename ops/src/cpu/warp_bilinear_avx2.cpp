@@ -77,10 +77,42 @@ MVCNET_AVX2 void interleaved_to_planar(const float* src, int64_t n, int64_t C, i
   }
 }
 
+// Lanes [0, n) set: the channels of a block that exist.
+MVCNET_AVX2 inline __m256i first_lanes(int64_t n) {
+  return _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<int>(n)),
+                            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+}
+
+// Channels [c0, c0 + 16) of one channels-last pixel into dst[0, 16) (channels >= C read
+// as 0), and back (only channels < C written).
+MVCNET_AVX2 inline void load_pixel_block(const float* pixel, int64_t C, int64_t c0, float* dst) {
+  const int64_t n = std::min<int64_t>(B, C - c0);
+  for (int64_t half = 0; half < 2; ++half) {
+    const int64_t m = n - half * 8;
+    const float* from = pixel + c0 + half * 8;
+    _mm256_storeu_ps(dst + half * 8, m >= 8  ? _mm256_loadu_ps(from)
+                                     : m > 0 ? _mm256_maskload_ps(from, first_lanes(m))
+                                             : _mm256_setzero_ps());
+  }
+}
+
+MVCNET_AVX2 inline void store_pixel_block(const float* src, int64_t C, int64_t c0, float* pixel) {
+  const int64_t n = std::min<int64_t>(B, C - c0);
+  for (int64_t half = 0; half < 2; ++half) {
+    const int64_t m = n - half * 8;
+    float* to = pixel + c0 + half * 8;
+    if (m >= 8)
+      _mm256_storeu_ps(to, _mm256_loadu_ps(src + half * 8));
+    else if (m > 0)
+      _mm256_maskstore_ps(to, first_lanes(m), _mm256_loadu_ps(src + half * 8));
+  }
+}
+
 }  // namespace
 
 MVCNET_AVX2 void warp_forward_block(const float* src, int64_t C, int64_t c0, int64_t Hs, int64_t Ws,
-                                    const PaddedTap* taps, int64_t HW, float* out, float* scratch) {
+                                    const PaddedTap* taps, int64_t HW, float* out, float* scratch,
+                                    bool channels_last) {
   const int64_t Wp = Ws + 2, Hp = Hs + 2;
   // Zero border, interior = the source block, channel-interleaved.
   std::memset(scratch, 0, sizeof(float) * Wp * B);
@@ -89,6 +121,11 @@ MVCNET_AVX2 void warp_forward_block(const float* src, int64_t C, int64_t c0, int
     float* row = scratch + (y + 1) * Wp * B;
     std::memset(row, 0, sizeof(float) * B);
     std::memset(row + (Wp - 1) * B, 0, sizeof(float) * B);
+    if (channels_last) {
+      for (int64_t x = 0; x < Ws; ++x)
+        load_pixel_block(src + (y * Ws + x) * C, C, c0, row + (x + 1) * B);
+      continue;
+    }
     for (int64_t x = 0; x < Ws; x += 8)
       planar_to_interleaved(src, Hs * Ws, C, c0, y * Ws + x, std::min<int64_t>(8, Ws - x),
                             row + (x + 1) * B);
@@ -115,20 +152,27 @@ MVCNET_AVX2 void warp_forward_block(const float* src, int64_t C, int64_t c0, int
         _mm256_store_ps(o + h * 8, _mm256_fmadd_ps(fy, _mm256_sub_ps(bottom, top), top));
       }
     }
-    interleaved_to_planar(tile, n, C, c0, p, out, HW);
+    if (channels_last) {
+      for (int64_t k = 0; k < n; ++k) store_pixel_block(tile + k * B, C, c0, out + (p + k) * C);
+    } else {
+      interleaved_to_planar(tile, n, C, c0, p, out, HW);
+    }
   }
 }
 
 MVCNET_AVX2 void warp_backward_block(const float* grad_out, int64_t C, int64_t c0, int64_t Hs,
                                      int64_t Ws, const PaddedTap* taps, int64_t HW, float* grad_src,
-                                     float* scratch) {
+                                     float* scratch, bool channels_last) {
   const int64_t Wp = Ws + 2, Hp = Hs + 2;
   std::memset(scratch, 0, sizeof(float) * Hp * Wp * B);
   alignas(32) float tile[8 * B];
   const __m256 one = _mm256_set1_ps(1.0f);
   for (int64_t p = 0; p < HW; p += 8) {
     const int64_t n = std::min<int64_t>(8, HW - p);
-    planar_to_interleaved(grad_out, HW, C, c0, p, n, tile);
+    if (channels_last)
+      for (int64_t k = 0; k < n; ++k) load_pixel_block(grad_out + (p + k) * C, C, c0, tile + k * B);
+    else
+      planar_to_interleaved(grad_out, HW, C, c0, p, n, tile);
     for (int64_t k = 0; k < n; ++k) {
       const PaddedTap t = taps[p + k];
       if (t.corner < 0) continue;
@@ -152,6 +196,11 @@ MVCNET_AVX2 void warp_backward_block(const float* grad_out, int64_t C, int64_t c
   }
   for (int64_t y = 0; y < Hs; ++y) {
     const float* row = scratch + ((y + 1) * Wp + 1) * B;
+    if (channels_last) {
+      for (int64_t x = 0; x < Ws; ++x)
+        store_pixel_block(row + x * B, C, c0, grad_src + (y * Ws + x) * C);
+      continue;
+    }
     for (int64_t x = 0; x < Ws; x += 8)
       interleaved_to_planar(row + x * B, std::min<int64_t>(8, Ws - x), C, c0, y * Ws + x, grad_src,
                             Hs * Ws);

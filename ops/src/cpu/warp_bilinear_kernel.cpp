@@ -22,13 +22,30 @@ constexpr const char* kOp = "mvcnet::warp_bilinear";
 
 struct Dims {
   int64_t B, C, Hs, Ws, H, W;
+  bool channels_last;  // src, out and the gradients NHWC in memory
   int64_t src_plane() const { return Hs * Ws; }
   int64_t out_plane() const { return H * W; }
   int64_t tiles() const { return (out_plane() + kTile - 1) / kTile; }
+  // Element strides of a channel and of a pixel within one batch element.
+  int64_t channel_stride(int64_t plane) const { return channels_last ? 1 : plane; }
+  int64_t pixel_stride() const { return channels_last ? C : 1; }
 };
 
-Dims dims_of(const at::Tensor& src, const at::Tensor& grid) {
-  return {src.size(0), src.size(1), src.size(2), src.size(3), grid.size(1), grid.size(2)};
+Dims dims_of(const at::Tensor& src, const at::Tensor& grid, bool channels_last) {
+  return {src.size(0),  src.size(1),  src.size(2),  src.size(3),
+          grid.size(1), grid.size(2), channels_last};
+}
+
+// Channels-last sources stay channels-last (no layout copy) where the AVX2 path runs: its
+// scratch image is channel-interleaved anyway. The portable path works on NCHW planes.
+bool keeps_channels_last(const at::Tensor& src) {
+  return src.scalar_type() == at::kFloat && cpu::simd_enabled() && !src.is_contiguous() &&
+         src.is_contiguous(at::MemoryFormat::ChannelsLast) &&
+         (src.size(2) + 2) * (src.size(3) + 2) < (int64_t(1) << 31);  // as use_simd
+}
+
+at::MemoryFormat format_of(bool channels_last) {
+  return channels_last ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous;
 }
 
 // Tap offsets are int32 (what AVX2 gathers take).
@@ -79,7 +96,7 @@ void forward_avx2(const Dims& d, const float* src, const float* grid, const bool
   for_each_channel_block(d, [&](int64_t b, int64_t c0, float* scratch) {
     avx2::warp_forward_block(src + b * d.C * d.src_plane(), d.C, c0, d.Hs, d.Ws,
                              taps.data() + b * d.out_plane(), d.out_plane(),
-                             out + b * d.C * d.out_plane(), scratch);
+                             out + b * d.C * d.out_plane(), scratch, d.channels_last);
   });
 }
 
@@ -89,7 +106,7 @@ void grad_src_avx2(const Dims& d, const float* grad_out, const float* grid, cons
   for_each_channel_block(d, [&](int64_t b, int64_t c0, float* scratch) {
     avx2::warp_backward_block(grad_out + b * d.C * d.out_plane(), d.C, c0, d.Hs, d.Ws,
                               taps.data() + b * d.out_plane(), d.out_plane(),
-                              grad_src + b * d.C * d.src_plane(), scratch);
+                              grad_src + b * d.C * d.src_plane(), scratch, d.channels_last);
   });
 }
 
@@ -145,6 +162,8 @@ template <typename scalar_t>
 void grad_grid_impl(const Dims& d, const scalar_t* grad_out, const scalar_t* src,
                     const scalar_t* grid, const bool* valid, scalar_t* grad_grid) {
   const scalar_t sx = scalar_t(d.Ws - 1) / 2, sy = scalar_t(d.Hs - 1) / 2;
+  const int64_t cs_src = d.channel_stride(d.src_plane()), cs_out = d.channel_stride(d.out_plane());
+  const int64_t ps = d.pixel_stride();
   at::parallel_for(0, d.B * d.out_plane(), 1024, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       const int64_t b = i / d.out_plane(), p = i % d.out_plane();
@@ -160,12 +179,12 @@ void grad_grid_impl(const Dims& d, const scalar_t* grad_out, const scalar_t* src
       const bool in_x0 = x0 >= 0, in_x1 = x0 + 1 < d.Ws, in_y0 = y0 >= 0, in_y1 = y0 + 1 < d.Hs;
       scalar_t gx = 0, gy = 0;
       for (int64_t c = 0; c < d.C; ++c) {
-        const scalar_t* sp = src + (b * d.C + c) * d.src_plane();
-        const scalar_t g = grad_out[(b * d.C + c) * d.out_plane() + p];
-        const scalar_t nw = (in_y0 && in_x0) ? sp[y0 * d.Ws + x0] : scalar_t(0);
-        const scalar_t ne = (in_y0 && in_x1) ? sp[y0 * d.Ws + x0 + 1] : scalar_t(0);
-        const scalar_t sw = (in_y1 && in_x0) ? sp[(y0 + 1) * d.Ws + x0] : scalar_t(0);
-        const scalar_t se = (in_y1 && in_x1) ? sp[(y0 + 1) * d.Ws + x0 + 1] : scalar_t(0);
+        const scalar_t* sp = src + b * d.C * d.src_plane() + c * cs_src;
+        const scalar_t g = grad_out[b * d.C * d.out_plane() + c * cs_out + p * ps];
+        const scalar_t nw = (in_y0 && in_x0) ? sp[(y0 * d.Ws + x0) * ps] : scalar_t(0);
+        const scalar_t ne = (in_y0 && in_x1) ? sp[(y0 * d.Ws + x0 + 1) * ps] : scalar_t(0);
+        const scalar_t sw = (in_y1 && in_x0) ? sp[((y0 + 1) * d.Ws + x0) * ps] : scalar_t(0);
+        const scalar_t se = (in_y1 && in_x1) ? sp[((y0 + 1) * d.Ws + x0 + 1) * ps] : scalar_t(0);
         gx += g * ((ne - nw) * (1 - s) + (se - sw) * s);
         gy += g * ((sw - nw) * (1 - e) + (se - ne) * e);
       }
@@ -178,19 +197,22 @@ void grad_grid_impl(const Dims& d, const scalar_t* grad_out, const scalar_t* src
 at::Tensor warp_bilinear_cpu(const at::Tensor& src_in, const at::Tensor& grid_in,
                              const at::Tensor& valid_in) {
   check_warp_bilinear_args(src_in, grid_in, valid_in);
-  auto src = src_in.contiguous();
+  const bool nhwc = keeps_channels_last(src_in);
+  auto src = src_in.contiguous(format_of(nhwc));
   auto grid = grid_in.contiguous();
   auto valid = valid_in.contiguous();
-  const Dims d = dims_of(src, grid);
+  const Dims d = dims_of(src, grid, nhwc);
   check_index_range(d);
-  auto out = at::empty({d.B, d.C, d.H, d.W}, src.options());
-  if (out.numel() == 0) return out;
+  // Output in the input's memory format (the portable path converts after the fact).
+  const bool wants_nhwc = src_in.suggest_memory_format() == at::MemoryFormat::ChannelsLast;
+  auto out = at::empty({d.B, d.C, d.H, d.W}, src.options().memory_format(format_of(nhwc)));
+  if (out.numel() == 0) return out.contiguous(format_of(wants_nhwc));
   advise_huge_pages(out);
   AT_DISPATCH_FLOATING_TYPES(src.scalar_type(), "warp_bilinear_cpu", [&] {
     forward_impl<scalar_t>(d, src.data_ptr<scalar_t>(), grid.data_ptr<scalar_t>(),
                            valid.data_ptr<bool>(), out.data_ptr<scalar_t>());
   });
-  return out;
+  return out.contiguous(format_of(wants_nhwc));
 }
 
 std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward_cpu(const at::Tensor& grad_out_in,
@@ -199,22 +221,25 @@ std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward_cpu(const at::Tensor& 
                                                               const at::Tensor& valid_in,
                                                               std::array<bool, 2> output_mask) {
   check_warp_bilinear_backward_args(grad_out_in, src_in, grid_in, valid_in);
-  auto src = src_in.contiguous();
+  const bool nhwc = keeps_channels_last(src_in);
+  auto src = src_in.contiguous(format_of(nhwc));
   auto grid = grid_in.contiguous();
   auto valid = valid_in.contiguous();
-  const Dims d = dims_of(src, grid);
+  const Dims d = dims_of(src, grid, nhwc);
   check_index_range(d);
-  auto grad_out = grad_out_in.to(src.scalar_type()).contiguous();
+  auto grad_out = grad_out_in.to(src.scalar_type()).contiguous(format_of(nhwc));
   at::Tensor grad_src, grad_grid;
   AT_DISPATCH_FLOATING_TYPES(src.scalar_type(), "warp_bilinear_backward_cpu", [&] {
     if (output_mask[0]) {
-      grad_src = at::empty_like(src);
+      grad_src = at::empty_like(src, src.options().memory_format(format_of(nhwc)));
       advise_huge_pages(grad_src);
       if (grad_src.numel() > 0 && d.out_plane() > 0)
         grad_src_impl<scalar_t>(d, grad_out.data_ptr<scalar_t>(), grid.data_ptr<scalar_t>(),
                                 valid.data_ptr<bool>(), grad_src.data_ptr<scalar_t>());
       else
         grad_src.zero_();
+      const bool wants_nhwc = src_in.suggest_memory_format() == at::MemoryFormat::ChannelsLast;
+      grad_src = grad_src.contiguous(format_of(wants_nhwc));
     }
     if (output_mask[1]) {
       grad_grid = at::zeros_like(grid);
