@@ -6,84 +6,105 @@
 # tensor above 32 MiB is a fresh mmap and its first touch costs page faults, and with
 # MALLOC_MMAP_THRESHOLD_ raised so freed memory is reused, as a long training run with
 # jemalloc/tcmalloc (or these variables) would. Both peers see the same setting.
+#
+# Usage: bash scripts/bench.sh [ops] [data] [odometry] [fuse] [train] (default: all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${BUILD_DIR:-build}"
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$build" --target mvcnet_bench_ops
 mkdir -p "$build/bench"
 threads="${BENCH_THREADS:-2}"
 
-echo "== ops, default glibc allocator =="
-"$build/bin/mvcnet_bench_ops" --threads "$threads" --reps 11 --json "$build/bench/ops_default_alloc.json"
-echo
-echo "== ops, allocator reusing freed memory (MALLOC_MMAP_THRESHOLD_=4G) =="
-MALLOC_MMAP_THRESHOLD_=4294967296 MALLOC_TRIM_THRESHOLD_=17179869184 \
-  "$build/bin/mvcnet_bench_ops" --threads "$threads" --reps 11 --json "$build/bench/ops_reuse_alloc.json"
-
-echo
-echo "== data: synthetic world and loader =="
-cmake --build "$build" --target mvcnet_bench_data
-"$build/bin/mvcnet_bench_data" --threads "$threads" --json "$build/bench/data.json"
-
-echo
-echo "== odometry: ours vs OpenCV RgbdOdometry / RgbdICPOdometry (640x480, frame to frame) =="
-cmake --build "$build" --target mvcnet_bench_odometry
-"$build/bin/mvcnet_bench_odometry" --threads "$threads" --data ../shared/data --json "$build/bench/odometry.json"
-
-echo
 reuse_env=(env MALLOC_MMAP_THRESHOLD_=4294967296 MALLOC_TRIM_THRESHOLD_=17179869184)
 run_case() {  # each case in its own process: its allocator setting and peak memory are its own
   echo "$@" >&2
   "$@" | tee -a "$results.tmp"
 }
 
-echo "== mvcnet-fuse: keyframes/s with 50 views at 320x240, plain PyTorch beside it =="
-# "plain, default": mvcnet-fuse before issue 15; "frozen, reuse": as users run it now.
-cmake --build "$build" --target mvcnet_bench_fuse
-results="$build/bench/fuse.jsonl"
-: > "$results.tmp"
-for width in 1.0 0.25; do
-  for setting in "plain default" "plain reuse" "frozen default" "frozen reuse"; do
-    set -- $setting
-    run_case "$build/bin/mvcnet_bench_fuse" --width "$width" --graph "$1" --alloc "$2" \
-      --threads "$threads"
-  done
-  keyframes=$([ "$width" = 1.0 ] && echo 1 || echo 2)  # as many as mvcnet_bench_fuse fuses
-  run_case /usr/bin/python3 tests/bench/fusion_pytorch.py "$width" eager "$threads" "$keyframes"
-  for mode in frozen onednn; do
-    run_case "${reuse_env[@]}" /usr/bin/python3 tests/bench/fusion_pytorch.py "$width" "$mode" \
-      "$threads" "$keyframes"
-  done
-done
-mv "$results.tmp" "$results"
-/usr/bin/python3 tests/bench/summarize_fuse.py "$results"
+bench_ops() {
+  cmake --build "$build" --target mvcnet_bench_ops
+  echo "== ops, default glibc allocator =="
+  "$build/bin/mvcnet_bench_ops" --threads "$threads" --reps 11 --json "$build/bench/ops_default_alloc.json"
+  echo
+  echo "== ops, allocator reusing freed memory (MALLOC_MMAP_THRESHOLD_=4G) =="
+  MALLOC_MMAP_THRESHOLD_=4294967296 MALLOC_TRIM_THRESHOLD_=17179869184 \
+    "$build/bin/mvcnet_bench_ops" --threads "$threads" --reps 11 --json "$build/bench/ops_reuse_alloc.json"
+}
 
-echo
-echo "== training step: 6 images per step (Mono: 6 single views; multi-view: 2 x (1 + 2)) =="
-# "channels_last reuse": mvcnet-train as users run it; "contiguous default": before issue 15.
-cmake --build "$build" --target mvcnet_bench_train
-results="$build/bench/train.jsonl"
-: > "$results.tmp"
-for size in "1.0 240 320 2" "0.25 120 160 3"; do
-  set -- $size
-  w=$1 h=$2 iw=$3 steps=$4
-  for variant in mono augment bayesian maxpool; do
-    run_case "$build/bin/mvcnet_bench_train" --case "$variant" --width "$w" --height "$h" \
-      --image-width "$iw" --steps "$steps" --threads "$threads" \
-      --memory-format channels_last --alloc reuse
-  done
-  for variant in mono maxpool; do
-    for setting in "contiguous default" "contiguous reuse"; do
+bench_data() {
+  echo
+  echo "== data: synthetic world and loader =="
+  cmake --build "$build" --target mvcnet_bench_data
+  "$build/bin/mvcnet_bench_data" --threads "$threads" --json "$build/bench/data.json"
+}
+
+bench_odometry() {
+  echo
+  echo "== odometry: ours vs OpenCV RgbdOdometry / RgbdICPOdometry (640x480, frame to frame) =="
+  cmake --build "$build" --target mvcnet_bench_odometry
+  "$build/bin/mvcnet_bench_odometry" --threads "$threads" --data ../shared/data --json "$build/bench/odometry.json"
+}
+
+bench_fuse() {
+  echo
+  echo "== mvcnet-fuse: keyframes/s with 50 views at 320x240, plain PyTorch beside it =="
+  # "plain, default": mvcnet-fuse before issue 15; "frozen, reuse": as users run it now.
+  cmake --build "$build" --target mvcnet_bench_fuse
+  results="$build/bench/fuse.jsonl"
+  : > "$results.tmp"
+  for width in 1.0 0.25; do
+    for setting in "plain default" "plain reuse" "frozen default" "frozen reuse"; do
       set -- $setting
-      run_case "$build/bin/mvcnet_bench_train" --case "$variant" --width "$w" --height "$h" \
-        --image-width "$iw" --steps "$steps" --threads "$threads" --memory-format "$1" --alloc "$2"
+      run_case "$build/bin/mvcnet_bench_fuse" --width "$width" --graph "$1" --alloc "$2" \
+        --threads "$threads"
+    done
+    keyframes=$([ "$width" = 1.0 ] && echo 1 || echo 2)  # as many as mvcnet_bench_fuse fuses
+    run_case /usr/bin/python3 tests/bench/fusion_pytorch.py "$width" eager "$threads" "$keyframes"
+    for mode in frozen onednn; do
+      run_case "${reuse_env[@]}" /usr/bin/python3 tests/bench/fusion_pytorch.py "$width" "$mode" \
+        "$threads" "$keyframes"
     done
   done
-  run_case /usr/bin/python3 tests/bench/fusenet_pytorch.py "$w" "$h" "$iw" "$steps" "$threads" \
-    contiguous
-  run_case "${reuse_env[@]}" /usr/bin/python3 tests/bench/fusenet_pytorch.py "$w" "$h" "$iw" \
-    "$steps" "$threads" channels_last
+  mv "$results.tmp" "$results"
+  /usr/bin/python3 tests/bench/summarize_fuse.py "$results"
+}
+
+bench_train() {
+  echo
+  echo "== training step: 6 images per step (Mono: 6 single views; multi-view: 2 x (1 + 2)) =="
+  # "channels_last reuse": mvcnet-train as users run it; "contiguous default": before issue 15.
+  cmake --build "$build" --target mvcnet_bench_train
+  results="$build/bench/train.jsonl"
+  : > "$results.tmp"
+  for size in "1.0 240 320 2" "0.25 120 160 3"; do
+    set -- $size
+    w=$1 h=$2 iw=$3 steps=$4
+    for variant in mono augment bayesian maxpool; do
+      run_case "$build/bin/mvcnet_bench_train" --case "$variant" --width "$w" --height "$h" \
+        --image-width "$iw" --steps "$steps" --threads "$threads" \
+        --memory-format channels_last --alloc reuse
+    done
+    for variant in mono maxpool; do
+      for setting in "contiguous default" "contiguous reuse"; do
+        set -- $setting
+        run_case "$build/bin/mvcnet_bench_train" --case "$variant" --width "$w" --height "$h" \
+          --image-width "$iw" --steps "$steps" --threads "$threads" --memory-format "$1" --alloc "$2"
+      done
+    done
+    run_case /usr/bin/python3 tests/bench/fusenet_pytorch.py "$w" "$h" "$iw" "$steps" "$threads" \
+      contiguous
+    run_case "${reuse_env[@]}" /usr/bin/python3 tests/bench/fusenet_pytorch.py "$w" "$h" "$iw" \
+      "$steps" "$threads" channels_last
+  done
+  mv "$results.tmp" "$results"
+  /usr/bin/python3 tests/bench/summarize_train.py "$results"
+}
+
+sections=("$@")
+[[ ${#sections[@]} -gt 0 ]] || sections=(ops data odometry fuse train)
+for section in "${sections[@]}"; do
+  case "$section" in
+    ops | data | odometry | fuse | train) "bench_$section" ;;
+    *) echo "scripts/bench.sh: unknown section '$section' (ops data odometry fuse train)" >&2; exit 2 ;;
+  esac
 done
-mv "$results.tmp" "$results"
-/usr/bin/python3 tests/bench/summarize_train.py "$results"

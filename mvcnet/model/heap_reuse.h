@@ -7,13 +7,16 @@
 
 namespace mvcnet::model {
 
-// Raises glibc's mmap and trim thresholds to kHeapReuseThreshold. Call once at the start
-// of a process that runs networks (mvcnet-train, mvcnet-fuse, the benchmarks' "as users run
-// it" cases). Values in MALLOC_MMAP_THRESHOLD_ / MALLOC_TRIM_THRESHOLD_ are left alone.
+// Raises glibc's mmap threshold to kHeapReuseThreshold and stops it trimming the heap
+// (the process keeps its peak memory for reuse). Call once at the start of a process
+// that runs networks (mvcnet-train, mvcnet-fuse, the benchmarks' "as users run it"
+// cases). MALLOC_MMAP_THRESHOLD_ / MALLOC_TRIM_THRESHOLD_ in the environment win.
 void reuse_freed_heap_memory();
 
-// 1 GiB: above every single activation of a full-width 320x240 batch of 8 views
-// (8 x 64 x 240 x 320 floats = 157 MiB), below what would pin a meaningful share of RAM.
-inline constexpr int kHeapReuseThreshold = 1 << 30;
+// 1 GiB (mallopt takes an int): above every single activation of a full-width 320x240 batch of 8
+// views (8 x 64 x 240 x 320 floats = 157 MiB), below what would pin a meaningful share of RAM.
+inline constexpr int kHeapReuseThreshold = 1 << 30;  // the mmap threshold
+// The largest mmap threshold glibc before 2.35 accepts (HEAP_MAX_SIZE / 2 on 64 bits).
+inline constexpr int kGlibcMaxMmapThreshold = 32 << 20;
 
 }  // namespace mvcnet::model

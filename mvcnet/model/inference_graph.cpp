@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "mvcnet/model/torchscript_export.h"
+
 namespace mvcnet::model {
 
 InferenceGraph inference_graph_from_string(const std::string& text) {
@@ -16,9 +18,8 @@ std::string to_string(InferenceGraph graph) {
 
 const std::vector<std::string>& exported_members() {
   static const std::vector<std::string> members{
-      "fuse",          "class_names",    "num_classes",         "height",
-      "width",         "input_rgb_mean", "input_rgb_std",       "depth_normalization",
-      "max_depth",     "occlusion_tol",  "variant"};
+      "class_names",   "num_classes",         "height",    "width",         "input_rgb_mean",
+      "input_rgb_std", "depth_normalization", "max_depth", "occlusion_tol", "variant"};
   return members;
 }
 
@@ -35,7 +36,9 @@ torch::jit::Module freeze_for_inference(const torch::jit::Module& plain) {
     for (const auto& p : copy.named_parameters())
       if (p.value.dim() == 4) p.value.set_data(p.value.contiguous(at::MemoryFormat::ChannelsLast));
   }
-  return torch::jit::freeze(copy, exported_members(), /*optimize_numerics=*/true);
+  auto frozen = torch::jit::freeze(copy, exported_members(), /*optimize_numerics=*/true);
+  define_fuse(frozen);
+  return frozen;
 }
 
 }  // namespace mvcnet::model

@@ -21,8 +21,8 @@ enum class InferenceGraph {
 InferenceGraph inference_graph_from_string(const std::string& text);  // "frozen" | "plain"
 std::string to_string(InferenceGraph graph);
 
-// The attributes of an export (torchscript_export.h) that freezing keeps, and its second
-// method: what Predictor and Python users read after freezing.
+// The attributes of an export (torchscript_export.h) that freezing keeps: what Predictor
+// and Python users read after freezing.
 const std::vector<std::string>& exported_members();
 
 // True for a module freeze_for_inference returned: no "training" attribute (the rule
@@ -32,7 +32,9 @@ bool is_frozen(const torch::jit::Module& module);
 
 // A frozen copy of a plain export (on the device its tensors are on): 4-D weights turned
 // channels-last first, so that the folded convolutions keep that layout. forward and
-// fuse, and exported_members(), stay; everything else is inlined.
+// exported_members() stay, everything else is inlined; fuse is defined again on the
+// frozen module, calling its forward (frozen with it, it would carry a second, unfolded
+// copy of the network and its weights: LibTorch optimises only forward).
 torch::jit::Module freeze_for_inference(const torch::jit::Module& plain);
 
 }  // namespace mvcnet::model

@@ -31,8 +31,9 @@ class CheckpointPredictor : public Predictor {
 
 class ScriptPredictor : public Predictor {
  public:
+  // `known`: a checkpoint's full ModelInfo (an export carries only part of it).
   ScriptPredictor(torch::jit::Module m, const std::string& path, const torch::Device& device,
-                  InferenceGraph graph, std::string kind)
+                  InferenceGraph graph, std::string kind, const ModelInfo* known = nullptr)
       : module_(std::move(m)) {
     device_ = device;
     kind_ = std::move(kind);
@@ -53,10 +54,17 @@ class ScriptPredictor : public Predictor {
                                ": a TorchScript module without mvcnet-export's attributes (" +
                                e.what_without_backtrace() + ")");
     }
+    if (known) info_ = *known;
     if (!is_frozen(module_)) {
       module_.to(device_);
       module_.eval();
-      if (graph == InferenceGraph::frozen) module_ = freeze_for_inference(module_);
+      if (graph == InferenceGraph::frozen) try {
+          module_ = freeze_for_inference(module_);
+        } catch (const c10::Error& e) {
+          throw std::runtime_error(path + ": freezing the model for inference failed (" +
+                                   e.what_without_backtrace() +
+                                   "); --graph plain runs it unfrozen");
+        }
     }
     graph_ = is_frozen(module_) ? InferenceGraph::frozen : InferenceGraph::plain;
   }
@@ -84,7 +92,7 @@ std::unique_ptr<Predictor> Predictor::load(const std::string& path, const torch:
         return std::make_unique<CheckpointPredictor>(net, info, device);
       net->eval();
       return std::make_unique<ScriptPredictor>(export_torchscript(net, info), path, device, graph,
-                                               "checkpoint");
+                                               "checkpoint", &info);
     }
   }
   torch::jit::Module m;

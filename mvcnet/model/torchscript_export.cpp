@@ -25,12 +25,14 @@ struct OpsResolver : torch::jit::Resolver {
   }
 };
 
-constexpr const char* kMethods = R"JIT(
+constexpr const char* kForward = R"JIT(
 def forward(self, rgb: Tensor, depth: Tensor) -> Tensor:
     if rgb.size(2) != self.height or rgb.size(3) != self.width:
         raise RuntimeError("mvcnet model: inputs must be " + str(self.height) + "x" + str(self.width) + " (height x width), the resolution the model was exported at")
     return self.scores(rgb, depth)
+)JIT";
 
+constexpr const char* kFuse = R"JIT(
 def fuse(self, rgb: Tensor, depth: Tensor, T_frame_key: Tensor, K: Tensor) -> Tensor:
     scores = self.forward(rgb, depth)
     n = rgb.size(0)
@@ -88,8 +90,10 @@ torch::jit::Module export_torchscript(FuseNet& net, const ModelInfo& info) {
   module.register_attribute("occlusion_tol", c10::FloatType::get(), info.occlusion_tol);
   module.register_attribute("variant", c10::StringType::get(), info.variant);
 
-  auto rgb = torch::rand({1, 3, info.height, info.width});
-  auto depth = torch::rand({1, 1, info.height, info.width}) * 4 + 0.5;
+  // Example inputs from a generator of their own: exporting leaves the global one alone.
+  auto gen = at::detail::createCPUGenerator(0);
+  auto rgb = torch::rand({1, 3, info.height, info.width}, gen);
+  auto depth = torch::rand({1, 1, info.height, info.width}, gen) * 4 + 0.5;
   auto traced = torch::jit::tracer::trace(
       {rgb, depth},
       [&](torch::jit::Stack inputs) -> torch::jit::Stack {
@@ -105,10 +109,15 @@ torch::jit::Module export_torchscript(FuseNet& net, const ModelInfo& info) {
   auto fn = module._ivalue()->compilation_unit()->create_function(
       c10::QualifiedName(*module.type()->name(), "scores"), graph);
   module.type()->addMethod(fn);
-  module.define(kMethods, std::make_shared<OpsResolver>());
+  module.define(kForward, std::make_shared<OpsResolver>());
+  define_fuse(module);
   if (was_training) net->train();
   module.eval();
   return module;
+}
+
+void define_fuse(torch::jit::Module& module) {
+  module.define(kFuse, std::make_shared<OpsResolver>());
 }
 
 void save_torchscript(FuseNet& net, const ModelInfo& info, const std::string& path,

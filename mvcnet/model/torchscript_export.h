@@ -25,6 +25,9 @@ namespace mvcnet::model {
 // (InferenceGraph::plain): parameters and buffers are attributes.
 torch::jit::Module export_torchscript(FuseNet& net, const ModelInfo& info);
 
+// Defines the module's fuse method (above) on an export, plain or frozen.
+void define_fuse(torch::jit::Module& module);
+
 // export_torchscript, frozen for inference unless `graph` is plain, and an atomic save.
 // A frozen file loads on any device with torch.jit.load(path, map_location) but cannot be
 // trained or moved with .to(); the plain one can.

@@ -3,9 +3,29 @@
 #include <yaml-cpp/yaml.h>
 
 #include <functional>
+#include <map>
 #include <set>
 
 namespace mvcnet::train {
+namespace {
+
+// Keys added after runs had been written, with the value those runs trained with: a
+// checkpoint's config without the key is compared as if it had that value.
+const std::map<std::string, std::string>& keys_added_since() {
+  static const std::map<std::string, std::string> added{
+      {"train.memory_format", "contiguous"},  // issue 15; NCHW before
+  };
+  return added;
+}
+
+std::string text_of(const YAML::Node& node) {
+  if (!node.IsDefined()) return "(absent)";
+  YAML::Emitter e;
+  e << YAML::Flow << node;
+  return e.c_str();
+}
+
+}  // namespace
 
 std::string config_difference(const std::string& a, const std::string& b) {
   std::function<std::string(const YAML::Node&, const YAML::Node&, const std::string&)> diff =
@@ -16,15 +36,17 @@ std::string config_difference(const std::string& a, const std::string& b) {
       for (const auto& kv : x) keys.insert(kv.first.Scalar());
       for (const auto& kv : y) keys.insert(kv.first.Scalar());
       for (const auto& k : keys) {
-        const std::string d = diff(x[k], y[k], path.empty() ? k : path + "." + k);
+        const std::string key = path.empty() ? k : path + "." + k;
+        const auto added = keys_added_since().find(key);
+        const YAML::Node xk = !x[k] && added != keys_added_since().end() ? YAML::Node(added->second)
+                                                                         : YAML::Node(x[k]);
+        const std::string d = diff(xk, y[k], key);
         if (!d.empty()) return d;
       }
       return "";
     }
-    YAML::Emitter ex, ey;
-    ex << x;
-    ey << y;
-    return std::string(ex.c_str()) == ey.c_str() ? "" : "key '" + path + "'";
+    const std::string tx = text_of(x), ty = text_of(y);
+    return tx == ty ? "" : "key '" + path + "': " + tx + " in the run, " + ty + " now";
   };
   const YAML::Node x = YAML::Load(a), y = YAML::Load(b);
   return diff(x, y, "");

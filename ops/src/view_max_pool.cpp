@@ -39,7 +39,12 @@ void check_view_max_pool_backward_args(const at::Tensor& grad_pooled, const at::
   // out-of-range one gets no gradient; checking would synchronise a GPU on every
   // backward. A meta tensor has no values.
   if (view_index.numel() > 0 && view_index.device().is_cpu()) {
-    const auto [lo, hi] = at::aminmax(view_index);
+    // Over memory order where the tensor is dense: ATen's reduction over a channels-last
+    // view is 3x slower than the whole backward kernel.
+    const auto values = view_index.is_non_overlapping_and_dense()
+                            ? view_index.as_strided({view_index.numel()}, {1})
+                            : view_index;
+    const auto [lo, hi] = at::aminmax(values);
     const int64_t min = lo.item<int64_t>(), max = hi.item<int64_t>();
     TORCH_CHECK(min >= -1 && max < num_views, op, ": argument 'view_index' must lie in [-1, ",
                 num_views, "), got values from ", min, " to ", max);

@@ -64,8 +64,8 @@ int main(int argc, char** argv) {
   so.keyframe_every = 60;  // keyframes at 30 and 90, each with more than 50 frames
   so.radius = 60;
   const auto world = test::synthetic_world("bench_fuse", so);
-  const fs::path dir = world.parent_path() / (world.filename().string() + "_runs_" + graph +
-                                              "_" + alloc + "_" + std::to_string(width));
+  const fs::path dir = world.parent_path() / (world.filename().string() + "_runs_" + graph + "_" +
+                                              alloc + "_" + std::to_string(width));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const auto files = data::SequenceDataset::find_sequence_files({world.string()});
@@ -79,7 +79,8 @@ int main(int argc, char** argv) {
   const std::string path = (dir / "model.pt").string();
   // Before issue 15 the export was the plain graph and mvcnet-fuse ran it as it was.
   model::save_torchscript(net, info, path, model::inference_graph_from_string(graph));
-  auto predictor = model::Predictor::load(path, torch::kCPU, model::inference_graph_from_string(graph));
+  auto predictor =
+      model::Predictor::load(path, torch::kCPU, model::inference_graph_from_string(graph));
   fusion::FuseOptions o;
   // Full width: one keyframe (51 forward passes take 20-60 s on 2 cores).
   o.sequences = width == 1.0 ? std::vector<std::string>{files.front()} : files;
@@ -114,8 +115,7 @@ int main(int argc, char** argv) {
       "\"network_s_per_view\": %.4f}\n",
       graph.c_str(), alloc.c_str(), width, threads, s.keyframes, s.views_per_keyframe,
       s.keyframes_per_s(), s.network_s, s.fusion_s, s.load_s, s.write_s, s.fusion_share(),
-      after.system_s - before.system_s, after.minor_faults - before.minor_faults,
-      network_per_view);
+      after.system_s - before.system_s, after.minor_faults - before.minor_faults, network_per_view);
   fs::remove_all(dir);
   return 0;
 }

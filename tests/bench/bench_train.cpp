@@ -132,8 +132,8 @@ int main(int argc, char** argv) {
       "\"threads\": %d, \"step_s\": %.3f, \"images_per_s\": %.3f, \"s_per_image\": %.3f, "
       "\"system_s_per_step\": %.3f, \"minor_faults_per_step\": %ld, "
       "\"peak_rss_mib\": %.0f, \"peak_above_model_mib\": %.0f}\n",
-      variant.c_str(), memory_format.c_str(), alloc.c_str(), width, H, W, images, threads,
-      per_step, images / per_step, per_step / images, sys_per_step,
-      (u1.ru_minflt - u0.ru_minflt) / steps, peak_rss_mib(), peak_rss_mib() - rss_before);
+      variant.c_str(), memory_format.c_str(), alloc.c_str(), width, H, W, images, threads, per_step,
+      images / per_step, per_step / images, sys_per_step, (u1.ru_minflt - u0.ru_minflt) / steps,
+      peak_rss_mib(), peak_rss_mib() - rss_before);
   return 0;
 }

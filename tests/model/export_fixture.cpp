@@ -46,8 +46,7 @@ int main(int argc, char** argv) {
     // The frozen export (mvcnet-export's default) and the plain one (--plain).
     model::save_torchscript(net, info,
                             (dir / ("model" + std::to_string(classes) + ".pt")).string());
-    model::save_torchscript(net, info,
-                            (dir / ("plain" + std::to_string(classes) + ".pt")).string(),
+    model::save_torchscript(net, info, (dir / ("plain" + std::to_string(classes) + ".pt")).string(),
                             model::InferenceGraph::plain);
     torch::NoGradGuard no_grad;
     auto scores = net->forward(rgb, depth).scores.back();

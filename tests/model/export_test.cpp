@@ -47,57 +47,57 @@ Views make_views(int64_t N, int64_t H, int64_t W) {
 // so equal within float rounding) and the plain one.
 TEST(TorchScriptExport, ForwardAndFuseEqualTheCppModulesFor13And40Classes) {
   for (const auto graph : {model::InferenceGraph::frozen, model::InferenceGraph::plain})
-  for (int64_t classes : {13, 40}) {
-    SCOPED_TRACE(model::to_string(graph));
-    const int64_t H = 40, W = 56;
-    torch::manual_seed(classes);
-    auto info = info_for(classes, H, W);
-    model::FuseNet net(info.options);
-    // Non-trivial BatchNorm statistics, then evaluation mode.
-    for (int i = 0; i < 2; ++i) net->forward(torch::rand({2, 3, H, W}), smooth_depth(2, H, W));
-    net->eval();
-    const auto path =
-        fs::temp_directory_path() / ("mvcnet_export_" + std::to_string(classes) + ".pt");
-    model::save_torchscript(net, info, path.string(), graph);
-    auto loaded = torch::jit::load(path.string());
-    EXPECT_EQ(model::is_frozen(loaded), graph == model::InferenceGraph::frozen);
-    // Frozen: the weights are graph constants, nothing is left to train.
-    EXPECT_EQ(loaded.parameters().size() == 0, graph == model::InferenceGraph::frozen);
+    for (int64_t classes : {13, 40}) {
+      SCOPED_TRACE(model::to_string(graph));
+      const int64_t H = 40, W = 56;
+      torch::manual_seed(classes);
+      auto info = info_for(classes, H, W);
+      model::FuseNet net(info.options);
+      // Non-trivial BatchNorm statistics, then evaluation mode.
+      for (int i = 0; i < 2; ++i) net->forward(torch::rand({2, 3, H, W}), smooth_depth(2, H, W));
+      net->eval();
+      const auto path =
+          fs::temp_directory_path() / ("mvcnet_export_" + std::to_string(classes) + ".pt");
+      model::save_torchscript(net, info, path.string(), graph);
+      auto loaded = torch::jit::load(path.string());
+      EXPECT_EQ(model::is_frozen(loaded), graph == model::InferenceGraph::frozen);
+      // Frozen: the weights are graph constants, nothing is left to train.
+      EXPECT_EQ(loaded.parameters().size() == 0, graph == model::InferenceGraph::frozen);
 
-    auto views = make_views(4, H, W);
-    torch::NoGradGuard no_grad;
-    auto expected = net->forward(views.rgb, views.depth).scores.back();
-    auto got = loaded.forward({views.rgb, views.depth}).toTensor();
-    EXPECT_EQ(got.sizes(), torch::IntArrayRef({4, classes, H, W}));
-    EXPECT_TRUE(torch::allclose(got, expected, 1e-5, 1e-5)) << (got - expected).abs().max();
-    // Eval-mode determinism.
-    EXPECT_TRUE(torch::equal(got, loaded.forward({views.rgb, views.depth}).toTensor()));
+      auto views = make_views(4, H, W);
+      torch::NoGradGuard no_grad;
+      auto expected = net->forward(views.rgb, views.depth).scores.back();
+      auto got = loaded.forward({views.rgb, views.depth}).toTensor();
+      EXPECT_EQ(got.sizes(), torch::IntArrayRef({4, classes, H, W}));
+      EXPECT_TRUE(torch::allclose(got, expected, 1e-5, 1e-5)) << (got - expected).abs().max();
+      // Eval-mode determinism.
+      EXPECT_TRUE(torch::equal(got, loaded.forward({views.rgb, views.depth}).toTensor()));
 
-    auto fused = loaded.run_method("fuse", views.rgb, views.depth, views.T, views.K).toTensor();
-    auto fused_cpp =
-        model::bayesian_fuse(expected, views.depth, views.T, views.K, info.occlusion_tol);
-    EXPECT_EQ(fused.sizes(), torch::IntArrayRef({1, classes, H, W}));
-    EXPECT_TRUE(torch::allclose(fused, fused_cpp, 1e-5, 1e-4)) << (fused - fused_cpp).abs().max();
-    // A single view fuses to itself.
-    auto single = loaded
-                      .run_method("fuse", views.rgb.slice(0, 0, 1), views.depth.slice(0, 0, 1),
-                                  views.T.slice(0, 0, 1), views.K)
-                      .toTensor();
-    EXPECT_TRUE(torch::allclose(single, expected.slice(0, 0, 1), 1e-5, 1e-5));
+      auto fused = loaded.run_method("fuse", views.rgb, views.depth, views.T, views.K).toTensor();
+      auto fused_cpp =
+          model::bayesian_fuse(expected, views.depth, views.T, views.K, info.occlusion_tol);
+      EXPECT_EQ(fused.sizes(), torch::IntArrayRef({1, classes, H, W}));
+      EXPECT_TRUE(torch::allclose(fused, fused_cpp, 1e-5, 1e-4)) << (fused - fused_cpp).abs().max();
+      // A single view fuses to itself.
+      auto single = loaded
+                        .run_method("fuse", views.rgb.slice(0, 0, 1), views.depth.slice(0, 0, 1),
+                                    views.T.slice(0, 0, 1), views.K)
+                        .toTensor();
+      EXPECT_TRUE(torch::allclose(single, expected.slice(0, 0, 1), 1e-5, 1e-5));
 
-    EXPECT_EQ(loaded.attr("num_classes").toInt(), classes);
-    EXPECT_EQ(loaded.attr("class_names").toList().size(), static_cast<size_t>(classes));
-    EXPECT_EQ(loaded.attr("height").toInt(), H);
-    EXPECT_EQ(loaded.attr("depth_normalization").toStringRef(), "scale");
-    // The wrong resolution is refused with a message that says which one is expected.
-    try {
-      loaded.forward({torch::rand({1, 3, H + 8, W}), smooth_depth(1, H + 8, W)});
-      ADD_FAILURE() << "accepted the wrong resolution";
-    } catch (const std::exception& e) {
-      EXPECT_NE(std::string(e.what()).find("40x56"), std::string::npos) << e.what();
+      EXPECT_EQ(loaded.attr("num_classes").toInt(), classes);
+      EXPECT_EQ(loaded.attr("class_names").toList().size(), static_cast<size_t>(classes));
+      EXPECT_EQ(loaded.attr("height").toInt(), H);
+      EXPECT_EQ(loaded.attr("depth_normalization").toStringRef(), "scale");
+      // The wrong resolution is refused with a message that says which one is expected.
+      try {
+        loaded.forward({torch::rand({1, 3, H + 8, W}), smooth_depth(1, H + 8, W)});
+        ADD_FAILURE() << "accepted the wrong resolution";
+      } catch (const std::exception& e) {
+        EXPECT_NE(std::string(e.what()).find("40x56"), std::string::npos) << e.what();
+      }
+      fs::remove(path);
     }
-    fs::remove(path);
-  }
 }
 
 // What mvcnet-fuse runs by default (a checkpoint or plain export frozen at load) against
@@ -117,6 +117,9 @@ TEST(Predictor, TheFrozenGraphPredictsWhatThePlainOneDoes) {
   model::save_model_checkpoint(ckpt, net, info);
   model::save_torchscript(net, info, plain, model::InferenceGraph::plain);
   model::save_torchscript(net, info, frozen, model::InferenceGraph::frozen);
+  // One copy of the weights: the frozen fuse calls the frozen forward (before, freezing
+  // fuse with it kept a second, unfolded network: twice the plain file).
+  EXPECT_LT(fs::file_size(frozen), 1.1 * fs::file_size(plain));
   const auto views = make_views(5, H, W);
   using G = model::InferenceGraph;
   auto reference = model::Predictor::load(ckpt, torch::kCPU, G::plain);
@@ -140,7 +143,8 @@ TEST(Predictor, TheFrozenGraphPredictsWhatThePlainOneDoes) {
     if (c.runs == G::frozen)
       EXPECT_EQ(got.suggest_memory_format(), torch::MemoryFormat::ChannelsLast);
     EXPECT_LT((got.softmax(1) - p_want).abs().max().item<double>(), 1e-4);
-    EXPECT_TRUE(torch::equal(got.argmax(1).masked_select(clear), want.argmax(1).masked_select(clear)));
+    EXPECT_TRUE(
+        torch::equal(got.argmax(1).masked_select(clear), want.argmax(1).masked_select(clear)));
   }
   fs::remove_all(dir);
 }

@@ -64,7 +64,8 @@ TEST(MVCNetVariants, ChannelsLastGivesTheContiguousLossAndGradients) {
     b.loss.backward();
     const auto pa = nchw->named_parameters(), pb = nhwc->named_parameters();
     double largest = 0;
-    for (const auto& p : pa) largest = std::max(largest, p.value().grad().abs().max().item<double>());
+    for (const auto& p : pa)
+      largest = std::max(largest, p.value().grad().abs().max().item<double>());
     for (const auto& p : pa) {
       const auto& ga = p.value().grad();
       const auto& gb = pb[p.key()].grad();

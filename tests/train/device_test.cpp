@@ -110,34 +110,33 @@ double expect_agreement(const std::vector<double>& a, const std::vector<double>&
 // ChannelsLastGivesTheContiguousLossAndGradients, float64 to 1e-10).
 TEST(TrainingOnTheCompositePath, GivesTheKernelsLossesForMaxPoolAndBayesian) {
   for (const std::string format : {"contiguous", "channels_last"})
-  for (const std::string variant : {"maxpool", "bayesian"}) {
-    SCOPED_TRACE(variant + ", " + format);
-    const auto kernel = run_dir(variant + "_kernel"), composite = run_dir(variant + "_composite");
-    train(kernel, variant, OpsPath::kKernels, false, 0, format);
-    train(composite, variant, OpsPath::kComposite, false, 0, format);
-    const double drift = expect_agreement(losses(kernel), losses(composite), 0,
-                                          format == "contiguous" ? kAgreeingIterations : 2);
-    std::cout << variant << " (" << format
-              << "): kernels vs composite, largest relative loss difference over "
-              << kIterations << " iterations " << drift << ", leading iterations within "
-              << kRelativeTolerance << ": "
-              << agreeing_iterations(losses(kernel), losses(composite)) << "\n";
-    RecordProperty(variant + "_" + format + "_kernels_vs_composite_drift", std::to_string(drift));
-    // Not a constant: the losses change, so agreeing lists mean agreeing training.
-    const auto l = losses(kernel);
-    EXPECT_NE(l.front(), l.back());
+    for (const std::string variant : {"maxpool", "bayesian"}) {
+      SCOPED_TRACE(variant + ", " + format);
+      const auto kernel = run_dir(variant + "_kernel"), composite = run_dir(variant + "_composite");
+      train(kernel, variant, OpsPath::kKernels, false, 0, format);
+      train(composite, variant, OpsPath::kComposite, false, 0, format);
+      const double drift = expect_agreement(losses(kernel), losses(composite), 0,
+                                            format == "contiguous" ? kAgreeingIterations : 2);
+      std::cout << variant << " (" << format
+                << "): kernels vs composite, largest relative loss difference over " << kIterations
+                << " iterations " << drift << ", leading iterations within " << kRelativeTolerance
+                << ": " << agreeing_iterations(losses(kernel), losses(composite)) << "\n";
+      RecordProperty(variant + "_" + format + "_kernels_vs_composite_drift", std::to_string(drift));
+      // Not a constant: the losses change, so agreeing lists mean agreeing training.
+      const auto l = losses(kernel);
+      EXPECT_NE(l.front(), l.back());
 
-    // The peer needs the AVX2 path; measured in the layout the README's table reports.
-    if (!cpu::simd_available() || format != "contiguous") continue;
-    const auto portable = run_dir(variant + "_portable");
-    train(portable, variant, OpsPath::kPortableKernels, false, 0, format);
-    // Reported, not asserted: the peer's own agreement is what is being measured.
-    const double peer = largest_drift(losses(kernel), losses(portable));
-    std::cout << variant << ": AVX2 vs portable kernels (the peer), largest relative loss "
-              << "difference " << peer << ", leading iterations within " << kRelativeTolerance
-              << ": " << agreeing_iterations(losses(kernel), losses(portable)) << "\n";
-    RecordProperty(variant + "_avx2_vs_portable_drift", std::to_string(peer));
-  }
+      // The peer needs the AVX2 path; measured in the layout the README's table reports.
+      if (!cpu::simd_available() || format != "contiguous") continue;
+      const auto portable = run_dir(variant + "_portable");
+      train(portable, variant, OpsPath::kPortableKernels, false, 0, format);
+      // Reported, not asserted: the peer's own agreement is what is being measured.
+      const double peer = largest_drift(losses(kernel), losses(portable));
+      std::cout << variant << ": AVX2 vs portable kernels (the peer), largest relative loss "
+                << "difference " << peer << ", leading iterations within " << kRelativeTolerance
+                << ": " << agreeing_iterations(losses(kernel), losses(portable)) << "\n";
+      RecordProperty(variant + "_avx2_vs_portable_drift", std::to_string(peer));
+    }
 }
 
 TEST(TrainingOnTheCompositePath, ACheckpointOfTheKernelsResumesOnTheCompositePath) {

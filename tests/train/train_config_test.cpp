@@ -7,6 +7,7 @@
 
 #include "../common/documented_defaults.h"
 #include "mvcnet/model/variants.h"
+#include "mvcnet/train/config_difference.h"
 #include "mvcnet/train/train_config.h"
 
 namespace mvcnet::test {
@@ -99,6 +100,24 @@ TEST(TrainConfig, VariantsCarryThePaperSettings) {
   EXPECT_EQ(read("mvcnet_mono.yaml").scale_weights, (std::vector<double>{1, 1, 1, 1, 1}));
   EXPECT_EQ(read("mvcnet_maxpool.yaml").info.variant, "maxpool");
   EXPECT_EQ(read("mvcnet_maxpool.yaml", {"data.classes=nyu40"}).info.options.num_classes, 40);
+}
+
+// --resume compares the checkpoint's resolved config with today's: values named; a run
+// written before train.memory_format existed trained NCHW and resumes only so.
+TEST(TrainConfig, ResumeDifferencesNameTheKeyAndBothValues) {
+  const std::string before = "train:\n  lr: 0.01\n  iterations: 10\n";
+  EXPECT_EQ(train::config_difference(before, "train:\n  lr: 0.01\n  iterations: 20\n"), "");
+  EXPECT_EQ(train::config_difference(before, "train:\n  lr: 0.02\n  iterations: 10\n"),
+            "key 'train.lr': 0.01 in the run, 0.02 now");
+  EXPECT_EQ(train::config_difference(
+                before, "train:\n  lr: 0.01\n  iterations: 10\n  memory_format: channels_last\n"),
+            "key 'train.memory_format': contiguous in the run, channels_last now");
+  EXPECT_EQ(train::config_difference(
+                before, "train:\n  lr: 0.01\n  iterations: 10\n  memory_format: contiguous\n"),
+            "");
+  EXPECT_EQ(train::config_difference("a: [1, 2]\n", "a: [1, 3]\n"),
+            "key 'a': [1, 2] in the run, [1, 3] now");
+  EXPECT_EQ(train::config_difference("a: 1\n", "b: 1\n"), "key 'a': 1 in the run, (absent) now");
 }
 
 TEST(TrainConfig, LearningRateSchedule) {

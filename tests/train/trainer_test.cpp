@@ -60,9 +60,11 @@ TEST(Trainer, RunFolderHoldsEverythingAndTheExportMatchesTheBestCheckpoint) {
   EXPECT_EQ(lines_of(out / "metrics.jsonl"), 5);
   EXPECT_EQ(YAML::LoadFile((out / "config.resolved.yaml").string())["train"]["lr"].as<double>(),
             0.01);
-  // model.pt is the best checkpoint, exported.
+  // model.pt (frozen) is the best checkpoint (run as the C++ module), exported.
   auto script = model::Predictor::load((out / "model.pt").string());
-  auto ckpt = model::Predictor::load((out / "checkpoints/best.pt").string());
+  auto ckpt = model::Predictor::load((out / "checkpoints/best.pt").string(), torch::kCPU,
+                                     model::InferenceGraph::plain);
+  EXPECT_EQ(script->graph(), model::InferenceGraph::frozen);
   EXPECT_EQ(script->kind(), "torchscript");
   EXPECT_EQ(ckpt->kind(), "checkpoint");
   const auto rgb = torch::rand({2, 3, 48, 64}), depth = torch::rand({2, 1, 48, 64}) * 3 + 0.5;

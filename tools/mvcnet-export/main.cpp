@@ -23,8 +23,8 @@ int main(int argc, char** argv) {
   try {
     mvcnet::io::check_not_input(out, "--out", {checkpoint, "--checkpoint"});
     auto [net, info] = mvcnet::model::load_model_checkpoint(checkpoint);
-    const auto graph = plain ? mvcnet::model::InferenceGraph::plain
-                             : mvcnet::model::InferenceGraph::frozen;
+    const auto graph =
+        plain ? mvcnet::model::InferenceGraph::plain : mvcnet::model::InferenceGraph::frozen;
     spdlog::info("exporting {} ({} classes, width {}, SF{}) at {}x{}, {} graph", checkpoint,
                  info.options.num_classes, info.options.width, info.options.fused_blocks,
                  info.width, info.height, mvcnet::model::to_string(graph));

@@ -39,6 +39,36 @@ MVCNET_AVX2 int64_t view_max(const float* feats, int64_t view_stride, const bool
   return k;
 }
 
+MVCNET_AVX2 int64_t view_max_pixels(const float* feats, int64_t view_stride, const bool* valid,
+                                    int64_t mask_stride, int64_t views, int64_t pixels, int64_t C,
+                                    float* pooled, int64_t* index) {
+  const int64_t C8 = C / 8 * 8;
+  const auto zero = _mm256_setzero_si256();
+  for (int64_t k = 0; k < pixels; ++k) {
+    for (int64_t c = 0; c < C8; c += 8) {
+      auto best = _mm256_setzero_ps();
+      auto arg = _mm256_set1_epi32(-1);
+      for (int64_t v = 0; v < views; ++v) {
+        if (!valid[v * mask_stride + k]) continue;  // one mask byte for all channels
+        const auto x = _mm256_loadu_ps(feats + v * view_stride + k * C + c);
+        const auto first = _mm256_cmpgt_epi32(zero, arg);
+        const auto larger = _mm256_castps_si256(_mm256_cmp_ps(x, best, _CMP_GT_OQ));
+        const auto nan = _mm256_castps_si256(_mm256_andnot_ps(
+            _mm256_cmp_ps(best, best, _CMP_UNORD_Q), _mm256_cmp_ps(x, x, _CMP_UNORD_Q)));
+        const auto take = _mm256_or_si256(first, _mm256_or_si256(larger, nan));
+        best = _mm256_blendv_ps(best, x, _mm256_castsi256_ps(take));
+        arg = _mm256_blendv_epi8(arg, _mm256_set1_epi32(static_cast<int>(v)), take);
+      }
+      _mm256_storeu_ps(pooled + k * C + c, best);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(index + k * C + c),
+                          _mm256_cvtepi32_epi64(_mm256_castsi256_si128(arg)));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(index + k * C + c + 4),
+                          _mm256_cvtepi32_epi64(_mm256_extracti128_si256(arg, 1)));
+    }
+  }
+  return C8;
+}
+
 MVCNET_AVX2 int64_t view_max_backward(const float* grad, const int64_t* index, int64_t n,
                                       int64_t views, int64_t stride, float* grad_feats) {
   int64_t k = 0;

@@ -15,6 +15,14 @@ namespace mvcnet::ops::detail::avx2 {
 int64_t view_max(const float* feats, int64_t view_stride, const bool* valid, int64_t mask_stride,
                  int64_t views, int64_t n, float* pooled, int64_t* index);
 
+// Channels-last view max-pooling of `pixels` pixels of C channels each (pixel-major):
+// view v's pixel k at feats + v * view_stride + k * C, its mask byte at
+// valid[v * mask_stride + k]. Handles channels [0, C / 8 * 8) of every pixel and returns
+// that count; the caller's portable loop does the remaining channels.
+int64_t view_max_pixels(const float* feats, int64_t view_stride, const bool* valid,
+                        int64_t mask_stride, int64_t views, int64_t pixels, int64_t C,
+                        float* pooled, int64_t* index);
+
 // grad_feats[v * stride + i] = index[i] == v ? grad[i] : 0 for i in [0, n).
 int64_t view_max_backward(const float* grad, const int64_t* index, int64_t n, int64_t views,
                           int64_t stride, float* grad_feats);

@@ -57,30 +57,42 @@ void view_max_backward_range(const scalar_t* g, const int64_t* idx, int64_t n, i
 bool views_channels_last(const at::Tensor& feats) {
   const int64_t B = feats.size(1), C = feats.size(2), H = feats.size(3), W = feats.size(4);
   const auto s = feats.strides();
-  return !feats.is_contiguous() && s[4] == C && s[3] == W * C && s[2] == 1 &&
-         s[1] == H * W * C && (feats.size(0) == 1 || s[0] == B * H * W * C);
+  return !feats.is_contiguous() && s[4] == C && s[3] == W * C && s[2] == 1 && s[1] == H * W * C &&
+         (feats.size(0) == 1 || s[0] == B * H * W * C);
 }
 
-// Channels-last views: one task per chunk of pixels, whose channels are contiguous. The
-// mask bytes are repeated over the channels into a small scratch block, so that the NCHW
-// loops (and their AVX2 version) run unchanged on the chunk's pixel-channel elements.
+// Channels-last views: one task per chunk of pixels; per pixel, one mask byte per view
+// decides for all its channels, which are contiguous (AVX2 over 8 channels at a time,
+// the rest here, with the rule of view_max_chunk).
 template <typename scalar_t>
 void view_max_channels_last(const scalar_t* f, const bool* m, int64_t V, int64_t B, int64_t C,
                             int64_t HW, scalar_t* out, int64_t* idx) {
   const int64_t pixels = std::max<int64_t>(1, kChunk / C);
   const int64_t chunks = (HW + pixels - 1) / pixels;
   at::parallel_for(0, B * chunks, 1, [&](int64_t begin, int64_t end) {
-    thread_local std::vector<char> mask;
-    mask.resize(std::max<size_t>(mask.size(), size_t(V * pixels * C)));
-    bool* mv = reinterpret_cast<bool*>(mask.data());
     for (int64_t job = begin; job < end; ++job) {
       const int64_t b = job / chunks, p0 = (job % chunks) * pixels;
-      const int64_t np = std::min(pixels, HW - p0), n = np * C;
-      for (int64_t v = 0; v < V; ++v)
-        for (int64_t k = 0; k < np; ++k)
-          std::memset(mv + v * n + k * C, m[(v * B + b) * HW + p0 + k] ? 1 : 0, size_t(C));
+      const int64_t np = std::min(pixels, HW - p0);
       const int64_t e = (b * HW + p0) * C;  // the chunk's first element, view 0
-      view_max_chunk(f + e, B * C * HW, mv, n, V, n, out + e, idx + e);
+      const scalar_t* fv = f + e;
+      const bool* mv = m + b * HW + p0;  // view v is v * B * HW further
+      int64_t c_done = 0;
+      if constexpr (std::is_same_v<scalar_t, float>) {
+        if (cpu::simd_enabled())
+          c_done = avx2::view_max_pixels(fv, B * C * HW, mv, B * HW, V, np, C, out + e, idx + e);
+      }
+      for (int64_t k = 0; k < np; ++k)
+        for (int64_t c = c_done; c < C; ++c) {
+          scalar_t top = 0;
+          int64_t win = -1;
+          for (int64_t v = 0; v < V; ++v) {
+            const scalar_t x = fv[v * B * C * HW + k * C + c];
+            if (mv[v * B * HW + k] && (win < 0 || x > top || (std::isnan(x) && !std::isnan(top))))
+              top = x, win = v;
+          }
+          out[e + k * C + c] = top;
+          idx[e + k * C + c] = win;
+        }
     }
   });
 }
