@@ -51,7 +51,7 @@ train:
   checkpoint_every: 1000
   device: cpu                 # any LibTorch device: cpu, cuda, cuda:1, mps, xpu (README, Training on a GPU)
   dtype: float32              # float32 | float64 (exactness checks: about 2x slower; exports are float32)
-  memory_format: channels_last  # channels_last | contiguous: the layout the convolutions run in (README, Benchmarks)
+  memory_format: contiguous   # contiguous | channels_last: the convolutions' layout (README, Benchmarks: NCHW is faster at full width)
   threads: 0                  # 0 = all cores (several processes on a machine: shared among them)
   dist_backend: auto          # several processes: gloo (CPU tensors) | nccl (CUDA, where built) | auto
   dist_timeout_s: 300         # several processes: a rank that is gone or stuck ends the run after this

@@ -72,7 +72,8 @@ bench_fuse() {
 bench_train() {
   echo
   echo "== training step: 6 images per step (Mono: 6 single views; multi-view: 2 x (1 + 2)) =="
-  # "channels_last reuse": mvcnet-train as users run it; "contiguous default": before issue 15.
+  # "contiguous reuse": mvcnet-train as users run it; "contiguous default": before issue 15;
+  # "channels_last reuse": the train.memory_format option.
   cmake --build "$build" --target mvcnet_bench_train
   results="$build/bench/train.jsonl"
   : > "$results.tmp"
@@ -82,10 +83,10 @@ bench_train() {
     for variant in mono augment bayesian maxpool; do
       run_case "$build/bin/mvcnet_bench_train" --case "$variant" --width "$w" --height "$h" \
         --image-width "$iw" --steps "$steps" --threads "$threads" \
-        --memory-format channels_last --alloc reuse
+        --memory-format contiguous --alloc reuse
     done
     for variant in mono maxpool; do
-      for setting in "contiguous default" "contiguous reuse"; do
+      for setting in "contiguous default" "channels_last reuse"; do
         set -- $setting
         run_case "$build/bin/mvcnet_bench_train" --case "$variant" --width "$w" --height "$h" \
           --image-width "$iw" --steps "$steps" --threads "$threads" --memory-format "$1" --alloc "$2"

@@ -42,7 +42,7 @@ struct TrainConfig {
   std::string device = "cpu";  // any device LibTorch parses and this machine has (model/device.h)
   std::string dtype = "float32";  // float32 | float64 (for exactness checks; exports are float32)
   // contiguous (NCHW) | channels_last (NHWC convolutions, model/device.h set_memory_format)
-  std::string memory_format = "channels_last";
+  std::string memory_format = "contiguous";
   int threads = 0;  // 0 = all cores (shared among the processes on a machine)
   // several processes (mvcnet/dist): synchronised batch norm ("auto": on when there are
   // several processes), the c10d backend and the timeout of every collective

@@ -2,7 +2,7 @@
 // Usage: mvcnet_bench_train --case mono|augment|bayesian|maxpool [--width W] [--height H]
 //        [--image-width W] [--steps N] [--threads N] [--memory-format channels_last|contiguous]
 //        [--alloc reuse|default]
-// "--memory-format channels_last --alloc reuse" is mvcnet-train as users run it (its
+// "--memory-format contiguous --alloc reuse" is mvcnet-train as users run it (its
 // defaults); "contiguous, default" is the step before issue 15.
 // Mono runs 6 single views; the multi-view variants 2 sequences x (1 keyframe + 2
 // frames), the same 6 images. Prints one JSON line (images/s, peak memory), so that

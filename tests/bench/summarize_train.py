@@ -1,6 +1,7 @@
 """Table of the training-step benchmark (train.jsonl). Each row is a case at a setting
-(memory format, allocator): "channels_last, reuse" is mvcnet-train as users run it,
-"contiguous, default" the step before issue 15 and a PyTorch user's default. Checks the
+(memory format, allocator): "contiguous, reuse" is mvcnet-train as users run it (its
+defaults), "contiguous, default" the step before issue 15 and a PyTorch user's default,
+"channels_last, reuse" the train.memory_format option. Checks the
 targets: Mono and MaxPool as users run them >= 1.2x the plain PyTorch FuseNet-SF3 at its
 default (full width, 320x240); each multi-view variant <= 15% more per image than Mono at
 the same setting; peak memory above the model within 2% of the peer's at the same setting."""
@@ -35,7 +36,7 @@ for r in rows:
     print(f"{r['case']:<16}{setting(r):<26}{r['width']:>6.2f}{size:>9}{r['s_per_image']:>8.3f}"
           f"{rel:>8.2f}x{speedup:>8.2f}x{r.get('system_s_per_step', float('nan')):>11.2f}"
           f"{r['peak_above_model_mib']:>16.0f}")
-    users = setting(r) == "channels_last, reuse"
+    users = setting(r) == "contiguous, reuse"
     if users and r["case"] in ("augment", "bayesian", "maxpool") and rel > 1.15:
         ok = False
         print(f"  target missed: {r['case']} costs {100 * (rel - 1):.0f}% more per image than mono (limit 15%)")

@@ -55,7 +55,7 @@ std::vector<double> losses(const fs::path& run) {
 }
 
 void train(const fs::path& out, const std::string& variant, OpsPath path, bool resume = false,
-           int64_t stop_after = 0, const std::string& memory_format = "channels_last") {
+           int64_t stop_after = 0, const std::string& memory_format = "contiguous") {
   std::string yaml;
   const auto c =
       tiny_config(out, variant,
