@@ -15,6 +15,7 @@ model:
   max_depth: 10.0             # metres
   occlusion_tol: 0.05         # relative depth difference of the warping's occlusion test
   vgg16: ""                   # ImageNet VGG16 weights (torchvision state dict) for the encoders
+  init: ""                    # fine-tuning: all weights from a checkpoint or plain export (optimiser, schedule afresh)
 data:
   classes: nyu13              # nyu13 | nyu40 | a file with one class name per line
   width: 320                  # network input (images resized: colour bicubic, depth/labels nearest)

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # The main job on the synthetic default, end to end (README, "The two commands"):
-# build the tools, generate a small synthetic world, track it with the pose module
-# (DVO poses, not the true ones), train the demo configs of FuseNet-SF3 (single view)
-# and MVCNet-MaxPool, fuse 50 views into every test keyframe, evaluate, and print the
-# table. Everything goes to runs/demo/ (replaced on every run). About 20 minutes on
-# 2 CPU cores, build included.
+# build the tools, generate the synthetic world (160 rooms, 120 for training and 40
+# unseen), track it with the pose module (DVO poses, not the true ones), pretrain one
+# network (configs/demo/pretrain.yaml, the stand-in for the paper's ImageNet start),
+# fine-tune FuseNet-SF3 (single view) and MVCNet-MaxPool from it, fuse 50 views into
+# every test keyframe, evaluate (single view, fused, multi-view consistency) and print
+# the table. Everything goes to runs/demo/ (replaced on every run). About 20 minutes on
+# 2 CPU cores, build included; scripts/study.sh runs the full comparison.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${BUILD_DIR:-build}"
@@ -19,18 +21,24 @@ bin="$build/bin"
 rm -rf "$out"
 mkdir -p "$out"
 
-stamp "synthetic world: 8 rooms x 150 frames, 160x120 (6 train / 2 test scenes)"
-"$bin/mvcnet-synth" --out "$out/synth" --scenes 8 --frames 150 --width 160 --height 120 \
-  --keyframe-every 15 --radius 15 --seed 0 --preview
+stamp "synthetic world: 160 rooms x 18 frames, 160x120 (120 train / 40 test rooms), seed 1"
+"$bin/mvcnet-synth" --out "$out/synth" --scenes 160 --frames 18 --width 160 --height 120 \
+  --keyframe-every 6 --radius 6 --seed 1 --preview
 
 stamp "tracking every scene with the dense RGB-D odometry"
-MVCNET_BIN="$bin" scripts/track_dataset.sh "$out/synth" "$out/track" --keyframe-every 15 \
-  --radius 15 >"$out/track.log" 2>&1 || { cat "$out/track.log"; exit 1; }
-grep -h "RPE per frame" "$out/track.log" | sed 's/^.*\] /  /' || true
+MVCNET_BIN="$bin" scripts/track_dataset.sh "$out/synth" "$out/track" --keyframe-every 6 \
+  --radius 6 >"$out/track.log" 2>&1 || { cat "$out/track.log"; exit 1; }
+grep -h "RPE per frame" "$out/track.log" |
+  sed 's/.*RPE per frame \([0-9.]*\) mm \/ \([0-9.]*\) deg.*/\1 \2/' |
+  awk '{ n++; t += $1; r += $2; if (n == 1 || $1 < lo) lo = $1; if ($1 > hi) hi = $1 }
+    END { if (n) printf "  %d scenes: RPE per frame %.2f mm on average (%.2f to %.2f), %.3f deg\n", n, t / n, lo, hi, r / n }'
+
+stamp "pretraining configs/demo/pretrain.yaml (MVCNet-Mono from scratch: the shared start)"
+"$bin/mvcnet-train" --config configs/demo/pretrain.yaml
 
 reports=()
 for model in fusenet_sf3 mvcnet_maxpool; do
-  stamp "training configs/demo/$model.yaml"
+  stamp "fine-tuning configs/demo/$model.yaml from the pretraining"
   "$bin/mvcnet-train" --config "configs/demo/$model.yaml"
   stamp "fusing 50 views into every test keyframe ($model)"
   "$bin/mvcnet-fuse" --model "$out/$model/model.pt" --sequences "$out/track" --split test \
@@ -42,12 +50,15 @@ for model in fusenet_sf3 mvcnet_maxpool; do
   reports+=("$out/$model/eval/report.json")
 done
 
-stamp "results (test scenes, 13 classes, %)"
-"$bin/mvcnet-eval" --compare "${reports[@]}" --out "$out/results.md"
+stamp "results (test keyframes of the 40 unseen rooms, 13 classes, %)"
+"$bin/mvcnet-eval" --compare "${reports[@]}" --out "$out/results.md" --json "$out/results.json" \
+  --chart "$out/results.png"
 cat <<EOT
 
 Pictures: $out/synth/preview.png (the data), $out/<model>/curves.png (training),
 $out/<model>/fused/color/ (single-view, fused and ground-truth labels in the paper's
-colours), $out/<model>/eval/errors/ and confusion_*.png; tables: $out/results.md and
-$out/<model>/eval/report.md. Total: $(( $(date +%s) - start )) s.
+colours), $out/<model>/eval/errors/ and confusion_*.png, $out/results.png (the table);
+tables: $out/results.md and $out/<model>/eval/report.md. Consistency: the share of
+keyframe pixels labelled as the network labels the same surface point in the fused views.
+Total: $(( $(date +%s) - start )) s.
 EOT

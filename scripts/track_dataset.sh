@@ -16,17 +16,39 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 track=${MVCNET_BIN:-$root/build/bin}/mvcnet-track
 [ -x "$track" ] || { echo "$track not built (cmake --build build)" >&2; exit 1; }
 mkdir -p "$out"
-n=0
+# Scenes are tracked MVCNET_TRACK_JOBS at a time (default: the cores), one thread each:
+# a scene of a few dozen frames spends much of its time starting up and writing, which
+# one thread per scene keeps the cores busy through. Each scene's log is printed whole,
+# in scene order.
+jobs=${MVCNET_TRACK_JOBS:-$(nproc)}
+per_job=()
+if [ "$jobs" -gt 1 ] && [[ " $* " != *" --threads "* ]]; then per_job=(--threads 1); fi
+logs=$(mktemp -d)
+trap 'rm -rf "$logs"' EXIT
+scenes=()
 for scene in "$data"/*/; do
   scene=${scene%/}
   [ -f "$scene/rgb.txt" ] || continue
   name=$(basename "$scene")
+  scenes+=("$name")
   args=(--tum "$scene" --out "$out/$name" --config "$root/configs/track.yaml")
   [ -f "$scene/keyframes.txt" ] && args+=(--keyframes "$scene/keyframes.txt")
   [ -f "$scene/groundtruth.txt" ] && args+=(--evaluate "$scene/groundtruth.txt")
-  "$track" "${args[@]}" "$@"
-  n=$((n + 1))
+  while [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do wait -n || true; done
+  ( rc=0; "$track" "${args[@]}" "${per_job[@]}" "$@" >"$logs/$name.log" 2>&1 || rc=$?
+    echo "$rc" >"$logs/$name.rc" ) &
 done
+wait
+n=${#scenes[@]}
 [ "$n" -gt 0 ] || { echo "$data: no scene folders (with rgb.txt)" >&2; exit 1; }
+failed=0
+for name in "${scenes[@]}"; do
+  cat "$logs/$name.log"
+  if [ "$(cat "$logs/$name.rc" 2>/dev/null || echo 1)" != 0 ]; then
+    echo "tracking $data/$name failed (above)" >&2
+    failed=1
+  fi
+done
+[ "$failed" = 0 ] || exit 1
 [ -f "$data/splits.yaml" ] && cp "$data/splits.yaml" "$out/splits.yaml"
 echo "tracked $n scenes of $data into $out"

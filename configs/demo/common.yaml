@@ -1,18 +1,21 @@
-# What makes the demo train in minutes on 2 CPU cores: a quarter-width network at
-# 96x72, trained from scratch with a larger learning rate than the paper's (which
-# starts from ImageNet VGG16 weights), halved every 400 iterations. At 128x96 the same
-# time buys 700 iterations and gave lower scores.
+# What makes the demo and the study train in minutes on 2 CPU cores (README, The demo),
+# chosen on the development world (mvcnet-synth --seed 0; the demo's is seed 1): a
+# quarter-width network at 96x72; Adam (72.4 against SGD's 64.9 % pixel accuracy after
+# 1200 iterations from scratch); median-frequency class weights (mIoU 23.0 against 19.3 %
+# after 1000); and many short rooms rather than few long ones (160 rooms x 18 frames
+# gave 29.8 % mIoU after 1000 iterations where 40 x 60 gave 23.0). No validation: the
+# test rooms do not choose a model; the last weights are exported.
 model:
   width: 0.25
   dropout: 0.1
 data:
   width: 96
   height: 72
+  val: []
+  val_split: ""
 train:
-  iterations: 1200
-  lr: 0.05
-  lr_step: 400
-  lr_decay: 0.5
+  optimizer: adam
+  weight_decay: 1.0e-4
+  class_weights: median_frequency
   log_every: 20
-  val_every: 300
-  checkpoint_every: 300
+  checkpoint_every: 200

@@ -1,5 +1,5 @@
-# The demo's FuseNet-SF3 (scripts/demo.sh).
-base: [../fusenet_sf3.yaml, ../datasets/demo.yaml, common.yaml]
+# The demo's FuseNet-SF3 (scripts/demo.sh), fine-tuned from the pretraining.
+base: [../fusenet_sf3.yaml, ../datasets/demo.yaml, common.yaml, finetune.yaml]
 run:
   name: demo_fusenet_sf3
   output: runs/demo/fusenet_sf3

@@ -1,5 +1,5 @@
-# The demo's MVCNet-MaxPool (scripts/demo.sh).
-base: [../mvcnet_maxpool.yaml, ../datasets/demo.yaml, common.yaml]
+# The demo's MVCNet-MaxPool (scripts/demo.sh), fine-tuned from the pretraining.
+base: [../mvcnet_maxpool.yaml, ../datasets/demo.yaml, common.yaml, finetune.yaml]
 run:
   name: demo_mvcnet_maxpool
   output: runs/demo/mvcnet_maxpool

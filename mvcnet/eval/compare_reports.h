@@ -1,13 +1,44 @@
 #pragma once
 
+#include <opencv2/core.hpp>
+
 #include <string>
 #include <vector>
 
 namespace mvcnet::eval {
 
-// The demo's final table: one row per report.json (mvcnet-eval), single-view and fused
-// pixel accuracy / class accuracy / mean IoU side by side, as Markdown. Errors name the
-// file.
-std::string compare_reports(const std::vector<std::string>& report_files);
+// A score over the runs of one method: mean and sample standard deviation (0 for one
+// run); n counts the runs that have it (consistency needs fused views).
+struct Statistic {
+  double mean = 0, std = 0;
+  int n = 0;
+};
+
+struct SetSummary {
+  Statistic pixel_accuracy, class_accuracy, mean_iou, consistency;
+};
+
+// The reports of one method (report.json "method"), in the order first given.
+struct MethodSummary {
+  std::string method;
+  int runs = 0;
+  SetSummary single, fused;
+};
+
+// Reads mvcnet-eval report.json files and groups them by method. Errors name the file.
+std::vector<MethodSummary> summarize_reports(const std::vector<std::string>& report_files);
+
+// One row per method: single-view and fused pixel accuracy / class accuracy / mean IoU /
+// consistency side by side, as Markdown; "mean ± std (n runs)" where a method has several
+// reports (seeds).
+std::string comparison_table(const std::vector<MethodSummary>& methods);
+std::string compare_reports(const std::vector<std::string>& report_files);  // both of the above
+
+// The same as JSON: [{method, runs, single: {pixel_accuracy: {mean, std, n}, ...}, fused}].
+std::string comparison_json(const std::vector<MethodSummary>& methods);
+
+// Bars of single-view and fused mIoU, pixel accuracy and consistency per method, with
+// error bars of one standard deviation.
+cv::Mat comparison_chart(const std::vector<MethodSummary>& methods);
 
 }  // namespace mvcnet::eval

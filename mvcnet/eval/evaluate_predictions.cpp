@@ -103,6 +103,19 @@ Evaluation evaluate_predictions(const EvaluateOptions& o) {
   }
   progress.finish();
   for (auto& s : ev.sets) s.scores = s.confusion.scores();
+  const fs::path views = fs::path(o.pred) / "views";
+  if (fs::is_directory(views) && !fs::is_empty(views)) {
+    ConsistencyOptions c;
+    c.pred = o.pred;
+    c.occlusion_tol = o.occlusion_tol;
+    c.progress = o.progress;
+    if (o.sequences.empty())
+      c.sequence_files = fused_sequence_files(o.pred);
+    else
+      for (const auto& f : data::SequenceDataset::find_sequence_files(o.sequences))
+        c.sequence_files[io::sequence_name(f)] = f;
+    ev.consistency = multi_view_consistency(c);
+  }
   return ev;
 }
 

@@ -3,10 +3,12 @@
 #pragma once
 
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "mvcnet/eval/confusion_matrix.h"
+#include "mvcnet/eval/view_consistency.h"
 
 namespace mvcnet::eval {
 
@@ -20,6 +22,10 @@ struct EvaluateOptions {
   std::vector<std::string> class_names;  // K names for labels 1..K
   std::string out;                       // report folder
   std::string method = "prediction";     // the row label in report.md (e.g. FuseNet-SF3)
+  // Multi-view consistency (view_consistency.h), when pred has views/: the fused
+  // sequences (folders or files; empty: the files mvcnet-fuse recorded in summary.json).
+  std::vector<std::string> sequences;
+  double occlusion_tol = 0.05;
   bool error_maps = true;
   bool progress = true;
 };
@@ -32,13 +38,14 @@ struct PredictionSet {
 
 struct Evaluation {
   std::vector<PredictionSet> sets;
-  std::vector<std::string> images;  // names evaluated
-  int width = 0, height = 0;        // resolution of the comparison (the predictions')
-  bool resized_truth = false;       // ground truth resized (nearest) to the predictions
+  std::vector<std::string> images;         // names evaluated
+  int width = 0, height = 0;               // resolution of the comparison (the predictions')
+  bool resized_truth = false;              // ground truth resized (nearest) to the predictions
+  std::optional<Consistency> consistency;  // when the predictions have views/
 };
 
 // Errors name the file: a prediction without ground truth, unreadable images, labels
-// above K, prediction sets with different images.
+// above K, prediction sets with different images, views without their sequence file.
 Evaluation evaluate_predictions(const EvaluateOptions& options);
 
 }  // namespace mvcnet::eval

@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <sstream>
 
 #include "mvcnet/io/atomic_file.h"
@@ -80,18 +81,36 @@ cv::Mat confusion_image(const ConfusionMatrix& c, const std::vector<std::string>
 
 void write_report(const Evaluation& ev, const EvaluateOptions& o) {
   fs::create_directories(o.out);
+  const auto& mv = ev.consistency;
+  // The share agreeing for a prediction set, when measured (single and fused only).
+  auto consistency_of = [&](const std::string& set) -> std::optional<double> {
+    if (!mv) return std::nullopt;
+    if (set == "single") return mv->single;
+    if (set == "fused") return mv->fused;
+    return std::nullopt;
+  };
   io::Json sets = io::Json::object();
-  for (const auto& s : ev.sets) sets.set(s.name, scores_json(s.scores, o.class_names));
-  const io::Json report = io::Json::object()
-                              .set("method", o.method)
-                              .set("predictions", o.pred)
-                              .set("ground_truth", o.gt)
-                              .set("images", int64_t(ev.images.size()))
-                              .set("width", ev.width)
-                              .set("height", ev.height)
-                              .set("ground_truth_resized", ev.resized_truth)
-                              .set("classes", o.class_names)
-                              .set("sets", sets);
+  for (const auto& s : ev.sets) {
+    io::Json j = scores_json(s.scores, o.class_names);
+    if (const auto c = consistency_of(s.name)) j.set("consistency", *c);
+    sets.set(s.name, j);
+  }
+  io::Json report = io::Json::object()
+                        .set("method", o.method)
+                        .set("predictions", o.pred)
+                        .set("ground_truth", o.gt)
+                        .set("images", int64_t(ev.images.size()))
+                        .set("width", ev.width)
+                        .set("height", ev.height)
+                        .set("ground_truth_resized", ev.resized_truth)
+                        .set("classes", o.class_names)
+                        .set("sets", sets);
+  if (mv)
+    report.set("consistency", io::Json::object()
+                                  .set("keyframes", mv->keyframes)
+                                  .set("views", mv->views)
+                                  .set("pixels", mv->pixels)
+                                  .set("occlusion_tol", mv->occlusion_tol));
   io::write_text_atomically((fs::path(o.out) / "report.json").string(), report.dump(2) + "\n");
 
   std::ostringstream md;
@@ -101,10 +120,19 @@ void write_report(const Evaluation& ev, const EvaluateOptions& o) {
      << o.class_names.size() << " classes, void excluded. Predictions: `" << o.pred
      << "`, ground truth: `" << o.gt << "`.\n\n"
      << "## Accuracy (%, layout of the paper's Tables I and II)\n\n"
-     << "| method | pixelwise | classwise | IoU |\n|---|---|---|---|\n";
-  for (const auto& s : ev.sets)
+     << "| method | pixelwise | classwise | IoU | consistency |\n|---|---|---|---|---|\n";
+  for (const auto& s : ev.sets) {
+    const auto c = consistency_of(s.name);
     md << "| " << set_label(s.name, o.method) << " | " << pct(s.scores.pixel_accuracy) << " | "
-       << pct(s.scores.class_accuracy) << " | " << pct(s.scores.mean_iou) << " |\n";
+       << pct(s.scores.class_accuracy) << " | " << pct(s.scores.mean_iou) << " | "
+       << (c ? pct(*c) : "-") << " |\n";
+  }
+  if (mv)
+    md << "\nConsistency: the share of keyframe pixels whose label equals the network's "
+          "single-view label for the same surface point in a fused view (warped with the "
+          "sequence poses and the keyframe depth, occlusion tolerance "
+       << mv->occlusion_tol << "), averaged over " << mv->views << " (keyframe, view) pairs of "
+       << mv->keyframes << " keyframes (" << mv->pixels << " pixel pairs).\n";
   md << "\n## Class-wise IoU (%, layout of the paper's Table III)\n\n| method |";
   for (const auto& n : o.class_names) md << " " << n << " |";
   md << " average |\n|---|";

@@ -70,8 +70,14 @@ FrameChunk to_device(FrameChunk c, const torch::Device& device) {
   return {to_device(c.rgb, device), to_device(c.depth, device), to_device(c.T_frame_key, device)};
 }
 
-void write_summary(const FuseOptions& o, const FuseSummary& s, const model::Predictor& predictor) {
+void write_summary(const FuseOptions& o, const FuseSummary& s, const model::Predictor& predictor,
+                   const data::SequenceDataset& d) {
   const auto& info = predictor.info();
+  // Where each keyframe's sequence is, for mvcnet-eval's consistency (absolute: the
+  // evaluation may run elsewhere).
+  io::Json files = io::Json::object();
+  for (int64_t i = 0; i < d.size(); ++i)
+    files.set(io::sequence_name(d.file(i)), std::filesystem::absolute(d.file(i)).string());
   io::write_text_atomically((std::filesystem::path(o.out) / "summary.json").string(),
                             io::Json::object()
                                     .set("processes", s.processes)
@@ -90,6 +96,7 @@ void write_summary(const FuseOptions& o, const FuseSummary& s, const model::Pred
                                     .set("fusion_s", s.fusion_s)
                                     .set("write_s", s.write_s)
                                     .set("fusion_share_of_network_plus_fusion", s.fusion_share())
+                                    .set("sequence_files", files)
                                     .dump(2) +
                                 "\n");
 }
@@ -163,17 +170,19 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
     s.network_s += since(t);
     // Stage 4, fuse: the keyframe's scores plus every chosen frame's, warped, chunk by chunk.
     torch::Tensor fused = key_scores.clone();
+    const std::string name = io::sequence_name(d.file(i));
     for (size_t b = 0; b < chosen.size(); b += size_t(o.batch)) {
       t = Clock::now();
-      const auto chunk = to_device(
-          load_frames(
-              d, i,
-              {chosen.begin() + b, chosen.begin() + std::min(chosen.size(), b + size_t(o.batch))}),
-          device);
+      const std::vector<int> frames(chosen.begin() + b,
+                                    chosen.begin() + std::min(chosen.size(), b + size_t(o.batch)));
+      const auto chunk = to_device(load_frames(d, i, frames), device);
       s.load_s += since(t);
       t = Clock::now();
       const auto scores = predictor.scores(chunk.rgb, chunk.depth);
       s.network_s += since(t);
+      t = Clock::now();
+      write_view_labels(o.out, name, scores.cpu(), frames);
+      s.write_s += since(t);
       t = Clock::now();
       fused += model::warped_score_sum(scores, key_depth, chunk.depth, chunk.T_frame_key, key_K,
                                        info.occlusion_tol);
@@ -182,8 +191,7 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
 
     // Stage 5, write.
     t = Clock::now();
-    write_keyframe_outputs(o.out, io::sequence_name(d.file(i)), key_scores.cpu(), fused.cpu(),
-                           key.labels, o.probabilities);
+    write_keyframe_outputs(o.out, name, key_scores.cpu(), fused.cpu(), key.labels, o.probabilities);
     s.write_s += since(t);
     total_views += int64_t(chosen.size());
     ++s.keyframes;
@@ -214,7 +222,7 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
   }
   s.views_per_keyframe = s.keyframes ? double(total_views) / s.keyframes : 0;
   s.seconds = since(t_start);
-  if (world->leader()) write_summary(o, s, predictor);
+  if (world->leader()) write_summary(o, s, predictor, d);
   world->finish();
   return s;
 }

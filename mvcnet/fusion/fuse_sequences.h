@@ -52,7 +52,9 @@ std::vector<int> uniform_views(int count, int views);
 // Writes OUT/single/<name>.png and OUT/fused/<name>.png (labels 1..K), OUT/color/
 // <name>_{single,fused}.png (the paper's colours), OUT/gt/<name>.png (the keyframe's
 // labels at the model resolution, where it has them), OUT/probabilities/<name>.npy with
-// `probabilities`, and OUT/summary.json; <name> = io::sequence_name. All atomic.
+// `probabilities`, OUT/views/<name>/<frame>.png (every fused view's own labels, for
+// mvcnet-eval's consistency) and OUT/summary.json (with each keyframe's sequence file);
+// <name> = io::sequence_name. All atomic.
 FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& options);
 
 }  // namespace mvcnet::fusion

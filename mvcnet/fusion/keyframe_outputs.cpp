@@ -13,7 +13,7 @@ namespace fs = std::filesystem;
 }
 
 void create_output_folders(const std::string& out, bool probabilities) {
-  for (const char* sub : {"single", "fused", "color", "gt"})
+  for (const char* sub : {"single", "fused", "color", "gt", "views"})
     fs::create_directories(fs::path(out) / sub);
   if (probabilities) fs::create_directories(fs::path(out) / "probabilities");
 }
@@ -35,6 +35,16 @@ void write_keyframe_outputs(const std::string& out_dir, const std::string& name,
   }
   if (probabilities)
     io::write_npy((out / "probabilities" / (name + ".npy")).string(), fused_scores[0].softmax(0));
+}
+
+void write_view_labels(const std::string& out, const std::string& name, const at::Tensor& scores,
+                       const std::vector<int>& frames) {
+  const fs::path dir = fs::path(out) / "views" / name;
+  fs::create_directories(dir);
+  const at::Tensor labels = scores.argmax(1) + 1;
+  for (size_t k = 0; k < frames.size(); ++k)
+    io::write_png((dir / (std::to_string(frames[k]) + ".png")).string(),
+                  data::label_image(labels[int64_t(k)]));
 }
 
 }  // namespace mvcnet::fusion

@@ -45,13 +45,13 @@ def fuse(self, rgb: Tensor, depth: Tensor, T_frame_key: Tensor, K: Tensor) -> Te
     return scores[0:1] + warped.sum(0, keepdim=True)
 )JIT";
 
-std::string attribute_name(const std::string& dotted) {
+}  // namespace
+
+std::string export_attribute_name(const std::string& dotted) {
   std::string s = dotted;
   std::replace(s.begin(), s.end(), '.', '_');
   return s;
 }
-
-}  // namespace
 
 torch::jit::Module export_torchscript(FuseNet& net, const ModelInfo& info) {
   info.validate();
@@ -62,12 +62,12 @@ torch::jit::Module export_torchscript(FuseNet& net, const ModelInfo& info) {
   // into an attribute read instead of a constant.
   std::unordered_map<const c10::TensorImpl*, std::string> names;
   for (const auto& p : net->named_parameters()) {
-    module.register_parameter(attribute_name(p.key()), p.value(), false);
-    names[p.value().unsafeGetTensorImpl()] = attribute_name(p.key());
+    module.register_parameter(export_attribute_name(p.key()), p.value(), false);
+    names[p.value().unsafeGetTensorImpl()] = export_attribute_name(p.key());
   }
   for (const auto& b : net->named_buffers()) {
-    module.register_buffer(attribute_name(b.key()), b.value());
-    names[b.value().unsafeGetTensorImpl()] = attribute_name(b.key());
+    module.register_buffer(export_attribute_name(b.key()), b.value());
+    names[b.value().unsafeGetTensorImpl()] = export_attribute_name(b.key());
   }
   // What nn.Module has and a Module built here does not: eval() and torch.jit.freeze
   // read it.

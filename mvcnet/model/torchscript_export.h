@@ -25,6 +25,10 @@ namespace mvcnet::model {
 // (InferenceGraph::plain): parameters and buffers are attributes.
 torch::jit::Module export_torchscript(FuseNet& net, const ModelInfo& info);
 
+// The attribute an export keeps a parameter or buffer of the C++ module under (its
+// dotted name with '.' -> '_').
+std::string export_attribute_name(const std::string& dotted);
+
 // Defines the module's fuse method (above) on an export, plain or frozen.
 void define_fuse(torch::jit::Module& module);
 

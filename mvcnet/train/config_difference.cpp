@@ -14,6 +14,7 @@ namespace {
 const std::map<std::string, std::string>& keys_added_since() {
   static const std::map<std::string, std::string> added{
       {"train.memory_format", "contiguous"},  // issue 15; NCHW before
+      {"model.init", ""},                     // issue 16; trained from scratch (or vgg16) before
   };
   return added;
 }

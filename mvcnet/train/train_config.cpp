@@ -33,6 +33,11 @@ TrainConfig read_train_config(config::Section root) {
   c.vgg16 = m.text("vgg16", c.vgg16);
   if (!c.vgg16.empty() && o.width != 1.0)
     throw config::ConfigError(m.where("vgg16") + " needs model.width 1 (VGG16's channels)");
+  c.init = m.text("init", c.init);
+  c.init_where = m.where("init");
+  if (!c.init.empty() && !c.vgg16.empty())
+    throw config::ConfigError(m.where("init") + " and " + m.where("vgg16") +
+                              " are both set: the weights come from one of them");
 
   auto d = root.section("data");
   c.classes = d.text("classes", c.classes);

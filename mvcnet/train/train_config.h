@@ -20,6 +20,10 @@ struct TrainConfig {
   // model
   model::ModelInfo info;  // architecture, classes, resolution, variant, occlusion tolerance
   std::string vgg16;      // optional ImageNet VGG16 weights (torchvision layout) for the encoders
+  // Fine-tuning: every weight and buffer from a checkpoint or plain export
+  // (model/weight_init.h); the optimiser and schedule start afresh. Ignored on --resume.
+  std::string init;
+  std::string init_where;  // "file: key 'model.init'", for errors found when it is read
   // data
   std::string classes = "nyu13";  // nyu13 | nyu40 | a file of class names (-> info.class_names)
   std::vector<std::string> train, val;  // folders of */sequences/*.yaml, or sequence files

@@ -24,6 +24,7 @@
 #include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/model/torchscript_export.h"
 #include "mvcnet/model/vgg16_import.h"
+#include "mvcnet/model/weight_init.h"
 #include "mvcnet/train/config_difference.h"
 #include "mvcnet/train/training_curves.h"
 #include "mvcnet/train/validation.h"
@@ -394,6 +395,14 @@ void Trainer::build() {
     torch::manual_seed(int64_t(c.seed));
     state_.net = model::FuseNet(c.info.options);
     if (!c.vgg16.empty()) model::load_vgg16(state_.net, c.vgg16);
+    if (!c.init.empty()) {
+      try {
+        const int64_t n = model::init_weights_from(state_.net, c.info, c.init);
+        spdlog::info("initialised {} tensors from {} (model.init)", n, c.init);
+      } catch (const std::exception& e) {
+        throw std::runtime_error(c.init_where + ": " + e.what());
+      }
+    }
     make_optimizer(state_.net);
   }
   state_.progress.config = options_.config_yaml;

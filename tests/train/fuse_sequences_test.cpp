@@ -81,6 +81,17 @@ TEST_F(FuseTest, ChunkedFusionOfSampledViewsEqualsFusingThemAtOnce) {
       T.push_back(torch::from_blob(const_cast<float*>(m.data()), {4, 4}, torch::kFloat).clone());
     }
     const auto scores = predictor->scores(torch::stack(rgb), torch::stack(depth));
+    // Every fused view's own labels, named by its frame index, for the consistency.
+    const auto chosen = fusion::uniform_views(int(order.size()), 4);
+    for (size_t k = 0; k < chosen.size(); ++k) {
+      const auto view = dir_ / "out/views" / io::sequence_name(d.file(i)) /
+                        (std::to_string(order[chosen[k]]) + ".png");
+      ASSERT_TRUE(fs::is_regular_file(view)) << view;
+      EXPECT_EQ(cv::countNonZero(io::read_labels(view.string()) !=
+                                 data::label_image(scores[int64_t(k) + 1].argmax(0) + 1)),
+                0)
+          << view;
+    }
     const auto fused = model::bayesian_fuse(scores, torch::stack(depth), torch::stack(T), key.K,
                                             predictor->info().occlusion_tol);
     const std::string name = io::sequence_name(d.file(i));
@@ -127,6 +138,13 @@ TEST_F(FuseTest, ChunkedFusionOfSampledViewsEqualsFusingThemAtOnce) {
   EXPECT_EQ(from_pngs.images.size(), files.size());
   for (size_t k = 0; k < 2; ++k)
     EXPECT_EQ(from_pngs.sets[k].confusion.counts(), from_sequences.sets[k].confusion.counts());
+  // The consistency finds the sequences through summary.json.
+  ASSERT_TRUE(from_pngs.consistency.has_value());
+  EXPECT_EQ(from_pngs.consistency->keyframes, int64_t(files.size()));
+  EXPECT_GT(from_pngs.consistency->views, 0);
+  EXPECT_LE(from_pngs.consistency->views, 4 * int64_t(files.size()));
+  EXPECT_GT(from_pngs.consistency->single, 0.0);
+  EXPECT_LE(from_pngs.consistency->single, 1.0);
 }
 
 TEST_F(FuseTest, NoViewsLeavesTheSingleViewPrediction) {

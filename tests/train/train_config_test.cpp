@@ -115,6 +115,11 @@ TEST(TrainConfig, ResumeDifferencesNameTheKeyAndBothValues) {
   EXPECT_EQ(train::config_difference(
                 before, "train:\n  lr: 0.01\n  iterations: 10\n  memory_format: contiguous\n"),
             "");
+  // model.init (issue 16): a run written before it started from scratch.
+  EXPECT_EQ(train::config_difference("model:\n  width: 1\n", "model:\n  width: 1\n  init: \"\"\n"),
+            "");
+  EXPECT_EQ(train::config_difference("model:\n  width: 1\n", "model:\n  width: 1\n  init: a.pt\n"),
+            "key 'model.init': \"\" in the run, a.pt now");
   EXPECT_EQ(train::config_difference("a: [1, 2]\n", "a: [1, 3]\n"),
             "key 'a': [1, 2] in the run, [1, 3] now");
   EXPECT_EQ(train::config_difference("a: 1\n", "b: 1\n"), "key 'a': 1 in the run, (absent) now");
@@ -169,6 +174,9 @@ TEST(TrainConfig, InconsistentSettingsAreErrorsNamingTheKey) {
   EXPECT_NE(message("fusenet_sf3.yaml", {"model.vgg16=x.pt", "model.width=0.5"})
                 .find("needs model.width 1"),
             std::string::npos);
+  const auto both = message("fusenet_sf3.yaml", {"model.vgg16=x.pt", "model.init=y.pt"});
+  EXPECT_NE(both.find("key 'model.init'"), std::string::npos) << both;
+  EXPECT_NE(both.find("key 'model.vgg16' are both set"), std::string::npos) << both;
   // The error names the file that set the key (here the base file).
   EXPECT_NE(message("fusenet_sf3.yaml", {"data.train=[]"}).find("key 'data.train'"),
             std::string::npos);

@@ -123,6 +123,51 @@ TEST(Trainer, ResumeChecksTheConfigAndARunIsNotOverwritten) {
   EXPECT_THROW(run(tiny_config(fresh, "mono", {}, &yaml), yaml, true), std::runtime_error);
 }
 
+// model.init: a MaxPool run fine-tuned from a Mono run starts from its weights (with a
+// learning rate of 1e-12 one step leaves them within 1e-9), at iteration 1 with a fresh
+// optimiser; a network of another width is refused naming the key and the tensor.
+TEST(Trainer, FineTuningStartsFromTheCheckpointsWeightsWithAFreshSchedule) {
+  const auto pretrained = run_dir("pretrained");
+  std::string yaml;
+  run(tiny_config(pretrained, "mono", {}, &yaml), yaml);
+  const auto init = (pretrained / "checkpoints/last.pt").string();
+  const auto tuned = run_dir("tuned");
+  const auto c =
+      tiny_config(tuned, "maxpool",
+                  {"model.init=" + init, "train.iterations=1", "train.lr=1e-12", "train.momentum=0",
+                   "train.weight_decay=0", "train.checkpoint_every=1"},
+                  &yaml);
+  const auto r = run(c, yaml);
+  EXPECT_EQ(r.iteration, 1);
+  auto [a, ia] = model::load_model_checkpoint(init);
+  auto [b, ib] = model::load_model_checkpoint((tuned / "checkpoints/last.pt").string());
+  EXPECT_EQ(ib.variant, "maxpool");
+  const auto pb = b->named_parameters();
+  for (const auto& p : a->named_parameters())
+    EXPECT_TRUE(torch::allclose(pb[p.key()], p.value(), 0, 1e-9)) << p.key();
+  // A scratch run from the same seed starts elsewhere: the comparison above can fail.
+  const auto scratch = run_dir("scratch");
+  run(tiny_config(scratch, "maxpool",
+                  {"train.iterations=1", "train.lr=1e-12", "train.checkpoint_every=1"}, &yaml),
+      yaml);
+  auto [s, is] = model::load_model_checkpoint((scratch / "checkpoints/last.pt").string());
+  EXPECT_FALSE(
+      torch::allclose(s->named_parameters()[0].value(), a->named_parameters()[0].value(), 0, 1e-3));
+
+  const auto wide = run_dir("wide");
+  try {
+    run(tiny_config(wide, "maxpool", {"model.init=" + init, "model.width=0.125"}, &yaml), yaml);
+    FAIL() << "a wider network took the weights";
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("key 'model.init'"), std::string::npos) << m;
+    EXPECT_NE(m.find(init + ": tensor 'rgb1."), std::string::npos) << m;
+    EXPECT_NE(m.find("[4, 3, 3, 3] in the file, [8, 3, 3, 3] in the network being trained"),
+              std::string::npos)
+        << m;
+  }
+}
+
 // The metrics lines of a run, as parsed JSON objects.
 std::vector<YAML::Node> metrics_of(const fs::path& out) {
   std::ifstream in(out / "metrics.jsonl");

@@ -81,11 +81,15 @@ int main(int argc, char** argv) {
   try {
     const auto r = mvcnet::train::train(config, o);
     if (env.rank != 0) return 0;
-    if (r.finished)
+    if (r.finished && r.best_miou >= 0)
       spdlog::info(
           "{}: {} iterations in {:.0f} s; best validation mIoU {:.2f}% (iteration {}); "
           "model {}/model.pt",
           config.name, r.iteration, r.seconds, 100 * r.best_miou, r.best_iteration, config.output);
+    else if (r.finished)
+      spdlog::info(
+          "{}: {} iterations in {:.0f} s (no validation: the last weights); model {}/model.pt",
+          config.name, r.iteration, r.seconds, config.output);
     else
       spdlog::info("{}: stopped at iteration {} (checkpoint written); continue with --resume",
                    config.name, r.iteration);

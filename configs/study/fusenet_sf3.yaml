@@ -1,0 +1,6 @@
+# The study's fusenet_sf3: the variant's own settings, the demo's size and optimiser, fine-tuned
+# from the study's pretraining (scripts/study.sh sets run.output and train.seed).
+base: [../fusenet_sf3.yaml, ../datasets/study.yaml, ../demo/common.yaml, finetune.yaml]
+run:
+  name: study_fusenet_sf3
+  output: runs/study/fusenet_sf3/seed0

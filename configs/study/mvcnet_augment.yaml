@@ -1,0 +1,6 @@
+# The study's mvcnet_augment: the variant's own settings, the demo's size and optimiser, fine-tuned
+# from the study's pretraining (scripts/study.sh sets run.output and train.seed).
+base: [../mvcnet_augment.yaml, ../datasets/study.yaml, ../demo/common.yaml, finetune.yaml]
+run:
+  name: study_mvcnet_augment
+  output: runs/study/mvcnet_augment/seed0

@@ -1,0 +1,73 @@
+// mvcnet-eval --compare: reports grouped by method, mean ± sample standard deviation
+// over a method's runs (seeds), consistency where measured, and the chart.
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "mvcnet/eval/compare_reports.h"
+
+namespace mvcnet::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string report(const fs::path& dir, const std::string& name, const std::string& method,
+                   double miou, const std::string& extra = "") {
+  const auto f = dir / (name + ".json");
+  std::ofstream(f) << "{\"method\": \"" << method << "\", \"sets\": {"
+                   << "\"single\": {\"pixel_accuracy\": 0.5, \"class_accuracy\": 0.25, "
+                   << "\"mean_iou\": " << miou << extra << "}, "
+                   << "\"fused\": {\"pixel_accuracy\": 0.75, \"class_accuracy\": 0.5, "
+                   << "\"mean_iou\": " << miou + 0.05 << "}}}\n";
+  return f.string();
+}
+
+TEST(CompareReports, MethodsAreGroupedWithMeanAndSampleStandardDeviation) {
+  const auto dir = fs::temp_directory_path() / "mvcnet_compare_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::vector<std::string> files{report(dir, "a0", "MaxPool", 0.1, ", \"consistency\": 0.8"),
+                                       report(dir, "b0", "FuseNet", 0.45),
+                                       report(dir, "a1", "MaxPool", 0.2, ", \"consistency\": 0.9"),
+                                       report(dir, "a2", "MaxPool", 0.3, ", \"consistency\": 0.7")};
+  const auto methods = eval::summarize_reports(files);
+  ASSERT_EQ(methods.size(), 2u);
+  EXPECT_EQ(methods[0].method, "MaxPool");  // the order first given
+  EXPECT_EQ(methods[0].runs, 3);
+  EXPECT_NEAR(methods[0].single.mean_iou.mean, 0.2, 1e-12);
+  EXPECT_NEAR(methods[0].single.mean_iou.std, 0.1, 1e-12);  // sqrt((0.01 + 0 + 0.01) / 2)
+  EXPECT_NEAR(methods[0].single.consistency.mean, 0.8, 1e-12);
+  EXPECT_EQ(methods[0].fused.consistency.n, 0);
+  EXPECT_EQ(methods[1].runs, 1);
+  const auto table = eval::comparison_table(methods);
+  EXPECT_NE(
+      table.find("| MaxPool | 3 | 50.00 ± 0.00 | 25.00 ± 0.00 | 20.00 ± 10.00 | 80.00 ± 10.00 "
+                 "| 75.00 ± 0.00 | 50.00 ± 0.00 | 25.00 ± 10.00 | - |"),
+      std::string::npos)
+      << table;
+  EXPECT_NE(table.find("| FuseNet | 1 | 50.00 | 25.00 | 45.00 | - | 75.00 | 50.00 | 50.00 | - |"),
+            std::string::npos)
+      << table;
+  // One run per method: no runs column.
+  EXPECT_EQ(eval::compare_reports({files[1]}).find("runs"), std::string::npos);
+  const auto json = YAML::Load(eval::comparison_json(methods));
+  EXPECT_EQ(json[0]["method"].as<std::string>(), "MaxPool");
+  EXPECT_NEAR(json[0]["single"]["mean_iou"]["std"].as<double>(), 0.1, 1e-9);
+  EXPECT_EQ(json[1]["fused"]["consistency"]["n"].as<int>(), 0);
+  const cv::Mat chart = eval::comparison_chart(methods);
+  EXPECT_EQ(chart.type(), CV_8UC3);
+  EXPECT_EQ(chart.cols, 3 * 360);
+  // A broken report is named.
+  std::ofstream(dir / "bad.json") << "{\"method\": \"x\"}";
+  try {
+    eval::summarize_reports({(dir / "bad.json").string()});
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.json: not an mvcnet-eval report"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace mvcnet::test
