@@ -27,25 +27,24 @@ declare -A method=([fusenet_sf3]=FuseNet-SF3 [mvcnet_mono]=MVCNet-Mono
 multi_view=" mvcnet_augment mvcnet_bayesian mvcnet_maxpool "
 start=$(date +%s)
 steps_total=$(( 3 + ${#variants[@]} * ${#seeds[@]} + ${#variants[@]} ))
-steps_done=0 steps_worked=0 work_seconds=0 step_t0=0 worked=0
-# begin NAME: a step's banner, with the elapsed time and an ETA from the steps that did
-# work so far (kept steps cost nothing).
-begin() {
-  local now eta=""
-  now=$(date +%s) step_t0=$now worked=0
-  if [ "$steps_worked" -gt 0 ]; then
-    eta=", ETA $(( work_seconds / steps_worked * (steps_total - steps_done) )) s"
+steps_done=0 worked=0
+# The ETA: the fine-tuning runs and fusions still to do, at the mean time of those this
+# invocation did (kept ones cost nothing; the pretraining, 3x longer, is left out).
+tunes_left=$(( ${#variants[@]} * ${#seeds[@]} + 3 )) fusions_left=$(( ${#variants[@]} * ${#seeds[@]} + ${#variants[@]} ))
+tunes_timed=0 tune_seconds=0 fusions_timed=0 fusion_seconds=0
+eta() {
+  if [ "$tunes_timed" -gt 0 ] && [ "$fusions_timed" -gt 0 ]; then
+    echo ", ETA $(( tunes_left * tune_seconds / tunes_timed + fusions_left * fusion_seconds / fusions_timed )) s"
   fi
+}
+begin() {
+  worked=0
   echo
-  echo "== [$(( now - start )) s, step $((steps_done + 1))/${steps_total}${eta}] $*"
+  echo "== [$(( $(date +%s) - start )) s, step $((steps_done + 1))/${steps_total}$(eta)] $*"
 }
 end() {
   steps_done=$((steps_done + 1))
-  if [ "$worked" = 1 ]; then
-    steps_worked=$((steps_worked + 1)) work_seconds=$((work_seconds + $(date +%s) - step_t0))
-  else
-    echo "kept (finished before)"
-  fi
+  [ "$worked" = 1 ] || echo "kept (finished before)"
 }
 
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
@@ -80,6 +79,9 @@ end
 train() {
   local config=$1 run=$2
   shift 2
+  local t0
+  t0=$(date +%s)
+  [ "$run" = "$out/pretrain" ] || tunes_left=$((tunes_left - 1))
   [ -f "$run/summary.json" ] && return
   local resume=()
   if [ -f "$run/checkpoints/last.pt" ]; then
@@ -93,24 +95,32 @@ train() {
     --no-progress >"$run.train.log" 2>&1 || { tail -20 "$run.train.log"; exit 1; }
   grep -h "iterations in" "$run.train.log" | sed "s/^.*\] /  /" || true
   worked=1
+  if [ "$run" != "$out/pretrain" ]; then
+    tunes_timed=$((tunes_timed + 1)) tune_seconds=$((tune_seconds + $(date +%s) - t0))
+  fi
 }
 
 # fuse_and_eval RUN SEQUENCES NAME FOLDER: RUN's model fused over the test keyframes of
 # SEQUENCES into RUN/FOLDER, evaluated as NAME into RUN/FOLDER.eval.
 fuse_and_eval() {
   local run=$1 sequences=$2 name=$3 folder=$4
-  local fused="$run/$folder" report="$run/$folder.eval"
+  local fused="$run/$folder" report="$run/$folder.eval" t0 did=0
+  t0=$(date +%s)
+  fusions_left=$((fusions_left - 1))
   if [ ! -f "$fused/summary.json" ]; then
     rm -rf "$report"
     "$bin/mvcnet-fuse" --model "$run/model.pt" --sequences "$sequences" --split test \
       --out "$fused" --views 50 >"$fused.log" 2>&1 || { tail -20 "$fused.log"; exit 1; }
-    worked=1
+    worked=1 did=1
   fi
   if [ ! -f "$report/report.json" ]; then
     "$bin/mvcnet-eval" --pred "$fused" --gt "$fused/gt" --name "$name" --out "$report" \
       --no-error-maps >"$report.log" 2>&1 || { tail -20 "$report.log"; exit 1; }
-    worked=1
+    worked=1 did=1
     grep -h "single\|fused" "$report.log" | grep "%" || true
+  fi
+  if [ "$did" = 1 ]; then
+    fusions_timed=$((fusions_timed + 1)) fusion_seconds=$((fusion_seconds + $(date +%s) - t0))
   fi
 }
 
@@ -145,7 +155,8 @@ for v in "${variants[@]}"; do
   seed0_reports+=("$out/$v/seed0/fused.eval/report.json" "$run/fused_true_poses.eval/report.json")
 done
 
-stamp "results"
+echo
+echo "== [$(( $(date +%s) - start )) s] results"
 "$bin/mvcnet-eval" --compare "${tracked_reports[@]}" --out "$out/results_tracked.md" \
   --json "$out/results_tracked.json" --chart "$out/results.png" >/dev/null
 "$bin/mvcnet-eval" --compare "${seed0_reports[@]}" --out "$out/results_poses.md" \

@@ -26,10 +26,12 @@ train::TrainConfig read(const std::string& relative, const std::vector<std::stri
 
 TEST(TrainConfig, EveryShippedConfigReadsCleanly) {
   int n = 0;
-  for (const auto& dir : {"", "demo"})
+  for (const auto& dir : {"", "demo", "study"})
     for (const auto& e : fs::directory_iterator(fs::path(MVCNET_SOURCE_DIR) / "configs" / dir)) {
       const std::string name = e.path().filename().string();
-      if (e.path().extension() != ".yaml" || name == "track.yaml" || name == "common.yaml")
+      // Fragments other configs name under base: (schedules), and the tracker's config.
+      if (e.path().extension() != ".yaml" || name == "track.yaml" || name == "common.yaml" ||
+          name == "finetune.yaml")
         continue;
       SCOPED_TRACE(e.path().string());
       // base.yaml lists no training data: a run names its own.
@@ -38,7 +40,32 @@ TEST(TrainConfig, EveryShippedConfigReadsCleanly) {
                                                : std::vector<std::string>{}));
       ++n;
     }
-  EXPECT_EQ(n, 8);  // base, five variants, two demo configs
+  EXPECT_EQ(n, 15);  // base, five variants; the demo's pretraining and two models; the study's
+                     // pretraining and five models
+}
+
+// The study's protocol (issue 16): every model fine-tuned from the one pretraining for the
+// same iterations, on the world the demo uses; the demo's models start from the demo's.
+TEST(TrainConfig, TheStudyFineTunesEveryVariantFromOnePretrainingAlike) {
+  const auto pretrain = read("study/pretrain.yaml");
+  EXPECT_EQ(pretrain.init, "");
+  EXPECT_EQ(pretrain.info.variant, "mono");
+  for (const char* v :
+       {"fusenet_sf3", "mvcnet_mono", "mvcnet_augment", "mvcnet_bayesian", "mvcnet_maxpool"}) {
+    SCOPED_TRACE(v);
+    const auto c = read(std::string("study/") + v + ".yaml");
+    EXPECT_EQ(c.init, "runs/study/pretrain/checkpoints/last.pt");
+    EXPECT_EQ(c.iterations, 600);
+    EXPECT_EQ(c.info.options.width, pretrain.info.options.width);
+    EXPECT_EQ(c.info.width, pretrain.info.width);
+    EXPECT_EQ(c.train, std::vector<std::string>{"runs/study/track"});
+    EXPECT_TRUE(c.val.empty()) << "the test rooms choose no model";
+    EXPECT_EQ(c.info.variant, read(std::string(v) + ".yaml").info.variant);
+  }
+  for (const char* v : {"fusenet_sf3", "mvcnet_maxpool"})
+    EXPECT_EQ(read(std::string("demo/") + v + ".yaml").init,
+              "runs/demo/pretrain/checkpoints/last.pt");
+  EXPECT_EQ(read("demo/pretrain.yaml").iterations, pretrain.iterations);
 }
 
 TEST(TrainConfig, BaseYamlDocumentsExactlyTheCodeDefaults) {
