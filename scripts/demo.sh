@@ -31,7 +31,7 @@ MVCNET_BIN="$bin" scripts/track_dataset.sh "$out/synth" "$out/track" --keyframe-
 grep -h "RPE per frame" "$out/track.log" |
   sed 's/.*RPE per frame \([0-9.]*\) mm \/ \([0-9.]*\) deg.*/\1 \2/' |
   awk '{ n++; t += $1; r += $2; if (n == 1 || $1 < lo) lo = $1; if ($1 > hi) hi = $1 }
-    END { if (n) printf "  %d scenes: RPE per frame %.2f mm on average (%.2f to %.2f), %.3f deg\n", n, t / n, lo, hi, r / n }'
+    END { if (n) printf "  %d scenes: RPE per frame %.2f mm on average (%.2f to %.2f), %.3f deg\n", n, t / n, lo, hi, r / n }' || true
 
 stamp "pretraining configs/demo/pretrain.yaml (MVCNet-Mono from scratch: the shared start)"
 "$bin/mvcnet-train" --config configs/demo/pretrain.yaml

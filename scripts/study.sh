@@ -177,7 +177,7 @@ echo "== [$(( $(date +%s) - start )) s] results"
   grep -h "RPE per frame" "$out/track.log" |
     sed 's/.*RPE per frame \([0-9.]*\) mm \/ \([0-9.]*\) deg.*/\1 \2/' |
     awk '{ n++; t += $1; r += $2; if (n == 1 || $1 < lo) lo = $1; if ($1 > hi) hi = $1 }
-      END { if (n) printf "Tracking, %d scenes: RPE per frame %.2f mm on average (%.2f to %.2f), %.3f deg on average.\n", n, t / n, lo, hi, r / n }'
+      END { if (n) printf "Tracking, %d scenes: RPE per frame %.2f mm on average (%.2f to %.2f), %.3f deg on average.\n", n, t / n, lo, hi, r / n }' || true
 } >"$out/results.md.tmp"
 mv "$out/results.md.tmp" "$out/results.md"
 cat "$out/results.md"

@@ -21,8 +21,14 @@ mkdir -p "$out"
 # one thread per scene keeps the cores busy through. Each scene's log is printed whole,
 # in scene order.
 jobs=${MVCNET_TRACK_JOBS:-$(nproc)}
+if ! [[ "$jobs" =~ ^[1-9][0-9]*$ ]]; then
+  echo "MVCNET_TRACK_JOBS must be a positive number, got '$jobs'" >&2
+  exit 2
+fi
 per_job=()
-if [ "$jobs" -gt 1 ] && [[ " $* " != *" --threads "* ]]; then per_job=(--threads 1); fi
+if [ "$jobs" -gt 1 ] && [[ " $* " != *" --threads "* && " $* " != *" --threads="* ]]; then
+  per_job=(--threads 1)
+fi
 logs=$(mktemp -d)
 trap 'rm -rf "$logs"' EXIT
 scenes=()
@@ -41,14 +47,14 @@ done
 wait
 n=${#scenes[@]}
 [ "$n" -gt 0 ] || { echo "$data: no scene folders (with rgb.txt)" >&2; exit 1; }
-failed=0
+failed=()
 for name in "${scenes[@]}"; do
   cat "$logs/$name.log"
-  if [ "$(cat "$logs/$name.rc" 2>/dev/null || echo 1)" != 0 ]; then
-    echo "tracking $data/$name failed (above)" >&2
-    failed=1
-  fi
+  [ "$(cat "$logs/$name.rc" 2>/dev/null || echo 1)" = 0 ] || failed+=("$name")
 done
-[ "$failed" = 0 ] || exit 1
+if [ "${#failed[@]}" -gt 0 ]; then
+  echo "tracking failed for ${#failed[@]} scene(s) of $data (their logs above): ${failed[*]}" >&2
+  exit 1
+fi
 [ -f "$data/splits.yaml" ] && cp "$data/splits.yaml" "$out/splits.yaml"
 echo "tracked $n scenes of $data into $out"

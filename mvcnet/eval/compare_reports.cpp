@@ -54,9 +54,12 @@ std::string percent(const Statistic& s, bool several) {
   return b;
 }
 
-std::string cells(const SetSummary& s) {
+std::string cells(const SetSummary& s, int runs) {
   if (s.mean_iou.n == 0) return "- | - | - | -";
-  auto p = [](const Statistic& x) { return percent(x, x.n > 1); };
+  // A score some runs lack (consistency needs fused views) says over how many it is.
+  auto p = [runs](const Statistic& x) {
+    return percent(x, x.n > 1) + (x.n > 0 && x.n != runs ? " (n=" + std::to_string(x.n) + ")" : "");
+  };
   return p(s.pixel_accuracy) + " | " + p(s.class_accuracy) + " | " + p(s.mean_iou) + " | " +
          p(s.consistency);
 }
@@ -97,7 +100,7 @@ std::string comparison_table(const std::vector<MethodSummary>& methods) {
                    (several ? "---|" : "") + "---|---|---|---|---|---|---|---|\n";
   for (const auto& m : methods)
     md += "| " + m.method + " | " + (several ? std::to_string(m.runs) + " | " : "") +
-          cells(m.single) + " | " + cells(m.fused) + " |\n";
+          cells(m.single, m.runs) + " | " + cells(m.fused, m.runs) + " |\n";
   if (several) md += "\nmean ± sample standard deviation over the runs of each model (%).\n";
   return md;
 }

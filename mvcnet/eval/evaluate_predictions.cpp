@@ -104,7 +104,13 @@ Evaluation evaluate_predictions(const EvaluateOptions& o) {
   progress.finish();
   for (auto& s : ev.sets) s.scores = s.confusion.scores();
   const fs::path views = fs::path(o.pred) / "views";
-  if (fs::is_directory(views) && !fs::is_empty(views)) {
+  const bool have_views = fs::is_directory(views) && !fs::is_empty(views);
+  if (!have_views && !o.sequences.empty())
+    throw std::runtime_error(
+        o.pred +
+        ": --sequences is for the consistency, but there are no "
+        "views' predictions (views/; mvcnet-fuse writes them with --views > 0)");
+  if (have_views) {
     ConsistencyOptions c;
     c.pred = o.pred;
     c.occlusion_tol = o.occlusion_tol;
@@ -112,8 +118,12 @@ Evaluation evaluate_predictions(const EvaluateOptions& o) {
     if (o.sequences.empty())
       c.sequence_files = fused_sequence_files(o.pred);
     else
-      for (const auto& f : data::SequenceDataset::find_sequence_files(o.sequences))
-        c.sequence_files[io::sequence_name(f)] = f;
+      for (const auto& f : data::SequenceDataset::find_sequence_files(o.sequences)) {
+        const auto [it, fresh] = c.sequence_files.emplace(io::sequence_name(f), f);
+        if (!fresh)
+          throw std::runtime_error(f + " and " + it->second +
+                                   " (--sequences) both give the name '" + it->first + "'");
+      }
     ev.consistency = multi_view_consistency(c);
   }
   return ev;

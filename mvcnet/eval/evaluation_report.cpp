@@ -111,7 +111,6 @@ void write_report(const Evaluation& ev, const EvaluateOptions& o) {
                                   .set("views", mv->views)
                                   .set("pixels", mv->pixels)
                                   .set("occlusion_tol", mv->occlusion_tol));
-  io::write_text_atomically((fs::path(o.out) / "report.json").string(), report.dump(2) + "\n");
 
   std::ostringstream md;
   md << "# Evaluation: " << o.method << "\n\n"
@@ -153,6 +152,8 @@ void write_report(const Evaluation& ev, const EvaluateOptions& o) {
   for (const auto& s : ev.sets)
     io::write_png((fs::path(o.out) / ("confusion_" + s.name + ".png")).string(),
                   confusion_image(s.confusion, o.class_names));
+  // Last: a report.json means the folder is complete (scripts/study.sh keeps it).
+  io::write_text_atomically((fs::path(o.out) / "report.json").string(), report.dump(2) + "\n");
 }
 
 }  // namespace mvcnet::eval

@@ -3,9 +3,12 @@
 // the label the network predicts for the same surface point in another view: the pixel
 // is lifted with the keyframe depth, moved into the view with the sequence pose and
 // projected to the nearest pixel. A pair counts where both depths are valid, the point
-// lies in front of the view's camera and inside its image, and the view sees it (the
-// fusion's occlusion test, |z - D_view| <= tol * D_view). Consistency is the share of
-// counted pairs whose labels agree, averaged over the (keyframe, view) pairs.
+// lies in front of the view's camera and inside its image, and the view's depth there is
+// the point's (|z - D_view| <= tol * D_view; stricter than the fusion's test, which
+// accepts any bilinear neighbour and missing depth). Consistency is the share of counted
+// pairs whose labels agree, averaged over the (keyframe, view) pairs, each weighing the
+// same. Fused labels contain the views they are compared with: their score is partly
+// circular (README, mvcnet-eval).
 #pragma once
 
 #include <Eigen/Core>
@@ -38,7 +41,7 @@ struct ConsistencyOptions {
   // Keyframe name -> its sequence file (mvcnet-fuse's summary.json "sequence_files", or
   // the sequence files found in eval's --sequences).
   std::map<std::string, std::string> sequence_files;
-  double occlusion_tol = 0.05;  // model.occlusion_tol's default, the fusion's test
+  double occlusion_tol = 0.05;  // model.occlusion_tol's default
   bool progress = true;
 };
 

@@ -16,6 +16,8 @@ namespace {
 struct TrainedTensors {
   std::map<std::string, at::Tensor> by_name;
   std::vector<std::string> class_names;
+  std::string depth_normalization;  // the input scaling the weights were trained with
+  double max_depth = 0;
   bool export_names = false;  // keyed by export_attribute_name, not the dotted names
 };
 
@@ -25,6 +27,8 @@ TrainedTensors from_checkpoint(torch::serialize::InputArchive& archive, const st
   for (const auto& p : trained->named_parameters()) t.by_name[p.key()] = p.value();
   for (const auto& b : trained->named_buffers()) t.by_name[b.key()] = b.value();
   t.class_names = info.class_names;
+  t.depth_normalization = to_string(info.options.depth_normalization);
+  t.max_depth = info.options.max_depth;
   return t;
 }
 
@@ -50,6 +54,8 @@ TrainedTensors from_export(const std::string& path) {
   for (const auto& b : m.named_buffers(/*recurse=*/false)) t.by_name[b.name] = b.value;
   for (const auto& n : m.attr("class_names").toList())
     t.class_names.push_back(static_cast<c10::IValue>(n).toStringRef());
+  t.depth_normalization = m.attr("depth_normalization").toStringRef();
+  t.max_depth = m.attr("max_depth").toDouble();
   return t;
 }
 
@@ -73,6 +79,16 @@ int64_t init_weights_from(FuseNet& net, const ModelInfo& info, const std::string
     throw std::runtime_error(path + ": trained for the classes [" + joined(trained.class_names) +
                              "], the network being trained has [" + joined(info.class_names) +
                              "] (data.classes)");
+  // The depth input's scaling is no tensor, but weights trained on another one see other
+  // values (the RGB statistics are buffers: they come with the weights).
+  const auto& o = info.options;
+  if (trained.depth_normalization != to_string(o.depth_normalization) ||
+      trained.max_depth != o.max_depth)
+    throw std::runtime_error(
+        path + ": trained with depth normalization '" + trained.depth_normalization +
+        "', max depth " + std::to_string(trained.max_depth) + "; the network being trained has '" +
+        to_string(o.depth_normalization) + "', " + std::to_string(o.max_depth) +
+        " (model.depth_normalization, model.max_depth)");
   std::vector<std::pair<at::Tensor, at::Tensor>> copies;  // (destination, source)
   std::map<std::string, bool> used;
   auto check = [&](const std::string& name, const at::Tensor& destination) {

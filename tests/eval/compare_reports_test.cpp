@@ -50,6 +50,11 @@ TEST(CompareReports, MethodsAreGroupedWithMeanAndSampleStandardDeviation) {
   EXPECT_NE(table.find("| FuseNet | 1 | 50.00 | 25.00 | 45.00 | - | 75.00 | 50.00 | 50.00 | - |"),
             std::string::npos)
       << table;
+  // A score only some runs of a method have says over how many it is.
+  const auto partial = eval::comparison_table(
+      eval::summarize_reports({report(dir, "c0", "Bayes", 0.3, ", \"consistency\": 0.6"),
+                               report(dir, "c1", "Bayes", 0.3)}));
+  EXPECT_NE(partial.find("| 60.00 (n=1) |"), std::string::npos) << partial;
   // One run per method: no runs column.
   EXPECT_EQ(eval::compare_reports({files[1]}).find("runs"), std::string::npos);
   const auto json = YAML::Load(eval::comparison_json(methods));

@@ -219,8 +219,13 @@ TEST_F(ConsistencyReportTest, ErrorsNameTheFile) {
   io::write_png((dir_ / "pred/views/room_0/1.png").string(), cv::Mat(4, 4, CV_8U, cv::Scalar(1)));
   e = error();
   EXPECT_NE(e.find("1.png"), std::string::npos) << e;
-  // No views at all: no consistency, no error.
+  // No views at all: --sequences has nothing to do (an error); without it, no
+  // consistency and no error.
   fs::remove_all(dir_ / "pred/views");
+  e = error();
+  EXPECT_NE(e.find("--sequences is for the consistency, but there are no views"), std::string::npos)
+      << e;
+  o_.sequences.clear();
   EXPECT_FALSE(eval::evaluate_predictions(o_).consistency.has_value());
 }
 

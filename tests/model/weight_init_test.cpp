@@ -110,6 +110,14 @@ TEST(WeightInit, MismatchesAreNamedAndLeaveTheNetworkUnchanged) {
   EXPECT_NE(e.find("trained for the classes [class1"), std::string::npos) << e;
   EXPECT_NE(e.find("class4, lamp, class6"), std::string::npos) << e;
 
+  // Another depth input scaling: no tensor differs, the numbers the weights see do.
+  auto far = info;
+  far.options.max_depth = 20;
+  auto net_far = trained_net(far, 4);
+  e = error_of([&] { model::init_weights_from(net_far, far, ckpt); });
+  EXPECT_NE(e.find("max depth 10.0"), std::string::npos) << e;
+  EXPECT_NE(e.find("(model.depth_normalization, model.max_depth)"), std::string::npos) << e;
+
   // Another depth fusion: tensors one side lacks.
   auto sf2 = info;
   sf2.options.fused_blocks = 2;
