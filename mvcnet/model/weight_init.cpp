@@ -46,8 +46,10 @@ TrainedTensors from_export(const std::string& path) {
         ": a frozen export (its weights are folded into the convolutions, "
         "BatchNorm is gone): initialise from the run's checkpoint "
         "(checkpoints/best.pt) or an export written with mvcnet-export --plain");
-  if (!m.hasattr("class_names"))
-    throw std::runtime_error(path + ": a TorchScript module without mvcnet-export's attributes");
+  for (const char* a : {"class_names", "depth_normalization", "max_depth"})
+    if (!m.hasattr(a))
+      throw std::runtime_error(path + ": a TorchScript module without mvcnet-export's attribute '" +
+                               a + "'");
   TrainedTensors t;
   t.export_names = true;
   for (const auto& p : m.named_parameters(/*recurse=*/false)) t.by_name[p.name] = p.value;
