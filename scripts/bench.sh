@@ -40,7 +40,7 @@ bench_data() {
 
 bench_odometry() {
   echo
-  echo "== odometry: ours vs OpenCV RgbdOdometry / RgbdICPOdometry (640x480, frame to frame) =="
+  echo "== odometry: ours (joint, dvo) vs OpenCV RgbdOdometry / RgbdICPOdometry / FastICPOdometry and Open3D (640x480, frame to frame) =="
   cmake --build "$build" --target mvcnet_bench_odometry
   "$build/bin/mvcnet_bench_odometry" --threads "$threads" --data ../shared/data --json "$build/bench/odometry.json"
 }

@@ -28,7 +28,7 @@ stamp "synthetic world: 160 rooms x 18 frames, 160x120 (120 train / 40 test room
 stamp "tracking every scene with the dense RGB-D odometry"
 MVCNET_BIN="$bin" scripts/track_dataset.sh "$out/synth" "$out/track" --keyframe-every 6 \
   --radius 6 >"$out/track.log" 2>&1 || { cat "$out/track.log"; exit 1; }
-grep -h "RPE per frame" "$out/track.log" |
+grep -h "chained: RPE per frame" "$out/track.log" |
   sed 's/.*RPE per frame \([0-9.]*\) mm \/ \([0-9.]*\) deg.*/\1 \2/' |
   awk '{ n++; t += $1; r += $2; if (n == 1 || $1 < lo) lo = $1; if ($1 > hi) hi = $1 }
     END { if (n) printf "  %d scenes: RPE per frame %.2f mm on average (%.2f to %.2f), %.3f deg\n", n, t / n, lo, hi, r / n }' || true

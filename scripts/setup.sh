@@ -8,6 +8,8 @@ packages=(
   libtorch-dev python3-torch python3-numpy
   libopencv-dev libopencv-contrib-dev libeigen3-dev libyaml-cpp-dev libspdlog-dev
   libcli11-dev libhdf5-dev libgloo-dev zlib1g-dev
+  # the keyframe pose graph (Ceres); Open3D, the odometry benchmark's peer (and the 3D map's parts)
+  libceres-dev libopen3d-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   # the checking builds (scripts/test.sh --sanitize, scripts/fuzz.sh): clang, its
   # sanitizer and libFuzzer runtimes, llvm-symbolizer for readable reports

@@ -174,7 +174,7 @@ echo "== [$(( $(date +%s) - start )) s] results"
   cat "$out/results_poses.md"
   echo
   # "RPE per frame 8.37 mm / 0.551 deg, ..." for each scene: the mean and range.
-  grep -h "RPE per frame" "$out/track.log" |
+  grep -h "chained: RPE per frame" "$out/track.log" |
     sed 's/.*RPE per frame \([0-9.]*\) mm \/ \([0-9.]*\) deg.*/\1 \2/' |
     awk '{ n++; t += $1; r += $2; if (n == 1 || $1 < lo) lo = $1; if ($1 > hi) hi = $1 }
       END { if (n) printf "Tracking, %d scenes: RPE per frame %.2f mm on average (%.2f to %.2f), %.3f deg on average.\n", n, t / n, lo, hi, r / n }' || true

@@ -28,6 +28,17 @@ inline std::array<double, 7> pose_to_tum(const Pose& T) {
   return {t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()};
 }
 
+// The fraction a of the motion T along a constant velocity, to first order in the
+// translation's coupling with the rotation (for the milliseconds between a Kinect's
+// colour and depth images).
+inline Pose fraction_of(const Pose& T, double a) {
+  const Eigen::AngleAxisd rotation(T.rotation());
+  Pose F = Pose::Identity();
+  F.linear() = Eigen::AngleAxisd(a * rotation.angle(), rotation.axis()).toRotationMatrix();
+  F.translation() = a * T.translation();
+  return F;
+}
+
 // Inverse of a rigid transform: [R^T, -R^T t].
 inline Eigen::Matrix4d rigid_inverse(const Eigen::Matrix4d& m) {
   Eigen::Matrix4d inv = Eigen::Matrix4d::Identity();

@@ -108,10 +108,11 @@ Sequence read_sequence(const std::string& path, bool check_files) {
   if (c.get<std::string>(root, "format", "") != "mvcnet-sequence")
     c.fail("format", "must be 'mvcnet-sequence'");
   const int version = c.get<int>(root, "version", "");
-  if (version != Sequence::kVersion)
-    c.fail("version", "is " + std::to_string(version) + "; this build reads version " +
+  if (version != 1 && version != Sequence::kVersion)
+    c.fail("version", "is " + std::to_string(version) + "; this build reads versions 1 and " +
                           std::to_string(Sequence::kVersion));
   Sequence s;
+  s.version = version;
   s.dataset = c.get<std::string>(root, "dataset", "");
   s.dataset_dir = (fs::path(path).parent_path() / s.dataset).lexically_normal().string();
   const auto cam = root["camera"];
@@ -130,11 +131,15 @@ Sequence read_sequence(const std::string& path, bool check_files) {
     c.fail("camera.depth_scale", "must be positive and finite");
   const auto key = root["keyframe"];
   if (!key) c.fail("keyframe", "missing");
-  c.only_keys(key, "keyframe", {"timestamp", "rgb", "depth", "labels"});
+  if (version == 1)
+    c.only_keys(key, "keyframe", {"timestamp", "rgb", "depth", "labels"});
+  else
+    c.only_keys(key, "keyframe", {"timestamp", "rgb", "depth", "labels", "T_world_key"});
   s.keyframe_timestamp = c.get<double>(key, "timestamp", "keyframe");
   s.keyframe_rgb = c.get<std::string>(key, "rgb", "keyframe");
   s.keyframe_depth = c.get<std::string>(key, "depth", "keyframe");
   s.keyframe_labels = c.get<std::string>(key, "labels", "keyframe");
+  if (version >= 2) s.T_world_key = read_pose(key["T_world_key"], "keyframe.T_world_key", c);
   const auto frames = root["frames"];
   if (!frames || !frames.IsSequence()) c.fail("frames", "must be a list (possibly empty)");
   for (size_t i = 0; i < frames.size(); ++i) {
@@ -175,7 +180,23 @@ Sequence read_sequence(const std::string& path, bool check_files) {
   return s;
 }
 
+const Eigen::Matrix4d& keyframe_world_pose(const Sequence& s, const std::string& path) {
+  if (!s.T_world_key)
+    throw std::runtime_error(path + ": a version " + std::to_string(s.version) +
+                             " sequence file has no keyframe world pose (keyframe.T_world_key, "
+                             "version 2); write it again with this build's mvcnet-track or "
+                             "mvcnet-synth");
+  return *s.T_world_key;
+}
+
 void write_sequence(const std::string& path, const Sequence& s) {
+  if (!s.T_world_key)
+    throw std::runtime_error(path + ": field 'keyframe.T_world_key' is missing (version " +
+                             std::to_string(Sequence::kVersion) + " requires it); nothing written");
+  const std::string key_problem = geometry::rigid_transform_problem(*s.T_world_key);
+  if (!key_problem.empty())
+    throw std::runtime_error(path + ": field 'keyframe.T_world_key' is not a rigid transform: " +
+                             key_problem + "; nothing written");
   for (size_t i = 0; i < s.frames.size(); ++i) {
     const std::string problem = geometry::rigid_transform_problem(s.frames[i].T_key_frame);
     if (!problem.empty())
@@ -200,7 +221,10 @@ void write_sequence(const std::string& path, const Sequence& s) {
   out << YAML::Key << "timestamp" << YAML::Value << number(s.keyframe_timestamp);
   out << YAML::Key << "rgb" << YAML::Value << s.keyframe_rgb << YAML::Key << "depth" << YAML::Value
       << s.keyframe_depth;
-  out << YAML::Key << "labels" << YAML::Value << s.keyframe_labels << YAML::EndMap;
+  out << YAML::Key << "labels" << YAML::Value << s.keyframe_labels;
+  out << YAML::Key << "T_world_key" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (int i = 0; i < 16; ++i) out << number((*s.T_world_key)(i / 4, i % 4));
+  out << YAML::EndSeq << YAML::EndMap;
   out << YAML::Key << "frames" << YAML::Value << YAML::BeginSeq;
   for (const auto& f : s.frames) {
     out << YAML::BeginMap;

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,12 +29,17 @@ struct SequenceFrame {
 };
 
 struct Sequence {
-  static constexpr int kVersion = 1;
+  // Version 2 added the keyframe's world pose; version 1 files are still read (without it).
+  static constexpr int kVersion = 2;
+  int version = kVersion;  // of the file read (written files are always kVersion)
   std::string dataset;  // folder the image paths are relative to (as written, relative to the file)
   geometry::Pinhole camera;
   double depth_scale = 5000;  // depth PNG value per metre
   double keyframe_timestamp = 0;
   std::string keyframe_rgb, keyframe_depth, keyframe_labels;
+  // The keyframe's camera-to-world pose (mvcnet-track: optimised by the keyframe pose
+  // graph; mvcnet-synth: the true pose). Required in version 2, absent in version 1.
+  std::optional<Eigen::Matrix4d> T_world_key;
   std::vector<SequenceFrame> frames;
 
   // Where `dataset` points, resolved against the folder of the file it was read from.
@@ -45,7 +51,12 @@ struct Sequence {
 // does not read, non-finite or non-rigid poses, and (check_files) missing image files
 // are errors naming the file and the field.
 Sequence read_sequence(const std::string& path, bool check_files = true);
-void write_sequence(const std::string& path, const Sequence& sequence);  // atomic
+// Atomic; always version 2, so `T_world_key` is required (an error naming the file).
+void write_sequence(const std::string& path, const Sequence& sequence);
+
+// The keyframe's world pose, or an error naming `path` (the file it was read from) when
+// the file is version 1 and has none.
+const Eigen::Matrix4d& keyframe_world_pose(const Sequence& sequence, const std::string& path);
 
 // A short unique name for the sequence in `path`: "<scene>_<file stem>" for the layout
 // mvcnet-track writes (<scene>/sequences/<keyframe timestamp>.yaml), else the stem.

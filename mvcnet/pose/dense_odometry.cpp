@@ -83,16 +83,6 @@ geometry::Pose se3_exp(const Vec6& xi) {
   return T;
 }
 
-// The fraction a of the motion T along a constant velocity, to first order in the
-// translation's coupling with the rotation (a moves by milliseconds here).
-geometry::Pose fraction_of(const geometry::Pose& T, double a) {
-  const Eigen::AngleAxisd rotation(T.rotation());
-  geometry::Pose F = geometry::Pose::Identity();
-  F.linear() = Eigen::AngleAxisd(a * rotation.angle(), rotation.axis()).toRotationMatrix();
-  F.translation() = a * T.translation();
-  return F;
-}
-
 // One pyramid level of a frame.
 struct Image {
   cv::Mat intensity, depth;  // CV_32F
@@ -186,6 +176,7 @@ struct PointTerms {
   float X, Y, Z;  // in the reference colour camera
   float intensity;
   float jacobian_intensity[6];  // d intensity residual / d xi at the reference
+  float normal[3];              // unit surface normal in the reference colour camera (joint)
   uint8_t usable;               // projects inside the reference image
   uint8_t uses_depth;           // has a smooth depth neighbourhood: geometric residual used
 };
@@ -194,10 +185,11 @@ class ReferenceFrame {
  public:
   struct Level {
     geometry::Pinhole camera;
-    cv::Mat intensity;                          // reference intensity at this level
-    std::vector<Eigen::Vector3d> depth_points;  // back-projected depth pixels (depth camera)
-    std::vector<std::pair<int, int>> pixels;    // their (u, v)
-    std::vector<uint8_t> smooth_depth;          // their depth neighbourhood is smooth
+    cv::Mat intensity;                           // reference intensity at this level
+    std::vector<Eigen::Vector3d> depth_points;   // back-projected depth pixels (depth camera)
+    std::vector<std::pair<int, int>> pixels;     // their (u, v)
+    std::vector<uint8_t> smooth_depth;           // their depth neighbourhood is smooth
+    std::vector<Eigen::Vector3f> depth_normals;  // their unit normals (depth camera; 0 if rough)
     std::vector<PointTerms> points;
     bool placed_in_sync = false;  // points == depth_points, photometric terms at the pixels
     // Moves the points by T_color_depth and samples the reference intensity and its
@@ -253,6 +245,10 @@ void ReferenceFrame::Level::place(const geometry::Pose& T_color_depth, bool in_s
           J[4] = float(dI_dP.x() * P.z() - dI_dP.z() * P.x());
           J[5] = float(dI_dP.y() * P.x() - dI_dP.x() * P.y());
           terms.uses_depth = smooth_depth[i];
+          const Eigen::Vector3f normal =
+              in_sync ? depth_normals[i]
+                      : Eigen::Vector3f(T_color_depth.rotation().cast<float>() * depth_normals[i]);
+          terms.normal[0] = normal.x(), terms.normal[1] = normal.y(), terms.normal[2] = normal.z();
         }
       });
   placed_in_sync = in_sync;
@@ -308,13 +304,15 @@ struct PassInput {
   Eigen::Matrix2d scale_matrix;       // the t-distribution's scale, for the weights
   Eigen::Matrix2d cost_scale_matrix;  // ... for the cost (fixed per level)
   double nu, occlusion_ratio;
+  bool point_to_plane;              // the geometric residual is r_G (Objective::kJoint), else r_Z
+  double geometric_weight;          // OdometryOptions::geometric_weight (point to plane only)
   bool weighted, normal_equations;  // false, false: a plain moment, to start the scale
 };
 
 // What every point of a pass shares, in the precision the loop uses.
 struct PassConstants {
   Eigen::Matrix3f R_cur_ref, R_depth_color, R_depth_ref;
-  Eigen::Vector3f t_cur_ref, t_depth_color;
+  Eigen::Vector3f t_cur_ref, t_depth_color, t_depth_ref;  // t_depth_ref: of T_depth_color T_cur_ref
   float fx, fy, cx, cy;
   float occlusion_depth_ratio;  // a current depth below this fraction of the point's hides it
   Eigen::Matrix2d scale_matrix_inverse, cost_scale_matrix_inverse;
@@ -326,20 +324,31 @@ struct PassConstants {
         R_depth_ref(R_depth_color * R_cur_ref),
         t_cur_ref(pass.T_cur_ref.translation().cast<float>()),
         t_depth_color(pass.T_depth_color.translation().cast<float>()),
+        t_depth_ref(R_depth_color * t_cur_ref + t_depth_color),
         fx(float(pass.current->camera.fx)),
         fy(float(pass.current->camera.fy)),
         cx(float(pass.current->camera.cx)),
         cy(float(pass.current->camera.cy)),
         occlusion_depth_ratio(float(1 - pass.occlusion_ratio)),
-        scale_matrix_inverse(pass.scale_matrix.inverse()),
-        cost_scale_matrix_inverse(pass.cost_scale_matrix.inverse()),
+        scale_matrix_inverse(weighted_inverse(pass, pass.scale_matrix)),
+        cost_scale_matrix_inverse(weighted_inverse(pass, pass.cost_scale_matrix)),
         nu(pass.nu),
         intensity_scale_inverse(1.0 / pass.scale_matrix(0, 0)),
         cost_intensity_scale_inverse(1.0 / pass.cost_scale_matrix(0, 0)) {}
+  // D S^-1 D with D = diag(1, sqrt(geometric_weight)) for the point-to-plane residual.
+  static Eigen::Matrix2d weighted_inverse(const PassInput& pass, const Eigen::Matrix2d& S) {
+    Eigen::Matrix2d inverse = S.inverse();
+    if (pass.point_to_plane) {
+      const double root = std::sqrt(pass.geometric_weight);
+      inverse(0, 1) *= root, inverse(1, 0) *= root, inverse(1, 1) *= pass.geometric_weight;
+    }
+    return inverse;
+  }
 };
 
 // Points [begin, end) of a pass: residuals r_I = I_cur(pi(T P)) - I_ref(P) and
-// r_Z = Z_cur(pi(T P)) - (T P)_z, weights (nu + k) / (nu + r^T S^-1 r) for k residuals.
+// r_Z = Z_cur(pi(T P)) - (T P)_z (or r_G = n . (T^-1 q - P), q the current depth's point
+// there), weights (nu + k) / (nu + r^T S^-1 r) for k residuals.
 __attribute__((always_inline)) inline Accumulation accumulate_points(const PassInput& pass,
                                                                      const PassConstants& constants,
                                                                      int64_t begin, int64_t end) {
@@ -347,7 +356,8 @@ __attribute__((always_inline)) inline Accumulation accumulate_points(const PassI
   const Image& current = *pass.current;
   const auto &R_cur_ref = constants.R_cur_ref, &R_depth_color = constants.R_depth_color,
              &R_depth_ref = constants.R_depth_ref;
-  const auto &t_cur_ref = constants.t_cur_ref, &t_depth_color = constants.t_depth_color;
+  const auto &t_cur_ref = constants.t_cur_ref, &t_depth_color = constants.t_depth_color,
+             &t_depth_ref = constants.t_depth_ref;
   const float fx = constants.fx, fy = constants.fy, cx = constants.cx, cy = constants.cy,
               occlusion_depth_ratio = constants.occlusion_depth_ratio;
   const auto &S_inverse = constants.scale_matrix_inverse,
@@ -366,7 +376,7 @@ __attribute__((always_inline)) inline Accumulation accumulate_points(const PassI
     float intensity_cur;
     if (!bilinear(current.intensity, x, y, intensity_cur)) continue;
     const double r_I = intensity_cur - terms.intensity;  // the photometric residual
-    double r_Z = 0, jacobian_depth[6];                   // the geometric one
+    double r_Z = 0, jacobian_depth[6];  // the geometric one: r_Z, or r_G (point_to_plane)
     bool has_depth_residual = false;
     if (terms.uses_depth) {
       // The point in the current depth camera (at the depth image's instant).
@@ -380,21 +390,36 @@ __attribute__((always_inline)) inline Accumulation accumulate_points(const PassI
           bilinear_depth(current.depth, x_depth, y_depth, depth_cur, ddepth_dx, ddepth_dy)) {
         // Something nearer hides the point.
         if (depth_cur < occlusion_depth_ratio * P_depth.z()) continue;
-        r_Z = depth_cur - P_depth.z();
         has_depth_residual = true;
-        // d r_Z / d xi for the reference-side increment: dr/dP' (-Rc R) [I | -[P]x],
-        // with Rc = R_depth_color held fixed.
-        const Eigen::RowVector3f dr_dP(
-            ddepth_dx * fx * inverse_z_depth, ddepth_dy * fy * inverse_z_depth,
-            -(ddepth_dx * fx * P_depth.x() + ddepth_dy * fy * P_depth.y()) * inverse_z_depth *
-                    inverse_z_depth -
-                1);
-        const Eigen::RowVector3f dr_dP_ref = dr_dP * R_depth_ref;
-        jacobian_depth[0] = dr_dP_ref(0), jacobian_depth[1] = dr_dP_ref(1),
-        jacobian_depth[2] = dr_dP_ref(2);
-        jacobian_depth[3] = dr_dP_ref(2) * P_ref.y() - dr_dP_ref(1) * P_ref.z();
-        jacobian_depth[4] = dr_dP_ref(0) * P_ref.z() - dr_dP_ref(2) * P_ref.x();
-        jacobian_depth[5] = dr_dP_ref(1) * P_ref.x() - dr_dP_ref(0) * P_ref.y();
+        if (pass.point_to_plane) {
+          // q, the current depth's point, moved into the reference camera: s = T^-1 q.
+          const Eigen::Vector3f q(depth_cur * (float(x_depth) - cx) / fx,
+                                  depth_cur * (float(y_depth) - cy) / fy, depth_cur);
+          const Eigen::Vector3f s = R_depth_ref.transpose() * (q - t_depth_ref);
+          const Eigen::Vector3f n(terms.normal[0], terms.normal[1], terms.normal[2]);
+          r_Z = n.dot(s - P_ref);
+          // With T' = T exp(d), s(d) = exp(-d) s: d r_G / d d = [-n, -(s x n)], the
+          // association q held fixed (as ICP does).
+          const Eigen::Vector3f s_cross_n = s.cross(n);
+          jacobian_depth[0] = -n.x(), jacobian_depth[1] = -n.y(), jacobian_depth[2] = -n.z();
+          jacobian_depth[3] = -s_cross_n.x(), jacobian_depth[4] = -s_cross_n.y(),
+          jacobian_depth[5] = -s_cross_n.z();
+        } else {
+          r_Z = depth_cur - P_depth.z();
+          // d r_Z / d xi for the reference-side increment: dr/dP' (-Rc R) [I | -[P]x],
+          // with Rc = R_depth_color held fixed.
+          const Eigen::RowVector3f dr_dP(
+              ddepth_dx * fx * inverse_z_depth, ddepth_dy * fy * inverse_z_depth,
+              -(ddepth_dx * fx * P_depth.x() + ddepth_dy * fy * P_depth.y()) * inverse_z_depth *
+                      inverse_z_depth -
+                  1);
+          const Eigen::RowVector3f dr_dP_ref = dr_dP * R_depth_ref;
+          jacobian_depth[0] = dr_dP_ref(0), jacobian_depth[1] = dr_dP_ref(1),
+          jacobian_depth[2] = dr_dP_ref(2);
+          jacobian_depth[3] = dr_dP_ref(2) * P_ref.y() - dr_dP_ref(1) * P_ref.z();
+          jacobian_depth[4] = dr_dP_ref(0) * P_ref.z() - dr_dP_ref(2) * P_ref.x();
+          jacobian_depth[5] = dr_dP_ref(1) * P_ref.x() - dr_dP_ref(0) * P_ref.y();
+        }
       }
     }
     ++sums.valid_residuals;
@@ -516,6 +541,16 @@ const char* to_string(Termination termination) {
   return "unknown termination";
 }
 
+const char* to_string(Objective objective) {
+  switch (objective) {
+    case Objective::kDvo:
+      return "dvo";
+    case Objective::kJoint:
+      return "joint";
+  }
+  return "unknown objective";
+}
+
 const char* to_string(LevelTermination termination) {
   switch (termination) {
     case LevelTermination::kIncrementBelowPrecision:
@@ -586,10 +621,11 @@ DenseOdometry::DenseOdometry(OdometryOptions options)
     : options_(std::move(options)), cache_(std::make_unique<PyramidCache>()) {
   if (options_.levels < 1 || options_.max_iterations.empty() || options_.subsample.empty() ||
       *std::min_element(options_.subsample.begin(), options_.subsample.end()) < 1 ||
-      !(options_.nu > 0))
+      !(options_.nu > 0) || !(options_.geometric_weight > 0) ||
+      !std::isfinite(options_.geometric_weight))
     throw std::invalid_argument(
-        "OdometryOptions: levels >= 1, max_iterations and subsample non-empty (subsample >= 1) "
-        "and nu > 0 are required");
+        "OdometryOptions: levels >= 1, max_iterations and subsample non-empty (subsample >= 1), "
+        "nu > 0 and a finite geometric_weight > 0 are required");
 }
 DenseOdometry::~DenseOdometry() = default;
 
@@ -630,6 +666,7 @@ void DenseOdometry::set_reference(const RgbdFrame& reference_frame) {
     reference_level.depth_points.clear();
     reference_level.pixels.clear();
     reference_level.smooth_depth.clear();
+    reference_level.depth_normals.clear();
     const double fx = image.camera.fx, fy = image.camera.fy, cx = image.camera.cx,
                  cy = image.camera.cy;
     const auto& subsample = options_.subsample;
@@ -652,6 +689,20 @@ void DenseOdometry::set_reference(const RgbdFrame& reference_frame) {
                             std::abs(depth_right - depth_left) < kSmoothDepthStepRatio * Z &&
                             std::abs(depth_down - depth_up) < kSmoothDepthStepRatio * Z;
         reference_level.smooth_depth.push_back(smooth && options_.use_depth);
+        // The normal from the four neighbours' points, (right - left) x (down - up),
+        // turned to face the camera.
+        Eigen::Vector3f normal = Eigen::Vector3f::Zero();
+        if (smooth) {
+          auto point = [&](int column, int row, float z) {
+            return Eigen::Vector3f(float((column - cx) / fx) * z, float((row - cy) / fy) * z, z);
+          };
+          normal = (point(u + 1, v, depth_right) - point(u - 1, v, depth_left))
+                       .cross(point(u, v + 1, depth_down) - point(u, v - 1, depth_up));
+          const float length = normal.norm();
+          normal = length > 0 ? Eigen::Vector3f(normal / length) : Eigen::Vector3f::Zero();
+          if (normal.dot(reference_level.depth_points.back().cast<float>()) > 0) normal = -normal;
+        }
+        reference_level.depth_normals.push_back(normal);
       }
     }
     reference_level.place(geometry::Pose::Identity(), true);
@@ -697,6 +748,8 @@ OdometryResult DenseOdometry::track(const RgbdFrame& current, const geometry::Po
   PassInput pass;
   pass.nu = options_.nu;
   pass.occlusion_ratio = options_.occlusion_ratio;
+  pass.point_to_plane = options_.objective == Objective::kJoint;
+  pass.geometric_weight = options_.geometric_weight;
   pass.scale_matrix = Eigen::Matrix2d::Identity() * kInitialScaleVariance;
   bool scale_started = false;
   for (int level = int(reference_->levels.size()) - 1; level >= finest; --level) {
@@ -704,8 +757,8 @@ OdometryResult DenseOdometry::track(const RgbdFrame& current, const geometry::Po
     // The reference depth, taken reference_delay_ after its colour image, moved back to
     // the colour instant: T(a)^-1 with T(a) the motion over the fraction a of the pair.
     if (compensate_delay && reference_delay_ != 0)
-      reference_level.place(fraction_of(T_cur_ref, reference_delay_ / frame_interval).inverse(),
-                            false);
+      reference_level.place(
+          geometry::fraction_of(T_cur_ref, reference_delay_ / frame_interval).inverse(), false);
     else if (!reference_level.placed_in_sync)
       reference_level.place(geometry::Pose::Identity(), true);
     pass.points = &reference_level.points;
@@ -716,7 +769,7 @@ OdometryResult DenseOdometry::track(const RgbdFrame& current, const geometry::Po
       pass.T_cur_ref = pose;
       pass.depth_delayed = compensate_delay && current.depth_delay != 0;
       pass.T_depth_color = pass.depth_delayed
-                               ? fraction_of(pose, current.depth_delay / frame_interval)
+                               ? geometry::fraction_of(pose, current.depth_delay / frame_interval)
                                : geometry::Pose::Identity();
     };
     set_pose(T_cur_ref);

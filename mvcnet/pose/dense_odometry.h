@@ -1,6 +1,9 @@
 // Dense RGB-D visual odometry after Kerl, Sturm and Cremers (IROS 2013): photometric
 // and geometric residuals between a reference and a current RGB-D frame, robust
 // bivariate t-distribution weights, Gauss-Newton on SE(3) over an image pyramid.
+// Two geometric residuals (OdometryOptions::objective): DVO's depth difference, or
+// the point-to-plane distance of KinectFusion / ElasticFusion's ICP with projective
+// association (the joint objective).
 //
 // Formulation: inverse compositional. The photometric Jacobians are computed once per
 // reference frame and level (reference image gradients), so iterations, and every frame
@@ -25,7 +28,25 @@
 
 namespace mvcnet::pose {
 
+// The geometric residual beside the photometric one r_I = I_cur(pi(T p)) - I_ref(p).
+enum class Objective {
+  // DVO (Kerl et al. 2013): the depth difference r_Z = Z_cur(pi(T p)) - (T p)_z.
+  kDvo,
+  // Point to plane: r_G = n_ref . (T^-1 q - p), with n_ref the reference normal at p
+  // (from the depth pyramid) and q the current depth's point where T p projects
+  // (projective association, as KinectFusion / ElasticFusion's ICP does, the roles of
+  // the two frames swapped so that the normals are the reference's, computed once).
+  kJoint,
+};
+
 struct OdometryOptions {
+  Objective objective = Objective::kJoint;
+  // The geometric residual's weight relative to the t-distribution's maximum-likelihood
+  // weighting: the point's inverse scale S^-1 becomes D S^-1 D with D = diag(1,
+  // sqrt(geometric_weight)), the scale S itself still estimated from the raw residuals.
+  // 1 = the t-distribution alone. ElasticFusion weighs ICP 10:1 over RGB, but in raw
+  // units (metres against 0..255 intensities), which the estimated scale replaces here.
+  double geometric_weight = 1.0;
   int levels = 5;  // pyramid levels (level 0 = input resolution; 5 reach 40x30 from 640x480)
   // Per level used, from the finest one the descent stops at (see finest_level) to the
   // coarsest; the last entry repeats. 4 at the finest: later iterations there fitted
@@ -95,6 +116,7 @@ enum class LevelTermination {
 // The text used in logs: "tracked", "too few valid residuals", "jump above the bound", ...
 const char* to_string(Termination termination);
 const char* to_string(LevelTermination termination);
+const char* to_string(Objective objective);  // "dvo", "joint" (the config's names)
 
 // One pyramid level as track() left it (dvo_slam's DenseTracker::LevelStats).
 struct LevelStats {

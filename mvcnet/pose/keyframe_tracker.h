@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mvcnet/pose/dense_odometry.h"
+#include "mvcnet/pose/keyframe_graph.h"
 
 namespace mvcnet::pose {
 
@@ -16,6 +17,7 @@ struct TrackerOptions {
   int radius = 15;               // frames tracked on either side of the keyframe
   double min_valid_ratio = 0.3;  // overlap below this ends a direction
   OdometryOptions odometry;
+  GraphOptions graph;  // the keyframe pose graph of mvcnet-track (track_dataset)
 };
 
 struct TrackedFrame {

@@ -84,6 +84,56 @@ RgbdFrame read_tum_frame(const data::TumDataset& d, size_t i) {
   return frame;
 }
 
+namespace {
+
+TrajectoryScores score(const Trajectory& estimate, const Trajectory& truth,
+                       const Trajectory& keyframes) {
+  TrajectoryScores scores;
+  const auto per_frame = relative_pose_error(estimate, truth, 0, 1);
+  const auto per_second = relative_pose_error(estimate, truth, 1.0);
+  scores.rpe_frame_t = per_frame.translation_rmse;
+  scores.rpe_frame_r_deg = per_frame.rotation_rmse_deg;
+  scores.rpe_second_t = per_second.translation_rmse;
+  scores.rpe_second_r_deg = per_second.rotation_rmse_deg;
+  scores.ate = absolute_trajectory_error(estimate, truth).rmse;
+  scores.keyframe_ate =
+      keyframes.size() >= 3 ? absolute_trajectory_error(keyframes, truth).rmse : 0;
+  return scores;
+}
+
+io::Json scores_json(const Trajectory& estimate, const Trajectory& truth,
+                     const Trajectory& keyframes) {
+  const auto per_frame = relative_pose_error(estimate, truth, 0, 1);
+  const auto per_second = relative_pose_error(estimate, truth, 1.0);
+  const auto ate = absolute_trajectory_error(estimate, truth);
+  auto rpe = [](const RpeResult& r) {
+    return io::Json::object()
+        .set("translation_rmse_m", r.translation_rmse)
+        .set("rotation_rmse_deg", r.rotation_rmse_deg)
+        .set("pairs", int64_t(r.pairs));
+  };
+  auto json =
+      io::Json::object()
+          .set("rpe_per_frame", rpe(per_frame))
+          .set("rpe_per_second", rpe(per_second))
+          .set("ate",
+               io::Json::object().set("rmse_m", ate.rmse).set("matched", int64_t(ate.matched)));
+  if (keyframes.size() >= 3) {
+    const auto key_ate = absolute_trajectory_error(keyframes, truth);
+    json.set(
+        "keyframe_ate",
+        io::Json::object().set("rmse_m", key_ate.rmse).set("matched", int64_t(key_ate.matched)));
+  }
+  return json;
+}
+
+io::Json pose_json(const geometry::Pose& T) {
+  const auto tum = geometry::pose_to_tum(T);
+  return io::Json(std::vector<double>(tum.begin(), tum.end()));
+}
+
+}  // namespace
+
 TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
   const auto d = data::read_tum_dataset(o.dataset);
   if (d.frames.size() < 2)
@@ -93,8 +143,9 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
   TrackDatasetSummary s;
   s.frames = int(d.frames.size());
 
-  // Frame-to-frame trajectory.
-  Trajectory trajectory{{d.frames[0].rgb_time, geometry::Pose::Identity()}};
+  // Frame-to-frame trajectory, with each pair's information for the graph's chained edges.
+  std::vector<geometry::Pose> chained{geometry::Pose::Identity()};
+  std::vector<Matrix6d> pair_information(d.frames.size(), Matrix6d::Zero());
   DenseOdometry odo(o.tracker.odometry);
   geometry::Pose motion = geometry::Pose::Identity();
   io::Progress progress("mvcnet-track", s.frames - 1, "pairs", o.progress);
@@ -102,23 +153,98 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
   for (int i = 1; i < s.frames; ++i) {
     odo.set_reference(cache.get(i - 1));
     const auto r = odo.track(cache.get(i), motion);
-    if (r.success)
+    if (r.success) {
       motion = r.T_cur_ref;
-    else
+      pair_information[i] = r.information;
+    } else {
       ++s.odometry_failures;
-    trajectory.push_back({d.frames[i].rgb_time, trajectory.back().second * motion.inverse()});
+    }
+    chained.push_back(chained.back() * motion.inverse());
     progress.advance();
   }
   progress.finish();
   s.ms_per_pair = 1e3 *
                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
                   (s.frames - 1);
-  std::vector<std::pair<double, geometry::Pose>> traj(trajectory.begin(), trajectory.end());
-  data::write_tum_trajectory((fs::path(o.out) / "trajectory.txt").string(), traj);
+  auto timed = [&](const std::vector<geometry::Pose>& poses) {
+    Trajectory trajectory;
+    for (int i = 0; i < s.frames; ++i) trajectory.push_back({d.frames[i].rgb_time, poses[i]});
+    return trajectory;
+  };
+  const Trajectory chained_trajectory = timed(chained);
+
+  // The keyframe pose graph.
+  const auto keys = keyframe_indices(o, d);
+  KeyframeGraph graph;
+  std::vector<geometry::Pose> optimised = chained;
+  std::vector<int> graph_keys = keys;
+  std::sort(graph_keys.begin(), graph_keys.end());
+  graph_keys.erase(std::unique(graph_keys.begin(), graph_keys.end()), graph_keys.end());
+  std::vector<geometry::Pose> T_world_key;
+  for (const int k : graph_keys) T_world_key.push_back(chained[k]);
+  if (o.tracker.graph.enabled) {
+    const auto g0 = std::chrono::steady_clock::now();
+    graph = build_keyframe_graph([&](int i) { return cache.get(i); }, keys, chained,
+                                 pair_information, o.tracker.graph, o.tracker.odometry);
+    s.graph_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - g0).count();
+    s.graph = true;
+    s.graph_termination = graph.result.termination;
+    s.loop_candidates = graph.loop_candidates;
+    for (const auto& e : graph.edges)
+      (e.source == EdgeSource::kAligned   ? s.aligned_edges
+       : e.source == EdgeSource::kChained ? s.chained_edges
+                                          : s.loop_edges) += 1;
+    T_world_key = graph.result.T_world_key;
+    optimised = apply_keyframe_poses(chained, graph.keyframes, T_world_key);
+    spdlog::info(
+        "pose graph: {} keyframes, {} aligned + {} chained + {} loop edges ({} loop "
+        "alignments tried), {} after {} iterations, cost {:.4g} -> {:.4g}, {:.1f} s",
+        graph.keyframes.size(), s.aligned_edges, s.chained_edges, s.loop_edges, s.loop_candidates,
+        to_string(graph.result.termination), graph.result.iterations, graph.result.initial_cost,
+        graph.result.final_cost, s.graph_seconds);
+  }
+  const Trajectory trajectory = timed(optimised);
+  data::write_tum_trajectory((fs::path(o.out) / "trajectory_chained.txt").string(),
+                             chained_trajectory);
+  data::write_tum_trajectory((fs::path(o.out) / "trajectory.txt").string(), trajectory);
+  {
+    auto keyframes_json = io::Json::array();
+    for (size_t k = 0; k < graph_keys.size(); ++k)
+      keyframes_json.push(
+          io::Json::object()
+              .set("frame", int64_t(graph_keys[k]))
+              .set("timestamp", data::format_timestamp(d.frames[graph_keys[k]].rgb_time))
+              .set("T_world_key_chained", pose_json(chained[graph_keys[k]]))
+              .set("T_world_key", pose_json(T_world_key[k])));
+    auto edges_json = io::Json::array();
+    for (size_t e = 0; e < graph.edges.size(); ++e) {
+      const auto& edge = graph.edges[e];
+      edges_json.push(io::Json::object()
+                          .set("reference", int64_t(edge.edge.reference))
+                          .set("current", int64_t(edge.edge.current))
+                          .set("source", to_string(edge.source))
+                          .set("valid_ratio", edge.valid_ratio)
+                          .set("cost", graph.result.edge_costs.at(e)));
+    }
+    io::write_text_atomically((fs::path(o.out) / "pose_graph.json").string(),
+                              io::Json::object()
+                                      .set("enabled", o.tracker.graph.enabled)
+                                      .set("pose_format", "tx ty tz qx qy qz qw (camera to world)")
+                                      .set("termination", to_string(graph.result.termination))
+                                      .set("iterations", int64_t(graph.result.iterations))
+                                      .set("initial_cost", graph.result.initial_cost)
+                                      .set("final_cost", graph.result.final_cost)
+                                      .set("loop_candidates", int64_t(graph.loop_candidates))
+                                      .set("loops_rejected", int64_t(graph.loops_rejected))
+                                      .set("seconds", s.graph_seconds)
+                                      .set("keyframes", keyframes_json)
+                                      .set("edges", edges_json)
+                                      .dump(2) +
+                                  "\n");
+  }
 
   // Keyframe sequences.
   std::vector<std::string> reasons;
-  const auto keys = keyframe_indices(o, d);
   const std::string dataset_rel =
       fs::relative(fs::absolute(o.dataset), fs::absolute(fs::path(o.out) / "sequences")).string();
   io::Progress kprogress("keyframes", int64_t(keys.size()), "keyframes", o.progress);
@@ -134,6 +260,9 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
     seq.keyframe_depth = kf.depth;
     const std::string label = "label/" + fs::path(kf.rgb).filename().string();
     seq.keyframe_labels = fs::is_regular_file(fs::path(d.dir) / label) ? label : "";
+    const size_t key_position =
+        std::lower_bound(graph_keys.begin(), graph_keys.end(), k) - graph_keys.begin();
+    seq.T_world_key = T_world_key.at(key_position).matrix();
     for (const auto& tf : track.frames) {
       io::SequenceFrame f;
       f.timestamp = d.frames[tf.index].rgb_time;
@@ -155,38 +284,43 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
   }
   kprogress.finish();
 
+  auto summary = io::Json::object()
+                     .set("dataset", o.dataset)
+                     .set("frames", int64_t(s.frames))
+                     .set("keyframes", int64_t(s.keyframes))
+                     .set("frames_tracked", int64_t(s.tracked))
+                     .set("frames_failed", int64_t(s.failed))
+                     .set("odometry_failures", int64_t(s.odometry_failures))
+                     .set("ms_per_frame_pair", s.ms_per_pair)
+                     .set("objective", to_string(o.tracker.odometry.objective))
+                     .set("pose_graph", io::Json::object()
+                                            .set("enabled", s.graph)
+                                            .set("aligned_edges", int64_t(s.aligned_edges))
+                                            .set("chained_edges", int64_t(s.chained_edges))
+                                            .set("loop_edges", int64_t(s.loop_edges))
+                                            .set("termination", to_string(s.graph_termination))
+                                            .set("seconds", s.graph_seconds))
+                     .set("failures", reasons);
   // io::Json escapes what it writes (a dataset path with a quote in it, say).
-  io::write_text_atomically((fs::path(o.out) / "summary.json").string(),
-                            io::Json::object()
-                                    .set("dataset", o.dataset)
-                                    .set("frames", int64_t(s.frames))
-                                    .set("keyframes", int64_t(s.keyframes))
-                                    .set("frames_tracked", int64_t(s.tracked))
-                                    .set("frames_failed", int64_t(s.failed))
-                                    .set("odometry_failures", int64_t(s.odometry_failures))
-                                    .set("ms_per_frame_pair", s.ms_per_pair)
-                                    .set("failures", reasons)
-                                    .dump(2) +
-                                "\n");
+  io::write_text_atomically((fs::path(o.out) / "summary.json").string(), summary.dump(2) + "\n");
 
   if (!o.evaluate.empty()) {
     const auto truth = data::read_tum_trajectory(o.evaluate);
-    const auto per_frame = relative_pose_error(traj, truth, 0, 1);
-    const auto per_second = relative_pose_error(traj, truth, 1.0);
-    const auto ate = absolute_trajectory_error(traj, truth);
-    s.rpe_frame_t = per_frame.translation_rmse, s.rpe_frame_r_deg = per_frame.rotation_rmse_deg;
-    s.rpe_second_t = per_second.translation_rmse, s.rpe_second_r_deg = per_second.rotation_rmse_deg;
-    s.ate = ate.rmse;
-    std::ostringstream e;
-    e << "{\n  \"rpe_per_frame\": {\"translation_rmse_m\": " << per_frame.translation_rmse
-      << ", \"rotation_rmse_deg\": " << per_frame.rotation_rmse_deg
-      << ", \"pairs\": " << per_frame.pairs << "},\n"
-      << "  \"rpe_per_second\": {\"translation_rmse_m\": " << per_second.translation_rmse
-      << ", \"rotation_rmse_deg\": " << per_second.rotation_rmse_deg
-      << ", \"pairs\": " << per_second.pairs << "},\n"
-      << "  \"ate\": {\"rmse_m\": " << ate.rmse << ", \"matched\": " << ate.matched << "}\n}\n";
-    io::write_text_atomically((fs::path(o.out) / "evaluation.json").string(), e.str());
-    plot_trajectories(traj, truth, ate, (fs::path(o.out) / "trajectory.png").string());
+    Trajectory chained_keys, optimised_keys;
+    for (size_t k = 0; k < graph_keys.size(); ++k) {
+      chained_keys.push_back(chained_trajectory[graph_keys[k]]);
+      optimised_keys.push_back({d.frames[graph_keys[k]].rgb_time, T_world_key[k]});
+    }
+    s.chained = score(chained_trajectory, truth, chained_keys);
+    s.optimised = score(trajectory, truth, optimised_keys);
+    auto evaluation = io::Json::object()
+                          .set("trajectory", s.graph ? "graph" : "chained")
+                          .set("chained", scores_json(chained_trajectory, truth, chained_keys));
+    if (s.graph) evaluation.set("graph", scores_json(trajectory, truth, optimised_keys));
+    io::write_text_atomically((fs::path(o.out) / "evaluation.json").string(),
+                              evaluation.dump(2) + "\n");
+    plot_trajectories(trajectory, truth, absolute_trajectory_error(trajectory, truth),
+                      (fs::path(o.out) / "trajectory.png").string());
   }
   return s;
 }

@@ -21,20 +21,35 @@ struct TrackDatasetOptions {
   bool progress = true;
 };
 
+// The benchmark's numbers for one trajectory (with `evaluate`).
+struct TrajectoryScores {
+  double rpe_frame_t = 0, rpe_frame_r_deg = 0, rpe_second_t = 0, rpe_second_r_deg = 0, ate = 0;
+  double keyframe_ate = 0;  // ATE of the keyframes alone (their own alignment)
+};
+
 struct TrackDatasetSummary {
   int frames = 0, keyframes = 0, tracked = 0, failed = 0, odometry_failures = 0;
   double ms_per_pair = 0;
-  double rpe_frame_t = 0, rpe_frame_r_deg = 0, rpe_second_t = 0, rpe_second_r_deg = 0, ate = 0;
+  // The keyframe pose graph (tracker.graph.enabled): edges by source, loop alignments
+  // tried and refused, how the optimisation ended, its time.
+  bool graph = false;
+  int aligned_edges = 0, chained_edges = 0, loop_edges = 0, loop_candidates = 0;
+  PoseGraphTermination graph_termination = PoseGraphTermination::kNothingToSolve;
+  double graph_seconds = 0;
+  TrajectoryScores chained, optimised;  // with `evaluate`; optimised = chained without graph
 };
 
 // Frame i of the dataset, decoded and checked, with its colour time and depth delay (so
 // that the odometry moves the depth to the colour instant). Errors name the file.
 RgbdFrame read_tum_frame(const data::TumDataset& dataset, size_t i);
 
-// Writes OUT/trajectory.txt (every frame's camera-to-world pose, chained frame to frame,
-// first frame = identity; a failed pair keeps the previous motion and is counted),
-// OUT/sequences/<keyframe timestamp>.yaml, OUT/summary.json and, with `evaluate`,
-// OUT/evaluation.json and OUT/trajectory.png. All written atomically.
+// Writes OUT/trajectory_chained.txt (every frame's camera-to-world pose, chained frame to
+// frame, first frame = identity; a failed pair keeps the previous motion and is
+// counted), OUT/trajectory.txt (the same moved with the keyframe pose graph; the chained
+// one when the graph is off), OUT/pose_graph.json, OUT/sequences/<keyframe
+// timestamp>.yaml (version 2: with the keyframe's optimised world pose), OUT/summary.json
+// and, with `evaluate`, OUT/evaluation.json (both trajectories) and OUT/trajectory.png.
+// All written atomically.
 TrackDatasetSummary track_dataset(const TrackDatasetOptions& options);
 
 }  // namespace mvcnet::pose

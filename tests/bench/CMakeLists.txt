@@ -13,6 +13,15 @@ target_link_libraries(mvcnet_bench_data PRIVATE mvcnet_data mvcnet_warnings)
 find_package(OpenCV REQUIRED COMPONENTS rgbd)
 add_executable(mvcnet_bench_odometry bench_odometry.cpp)
 target_link_libraries(mvcnet_bench_odometry PRIVATE mvcnet_pose opencv_rgbd mvcnet_warnings)
+# Open3D's RGB-D odometry joins the peers where libopen3d-dev is installed (scripts/setup.sh
+# installs it); without it the benchmark runs the other peers and says so.
+find_package(Open3D QUIET)
+if(Open3D_FOUND)
+  target_link_libraries(mvcnet_bench_odometry PRIVATE Open3D::Open3D)
+  target_compile_definitions(mvcnet_bench_odometry PRIVATE MVCNET_BENCH_OPEN3D)
+else()
+  message(STATUS "Open3D not found: mvcnet_bench_odometry runs without its Open3D peer")
+endif()
 
 add_executable(mvcnet_bench_fuse bench_fuse.cpp)
 target_link_libraries(mvcnet_bench_fuse PRIVATE mvcnet_fusion mvcnet_warnings)

@@ -1,12 +1,21 @@
-// Frame-to-frame odometry at 640x480: ours against OpenCV contrib's RgbdOdometry and
-// RgbdICPOdometry (default parameters) on the same frames, in one run: relative pose
-// error per frame (RMSE), ATE after rigid alignment, ms per frame pair (the fastest of
-// --reps passes over the sequence, for every method alike: the errors are the same in
-// each pass, the time on a shared machine is not).
+// Frame-to-frame odometry at 640x480: ours (both objectives) against OpenCV contrib's
+// RgbdOdometry, RgbdICPOdometry and FastICPOdometry and Open3D's RGB-D odometry with its
+// hybrid term (default parameters) on the same frames, in one run: relative pose error
+// per frame (RMSE), ATE after rigid alignment, ms per frame pair (the fastest of --reps
+// passes over the sequence, for every method alike: the errors are the same in each
+// pass, the time on a shared machine is not).
 // Usage: mvcnet_bench_odometry [--threads N] [--reps 3] [--data ../shared/data] [--json FILE]
+//                              [--variant "key=value;key=value" ...]  (an extra row of
+//                              ours per --variant, with these tracker.odometry keys, e.g.
+//                              "geometric_weight=3;subsample=[2, 2, 1]": for choosing defaults)
 #include <ATen/Parallel.h>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/rgbd.hpp>
+#ifdef MVCNET_BENCH_OPEN3D
+#include <open3d/camera/PinholeCameraIntrinsic.h>
+#include <open3d/geometry/RGBDImage.h>
+#include <open3d/pipelines/odometry/Odometry.h>
+#endif
 
 #include <chrono>
 #include <cstdio>
@@ -14,6 +23,8 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -21,6 +32,7 @@
 #include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/pose/dense_odometry.h"
+#include "mvcnet/pose/odometry_config.h"
 #include "mvcnet/pose/track_dataset.h"
 #include "mvcnet/pose/trajectory_metrics.h"
 
@@ -73,6 +85,22 @@ Row evaluate_once(const std::string& name, const std::string& method, const data
 
 int reps = 3;
 
+#ifdef MVCNET_BENCH_OPEN3D
+// Open3D's RGB-D image (intensity in [0, 1], depth in metres) from our frame; its depth
+// truncation is set to the odometry option's depth_max so that only the option decides.
+std::shared_ptr<open3d::geometry::RGBDImage> to_open3d(const Frame& frame) {
+  open3d::geometry::Image color, depth;
+  color.Prepare(frame.bgr.cols, frame.bgr.rows, 3, 1);
+  cv::Mat rgb(frame.bgr.rows, frame.bgr.cols, CV_8UC3, color.data_.data());
+  cv::cvtColor(frame.bgr, rgb, cv::COLOR_BGR2RGB);
+  depth.Prepare(frame.depth.cols, frame.depth.rows, 1, 2);
+  cv::Mat millimetres(frame.depth.rows, frame.depth.cols, CV_16U, depth.data_.data());
+  frame.depth.convertTo(millimetres, CV_16U, 1000.0);
+  return open3d::geometry::RGBDImage::CreateFromColorAndDepth(
+      color, depth, 1000.0, open3d::pipelines::odometry::OdometryOption().depth_max_, true);
+}
+#endif
+
 Row evaluate(const std::string& name, const std::string& method, const data::TumDataset& d,
              const std::vector<Frame>& frames,
              const std::function<bool(int, geometry::Pose&, const geometry::Pose&)>& step) {
@@ -89,6 +117,7 @@ Row evaluate(const std::string& name, const std::string& method, const data::Tum
 int main(int argc, char** argv) {
   int threads = 2;
   std::string data_dir = "../shared/data", json;
+  std::vector<std::string> variant_settings;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--threads"))
       threads = std::atoi(argv[i + 1]);
@@ -98,6 +127,8 @@ int main(int argc, char** argv) {
       reps = std::max(1, std::atoi(argv[i + 1]));
     else if (!std::strcmp(argv[i], "--json"))
       json = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--variant"))
+      variant_settings.push_back(argv[i + 1]);
   }
   at::set_num_threads(threads);
   cv::setNumThreads(threads);
@@ -129,29 +160,59 @@ int main(int argc, char** argv) {
     // peers have no such input); the second row leaves that off.
     std::vector<pose::RgbdFrame> rgbd;
     for (size_t i = 0; i < frames.size(); ++i) rgbd.push_back(pose::read_tum_frame(d, i));
-    for (const bool compensate : {true, false}) {
+    struct Variant {
+      std::string method;
       pose::OdometryOptions options;
-      options.compensate_depth_delay = compensate;
-      pose::DenseOdometry dvo(options);
-      rows.push_back(
-          evaluate(name, compensate ? "mvcnet DenseOdometry" : "  ... without delay comp.", d,
-                   frames, [&](int i, geometry::Pose& T, const geometry::Pose& init) {
-                     dvo.set_reference(rgbd[i - 1]);  // the pyramid of rgbd[i - 1] is reused
-                     const auto r = dvo.track(rgbd[i], init);
-                     T = r.T_cur_ref;
-                     return r.success;
-                   }));
+    };
+    std::vector<Variant> variants;
+    const pose::OdometryOptions defaults;
+    for (const auto objective : {pose::Objective::kJoint, pose::Objective::kDvo}) {
+      pose::OdometryOptions options;
+      options.objective = objective;
+      variants.push_back({std::string("mvcnet ") + pose::to_string(objective) +
+                              (objective == defaults.objective ? " (default)" : ""),
+                          options});
+    }
+    {
+      pose::OdometryOptions options;
+      options.compensate_depth_delay = false;
+      variants.push_back(
+          {std::string("  ") + pose::to_string(options.objective) + " without delay comp.",
+           options});
+    }
+    for (const auto& settings : variant_settings) {
+      auto config = config::Config::empty("--variant");
+      std::stringstream list(settings);
+      for (std::string item; std::getline(list, item, ';');) config.set("odometry." + item);
+      const auto options = pose::read_odometry_options(config.root().section("odometry"));
+      config.check_all_read();
+      variants.push_back({"  " + settings, options});
+    }
+    for (const auto& variant : variants) {
+      pose::DenseOdometry odometry(variant.options);
+      rows.push_back(evaluate(name, variant.method, d, frames,
+                              [&](int i, geometry::Pose& T, const geometry::Pose& init) {
+                                // the pyramid of rgbd[i - 1] is reused
+                                odometry.set_reference(rgbd[i - 1]);
+                                const auto r = odometry.track(rgbd[i], init);
+                                T = r.T_cur_ref;
+                                return r.success;
+                              }));
     }
     const cv::Mat K = (cv::Mat_<float>(3, 3) << d.camera.fx, 0, d.camera.cx, 0, d.camera.fy,
                        d.camera.cy, 0, 0, 1);
-    for (int icp = 0; icp < 2; ++icp) {
+    for (int peer_index = 0; peer_index < 3; ++peer_index) {
       cv::Ptr<cv::rgbd::Odometry> peer;
-      if (icp)
+      const char* method[] = {"OpenCV RgbdOdometry", "OpenCV RgbdICPOdometry",
+                              "OpenCV FastICPOdometry"};
+      if (peer_index == 0)
+        peer = cv::makePtr<cv::rgbd::RgbdOdometry>(K);
+      else if (peer_index == 1)
         peer = cv::makePtr<cv::rgbd::RgbdICPOdometry>(K);
       else
-        peer = cv::makePtr<cv::rgbd::RgbdOdometry>(K);
-      rows.push_back(evaluate(name, icp ? "OpenCV RgbdICPOdometry" : "OpenCV RgbdOdometry", d,
-                              frames, [&](int i, geometry::Pose& T, const geometry::Pose&) {
+        peer = cv::makePtr<cv::rgbd::FastICPOdometry>(K);
+      rows.push_back(evaluate(name, method[peer_index], d, frames,
+                              [&](int i, geometry::Pose& T, const geometry::Pose&) {
                                 cv::Mat Rt;
                                 const cv::Mat mask0, mask1;
                                 const bool ok =
@@ -163,12 +224,37 @@ int main(int argc, char** argv) {
                                 return ok;
                               }));
     }
+#ifdef MVCNET_BENCH_OPEN3D
+    {
+      std::vector<std::shared_ptr<open3d::geometry::RGBDImage>> images;
+      for (const auto& frame : frames) images.push_back(to_open3d(frame));
+      const open3d::camera::PinholeCameraIntrinsic intrinsic(
+          d.camera.width, d.camera.height, d.camera.fx, d.camera.fy, d.camera.cx, d.camera.cy);
+      rows.push_back(evaluate(name, "Open3D RGB-D (hybrid)", d, frames,
+                              [&](int i, geometry::Pose& T, const geometry::Pose& init) {
+                                // Open3D's result maps source points into the target camera: with
+                                // source = current and target = previous it is T_prev_cur (checked
+                                // on the synthetic sequence's true poses, as the OpenCV convention
+                                // was).
+                                const auto [ok, T_target_source, information] =
+                                    open3d::pipelines::odometry::ComputeRGBDOdometry(
+                                        *images[i], *images[i - 1], intrinsic,
+                                        init.inverse().matrix());
+                                (void)information;
+                                if (ok) T.matrix() = T_target_source.inverse();
+                                return ok;
+                              }));
+    }
+#endif
   }
-  std::printf("\n%-26s %-24s %10s %10s %9s %9s %8s\n", "sequence (640x480)", "method", "RPE mm",
+  std::printf("\n%-26s %-34s %10s %10s %9s %9s %8s\n", "sequence (640x480)", "method", "RPE mm",
               "RPE deg", "ATE mm", "ms/pair", "failed");
   for (const auto& r : rows)
-    std::printf("%-26s %-24s %10.2f %10.3f %9.1f %9.1f %8d\n", r.sequence.c_str(), r.method.c_str(),
+    std::printf("%-26s %-34s %10.2f %10.3f %9.1f %9.1f %8d\n", r.sequence.c_str(), r.method.c_str(),
                 1e3 * r.rpe_t, r.rpe_r, 1e3 * r.ate, r.ms, r.failures);
+#ifndef MVCNET_BENCH_OPEN3D
+  std::printf("(no Open3D row: built without libopen3d-dev)\n");
+#endif
   if (!json.empty()) {
     std::ofstream f(json);
     f << "[\n";

@@ -28,6 +28,8 @@ struct SequenceFolder {
     seq.keyframe_rgb = "rgb/10.png";
     seq.keyframe_depth = "depth/10.png";
     seq.keyframe_labels = "label/10.png";
+    seq.T_world_key = Eigen::Matrix4d::Identity();
+    seq.T_world_key->topRightCorner<3, 1>() = Eigen::Vector3d(1.5, -0.25, 2);
     image("rgb/10.png", cv::Mat(24, 32, CV_8UC3, cv::Scalar(1, 2, 3)));
     image("depth/10.png", cv::Mat(24, 32, CV_16U, cv::Scalar(5000)));
     image("label/10.png", cv::Mat(24, 32, CV_8U, cv::Scalar(4)));
@@ -85,13 +87,55 @@ TEST(SequenceFile, RoundTrip) {
   EXPECT_TRUE(s.frames[1].T_key_frame.isApprox(f.seq.frames[1].T_key_frame, 1e-15));
   EXPECT_EQ(s.frames[0].quality.source, "odometry");
   EXPECT_EQ(s.frames[0].quality.iterations, 17);
+  EXPECT_EQ(s.version, 2);
+  ASSERT_TRUE(s.T_world_key.has_value());
+  EXPECT_TRUE(s.T_world_key->isApprox(*f.seq.T_world_key, 1e-15));
+  EXPECT_TRUE(io::keyframe_world_pose(s, f.path()).isApprox(*f.seq.T_world_key, 1e-15));
   EXPECT_EQ(fs::path(s.path(s.keyframe_rgb)), (f.dir / "rgb/10.png").lexically_normal());
   io::check_sequence_images(s);
 }
 
+// Files written before the keyframe world pose existed read as version 1, without it;
+// where it is needed the error names the file.
+TEST(SequenceFile, VersionOneStillReadsWithoutAWorldPose) {
+  SequenceFolder f;
+  io::write_sequence(f.path(), f.seq);
+  std::ifstream in(f.path());
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.close();
+  const auto version = text.find("version: 2"), pose = text.find("\n  T_world_key:");
+  ASSERT_NE(version, std::string::npos);
+  ASSERT_NE(pose, std::string::npos);
+  text.erase(pose, text.find('\n', pose + 1) - pose);
+  text.replace(text.find("version: 2"), 10, "version: 1");
+  std::ofstream(f.path()) << text;
+  const auto s = io::read_sequence(f.path());
+  EXPECT_EQ(s.version, 1);
+  EXPECT_FALSE(s.T_world_key.has_value());
+  ASSERT_EQ(s.frames.size(), 2u);
+  EXPECT_TRUE(s.frames[1].T_key_frame.isApprox(f.seq.frames[1].T_key_frame, 1e-15));
+  try {
+    io::keyframe_world_pose(s, f.path());
+    ADD_FAILURE() << "a version 1 file gave a world pose";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(f.path()), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("version 1"), std::string::npos) << e.what();
+  }
+  // Writing needs the pose: nothing is written without it.
+  io::Sequence without = f.seq;
+  without.T_world_key.reset();
+  const auto other = (f.dir / "sequences" / "other.yaml").string();
+  EXPECT_THROW(io::write_sequence(other, without), std::runtime_error);
+  EXPECT_FALSE(fs::exists(other));
+}
+
 TEST(SequenceFile, ValidationErrorsNameTheFileAndTheField) {
   SequenceFolder f;
-  expect_error(f.edited("version: 1", "version: 2"), "'version'");
+  expect_error(f.edited("version: 2", "version: 3"), "'version'");
+  // Version 2 needs the keyframe's world pose; version 1 has none.
+  expect_error(f.edited("T_world_key:", "T_world_ky:"), "keyframe.T_world_ky");
+  expect_error(f.edited("version: 2", "version: 1"), "keyframe.T_world_key");
+  expect_error(f.edited("T_world_key: [1", "T_world_key: [2"), "keyframe.T_world_key");
   expect_error(f.edited("offset: -1", "offset: -1\n    colour: 3"), "frames[0].colour");
   expect_error(f.edited("depth_scale: 5000", "depth_scal: 5000"), "camera.depth_scal");
   expect_error(f.edited("timestamp: 10\n", "timestamp: ten\n"), "keyframe.timestamp");

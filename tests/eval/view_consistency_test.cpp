@@ -130,6 +130,7 @@ class ConsistencyReportTest : public ::testing::Test {
     s.dataset = (dir_ / "data").string();
     s.camera = camera();
     s.keyframe_rgb = "rgb.png", s.keyframe_depth = "depth.png", s.keyframe_labels = "labels.png";
+    s.T_world_key = Eigen::Matrix4d::Identity();
     for (int offset : {1, 2}) {
       io::SequenceFrame f;
       f.offset = offset;

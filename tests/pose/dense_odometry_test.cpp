@@ -9,6 +9,7 @@
 #include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/pose/dense_odometry.h"
+#include "mvcnet/pose/depth_sync.h"
 #include "mvcnet_cpu/cpu_features.h"
 
 namespace mvcnet::test {
@@ -45,20 +46,74 @@ SynthPair synth_pair(uint64_t seed, int i, int j, int W = 320, int H = 240, bool
           poses[j].inverse() * poses[i]};
 }
 
+pose::OdometryOptions with_objective(pose::Objective objective) {
+  pose::OdometryOptions options;
+  options.objective = objective;
+  return options;
+}
+
 TEST(DenseOdometry, RecoversKnownSyntheticMotions) {
-  pose::DenseOdometry dvo;
-  for (auto [seed, i, j] : {std::tuple<uint64_t, int, int>{1, 10, 11}, {2, 20, 22}, {3, 5, 8}}) {
-    const auto p = synth_pair(seed, i, j);
-    dvo.set_reference(p.ref);
-    const auto r = dvo.track(p.cur);
-    ASSERT_TRUE(r.success) << pose::describe(r, dvo.options());
+  for (const auto objective : {pose::Objective::kJoint, pose::Objective::kDvo}) {
+    pose::DenseOdometry dvo(with_objective(objective));
+    for (auto [seed, i, j] : {std::tuple<uint64_t, int, int>{1, 10, 11}, {2, 20, 22}, {3, 5, 8}}) {
+      const auto p = synth_pair(seed, i, j);
+      dvo.set_reference(p.ref);
+      const auto r = dvo.track(p.cur);
+      ASSERT_TRUE(r.success) << pose::describe(r, dvo.options());
+      const auto e = errors(r.T_cur_ref, p.T_cur_ref);
+      std::printf(
+          "%s, synthetic pair seed %lu (%d -> %d): %.3f mm, %.4f deg, %d iterations, %d "
+          "residuals\n",
+          pose::to_string(objective), (unsigned long)seed, i, j, e.t_mm, e.r_deg, r.iterations,
+          r.residuals);
+      EXPECT_LT(e.t_mm, 1.0);
+      EXPECT_LT(e.r_deg, 0.05);
+      EXPECT_GT(r.information.determinant(), 0);
+    }
+  }
+}
+
+// Frames of one grey: the photometric residual is zero and says nothing, so only the
+// geometric term can move the pose. Both geometric residuals (and so their Jacobians)
+// must find the motion alone; the point-to-plane one is the more exact here.
+TEST(DenseOdometry, GeometricTermsAloneRecoverTheMotionOfTexturelessFrames) {
+  auto p = synth_pair(7, 10, 12);
+  p.ref.intensity.setTo(0.5);
+  p.cur.intensity.setTo(0.5);
+  for (const auto objective : {pose::Objective::kJoint, pose::Objective::kDvo}) {
+    pose::DenseOdometry odometry(with_objective(objective));
+    odometry.set_reference(p.ref);
+    const auto r = odometry.track(p.cur);
+    ASSERT_TRUE(r.success) << pose::describe(r, odometry.options());
     const auto e = errors(r.T_cur_ref, p.T_cur_ref);
-    std::printf(
-        "synthetic pair seed %lu (%d -> %d): %.3f mm, %.4f deg, %d iterations, %d residuals\n",
-        (unsigned long)seed, i, j, e.t_mm, e.r_deg, r.iterations, r.residuals);
-    EXPECT_LT(e.t_mm, 1.0);
-    EXPECT_LT(e.r_deg, 0.05);
-    EXPECT_GT(r.information.determinant(), 0);
+    const auto moved = errors(geometry::Pose::Identity(), p.T_cur_ref);
+    std::printf("%s on textureless frames: %.3f mm, %.4f deg (the motion: %.1f mm, %.2f deg)\n",
+                pose::to_string(objective), e.t_mm, e.r_deg, moved.t_mm, moved.r_deg);
+    EXPECT_GT(moved.t_mm, 5.0);
+    EXPECT_LT(e.t_mm, objective == pose::Objective::kJoint ? 1.0 : 3.0);
+    EXPECT_LT(e.r_deg, objective == pose::Objective::kJoint ? 0.05 : 0.15);
+  }
+}
+
+// The geometric weight changes the estimate (it is used) and is refused when not positive.
+TEST(DenseOdometry, GeometricWeightIsUsedAndChecked) {
+  const auto p = synth_pair(6, 30, 32, 320, 240, true);
+  geometry::Pose estimate[2];
+  for (int k = 0; k < 2; ++k) {
+    pose::OdometryOptions options;
+    options.geometric_weight = k ? 4.0 : 1.0;
+    pose::DenseOdometry odometry(options);
+    odometry.set_reference(p.ref);
+    const auto r = odometry.track(p.cur);
+    ASSERT_TRUE(r.success) << pose::describe(r, odometry.options());
+    estimate[k] = r.T_cur_ref;
+    EXPECT_LT(errors(r.T_cur_ref, p.T_cur_ref).t_mm, 2.0);
+  }
+  EXPECT_GT(errors(estimate[0], estimate[1]).t_mm, 1e-4);
+  for (const double bad : {0.0, -1.0, std::numeric_limits<double>::infinity()}) {
+    pose::OdometryOptions options;
+    options.geometric_weight = bad;
+    EXPECT_THROW(pose::DenseOdometry{options}, std::invalid_argument) << bad;
   }
 }
 
@@ -154,9 +209,10 @@ TEST(DenseOdometry, CompensatesTheDelayBetweenColourAndDepth) {
     std::printf("%s: %.3f mm, %.4f deg\n", compensate ? "compensated" : "not compensated",
                 e[compensate].t_mm, e[compensate].r_deg);
   }
-  // Measured 0.74 mm, 0.067 deg: a little above the synchronised pairs' bound, as the
-  // moved reference points sample the intensity between pixels.
-  EXPECT_LT(e[1].t_mm, 1.0);
+  // Measured 1.08 mm, 0.066 deg (DVO's objective: 0.74 mm, 0.067 deg, below): a little
+  // above the synchronised pairs' bound, as the moved reference points sample the
+  // intensity between pixels.
+  EXPECT_LT(e[1].t_mm, 1.3);
   EXPECT_LT(e[1].r_deg, 0.1);
   EXPECT_GT(e[0].t_mm, 5 * e[1].t_mm);  // the delay matters at this speed
   EXPECT_GT(e[0].r_deg, 5 * e[1].r_deg);
@@ -168,6 +224,72 @@ TEST(DenseOdometry, CompensatesTheDelayBetweenColourAndDepth) {
   const auto r = dvo.track(cur);
   ASSERT_TRUE(r.success) << pose::describe(r, dvo.options());
   EXPECT_NEAR(errors(r.T_cur_ref, T_cur_ref).t_mm, e[0].t_mm, 1e-6);
+  // The same with DVO's depth-difference residual.
+  for (const bool compensate : {true, false}) {
+    options = with_objective(pose::Objective::kDvo);
+    options.max_delay_interval = 0.2;
+    options.compensate_depth_delay = compensate;
+    pose::DenseOdometry odometry(options);
+    odometry.set_reference(ref);
+    const auto result = odometry.track(cur);
+    ASSERT_TRUE(result.success) << pose::describe(result, odometry.options());
+    e[compensate] = errors(result.T_cur_ref, T_cur_ref);
+    std::printf("dvo, %s: %.3f mm, %.4f deg\n", compensate ? "compensated" : "not compensated",
+                e[compensate].t_mm, e[compensate].r_deg);
+  }
+  EXPECT_LT(e[1].t_mm, 1.0);
+  EXPECT_LT(e[1].r_deg, 0.1);
+  EXPECT_GT(e[0].t_mm, 5 * e[1].t_mm);
+}
+
+// synchronise_depth against the renderer: a depth map taken 40 ms after its colour image
+// during a fast turn, moved back with the known motion, against the depth rendered at
+// the colour instant.
+TEST(DepthSync, MovesTheDepthToTheColourInstant) {
+  const uint64_t seed = 5;
+  const Scene scene = generate_scene(seed);
+  const RayCaster caster(scene);
+  const auto poses = make_trajectory(scene, 16, 30, seed);
+  const auto cam = synthetic_camera(320, 240);
+  // A turn of about 3 degrees in 0.1 s about the camera's vertical axis.
+  geometry::Pose motion = geometry::Pose::Identity();
+  motion.linear() = Eigen::AngleAxisd(3 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  motion.translation() = Eigen::Vector3d(0.01, 0, 0.005);
+  const double dt = 0.1, delay = 0.04;
+  auto camera_at = [&](double s) {
+    return geometry::Pose(poses[8] * geometry::fraction_of(motion, s).inverse());
+  };
+  SensorOptions o;
+  o.depth_noise = o.depth_holes = false;
+  o.rgb_noise = 0;
+  const auto colour = render(scene, caster, camera_at(0), cam, o, 1);
+  const auto late = render(scene, caster, camera_at(delay / dt), cam, o, 1);
+  auto frame = pose::RgbdFrame::from_bgr(colour.rgb, late.depth_true, cam);
+  frame.depth_delay = delay;
+  const auto synced = pose::synchronise_depth(frame, motion, dt);
+  EXPECT_EQ(synced.depth_delay, 0);
+  auto median_error = [&](const cv::Mat& depth) {
+    std::vector<float> e;
+    for (int v = 0; v < depth.rows; ++v)
+      for (int u = 0; u < depth.cols; ++u) {
+        const float z = depth.at<float>(v, u), truth = colour.depth_true.at<float>(v, u);
+        if (z > 0 && truth > 0) e.push_back(std::abs(z - truth));
+      }
+    std::nth_element(e.begin(), e.begin() + e.size() / 2, e.end());
+    return std::make_pair(e[e.size() / 2], double(e.size()) / (depth.rows * depth.cols));
+  };
+  const auto [before, before_valid] = median_error(frame.depth);
+  const auto [after, after_valid] = median_error(synced.depth);
+  std::printf(
+      "median depth error %.2f mm unsynchronised, %.3f mm synchronised (%.0f%% of "
+      "pixels kept)\n",
+      1e3 * before, 1e3 * after, 100 * after_valid);
+  EXPECT_GT(before, 0.005);
+  EXPECT_LT(after, 0.1 * before);
+  EXPECT_GT(after_valid, 0.85);  // forward warping leaves a few holes
+  // Nothing to do without a delay.
+  frame.depth_delay = 0;
+  EXPECT_EQ(pose::synchronise_depth(frame, motion, dt).depth.data, frame.depth.data);
 }
 
 // The result's per-level statistics and terminations, against facts known without the

@@ -68,15 +68,25 @@ TEST(Tracking, SyntheticSceneSequenceFilesMatchTheTruePoses) {
   EXPECT_EQ(s.failed, 0);
   EXPECT_EQ(s.tracked, 2 * 16);
   std::printf("synthetic 160x120: RPE per frame %.2f mm / %.3f deg, ATE %.1f mm\n",
-              1e3 * s.rpe_frame_t, s.rpe_frame_r_deg, 1e3 * s.ate);
-  EXPECT_LT(s.rpe_frame_t, 0.004);
-  EXPECT_LT(s.rpe_frame_r_deg, 0.15);
-  for (const char* f : {"trajectory.txt", "summary.json", "evaluation.json", "trajectory.png"})
+              1e3 * s.optimised.rpe_frame_t, s.optimised.rpe_frame_r_deg, 1e3 * s.optimised.ate);
+  EXPECT_LT(s.optimised.rpe_frame_t, 0.004);
+  EXPECT_LT(s.optimised.rpe_frame_r_deg, 0.15);
+  EXPECT_LT(s.chained.rpe_frame_t, 0.004);
+  // Two keyframes, one edge between them (aligned directly).
+  EXPECT_TRUE(s.graph);
+  EXPECT_EQ(s.aligned_edges + s.chained_edges, 1);
+  EXPECT_EQ(s.graph_termination, pose::PoseGraphTermination::kConverged);
+  for (const char* f : {"trajectory.txt", "trajectory_chained.txt", "pose_graph.json",
+                        "summary.json", "evaluation.json", "trajectory.png"})
     EXPECT_TRUE(fs::exists(base / "track" / f)) << f;
   // Each sequence file's T_key_frame against the true relative pose.
   const auto truth = data::read_tum_dataset(t.dataset);
   std::map<double, geometry::Pose> by_time;
   for (const auto& f : truth.frames) by_time[f.rgb_time] = *f.T_world_cam;
+  std::map<double, geometry::Pose> written;
+  for (const auto& [time, pose] :
+       data::read_tum_trajectory((base / "track/trajectory.txt").string()))
+    written[time] = pose;
   double worst_t = 0, worst_r = 0;
   for (const auto& e : fs::directory_iterator(base / "track/sequences")) {
     const auto seq = io::read_sequence(e.path().string());
@@ -91,6 +101,17 @@ TEST(Tracking, SyntheticSceneSequenceFilesMatchTheTruePoses) {
       worst_r = std::max(worst_r, Eigen::AngleAxisd(err.rotation()).angle() * 180 / M_PI);
       EXPECT_EQ(f.quality.source, "odometry");
     }
+    // The keyframe's world pose (version 2): the trajectory's pose at the keyframe (no
+    // loop here, so the graph keeps the chain), and near the truth relative to frame 0
+    // (the chain's drift over 30 frames at 160x120 is measured 8 cm, 1.8 deg).
+    ASSERT_TRUE(seq.T_world_key.has_value());
+    EXPECT_TRUE(geometry::Pose(*seq.T_world_key)
+                    .isApprox(written.lower_bound(seq.keyframe_timestamp - 1e-6)->second, 1e-6));
+    const geometry::Pose T_true = truth.frames[0].T_world_cam->inverse() *
+                                  by_time.lower_bound(seq.keyframe_timestamp - 1e-6)->second;
+    const geometry::Pose err = T_true.inverse() * geometry::Pose(*seq.T_world_key);
+    EXPECT_LT(err.translation().norm(), 0.15);
+    EXPECT_LT(Eigen::AngleAxisd(err.rotation()).angle() * 180 / M_PI, 3.0);
   }
   EXPECT_LT(worst_t, 0.02);
   EXPECT_LT(worst_r, 1.0);

@@ -67,8 +67,8 @@ TEST(TumOdometry, RelativePoseErrorOnRealSequences) {
   if (data.empty())
     GTEST_SKIP() << "../shared/data is not beside this clone: real-data test skipped";
   for (auto [name, t_bound, r_bound] :
-       {std::tuple<const char*, double, double>{"tum_fr1_desk_9", 0.0030, 0.30},
-        {"tum_fr1_rpy_400", 0.0076, 0.62}}) {
+       {std::tuple<const char*, double, double>{"tum_fr1_desk_9", 0.0027, 0.29},
+        {"tum_fr1_rpy_400", 0.0072, 0.60}}) {
     const auto e = frame_to_frame((data / name).string());
     std::printf("%s: RPE per frame %.2f mm, %.3f deg over %d pairs, %d failed\n", name,
                 1e3 * e.t_rmse_m, e.r_rmse_deg, e.pairs, e.failures);
@@ -82,6 +82,50 @@ TEST(TumOdometry, RelativePoseErrorOnRealSequences) {
   std::printf("tum_fr1_rpy_400 without delay compensation: %.2f mm, %.3f deg\n",
               1e3 * plain.t_rmse_m, plain.r_rmse_deg);
   EXPECT_GT(plain.r_rmse_deg, 0.8);
+}
+
+// The keyframe pose graph on the real sequences (a keyframe every 10 frames; fr1_desk_9
+// every 3). Neither revisits a place, so by default there is no loop edge and the graph
+// keeps the chain; with loops allowed between nearby keyframes (loop_min_seconds 0) the
+// direct alignments join in and the result must stay within 25% of the chain's ATE
+// (measured: +2% and +14%, README, Pose).
+TEST(TumOdometry, PoseGraphIsNotWorseThanChaining) {
+  const fs::path data = shared_data();
+  if (data.empty())
+    GTEST_SKIP() << "../shared/data is not beside this clone: real-data test skipped";
+  for (auto [name, every] :
+       {std::pair<const char*, int>{"tum_fr1_desk_9", 3}, {"tum_fr1_rpy_400", 10}}) {
+    const fs::path out = fs::temp_directory_path() / ("mvcnet_tum_graph_" + std::string(name));
+    fs::remove_all(out);
+    pose::TrackDatasetOptions t;
+    t.dataset = (data / name).string();
+    t.out = out.string();
+    t.keyframe_every = every;
+    t.tracker.radius = 2;
+    t.evaluate = (data / name / "groundtruth.txt").string();
+    t.progress = false;
+    for (const double loop_min_seconds : {2.0, 0.0}) {
+      t.tracker.graph.loop_min_seconds = loop_min_seconds;
+      fs::remove_all(out);
+      const auto s = pose::track_dataset(t);
+      std::printf(
+          "%s, loops from %.0f s: ATE chained %.2f mm, graph %.2f mm (keyframes %.2f -> "
+          "%.2f mm); %d aligned, %d chained, %d loop edges\n",
+          name, loop_min_seconds, 1e3 * s.chained.ate, 1e3 * s.optimised.ate,
+          1e3 * s.chained.keyframe_ate, 1e3 * s.optimised.keyframe_ate, s.aligned_edges,
+          s.chained_edges, s.loop_edges);
+      EXPECT_EQ(s.graph_termination, pose::PoseGraphTermination::kConverged) << name;
+      EXPECT_EQ(s.chained_edges, s.keyframes - 1) << name;
+      if (loop_min_seconds > 0) {
+        EXPECT_EQ(s.loop_edges, 0) << name;
+        EXPECT_NEAR(s.optimised.ate, s.chained.ate, 1e-6) << name;
+      } else {
+        EXPECT_GT(s.loop_edges, 0) << name;
+        EXPECT_LT(s.optimised.ate, 1.25 * s.chained.ate) << name;
+      }
+    }
+    fs::remove_all(out);
+  }
 }
 
 }  // namespace

@@ -56,11 +56,17 @@ int main(int argc, char** argv) {
     const auto s = mvcnet::pose::track_dataset(o);
     spdlog::info("{} frames, {} keyframes, {} frames tracked, {} failed, {:.1f} ms per frame pair",
                  s.frames, s.keyframes, s.tracked, s.failed, s.ms_per_pair);
-    if (!o.evaluate.empty())
+    auto log_scores = [](const char* which, const mvcnet::pose::TrajectoryScores& e) {
       spdlog::info(
-          "RPE per frame {:.2f} mm / {:.3f} deg, per second {:.1f} mm / {:.2f} deg, ATE {:.1f} mm",
-          1e3 * s.rpe_frame_t, s.rpe_frame_r_deg, 1e3 * s.rpe_second_t, s.rpe_second_r_deg,
-          1e3 * s.ate);
+          "{}: RPE per frame {:.2f} mm / {:.3f} deg, per second {:.1f} mm / {:.2f} deg, ATE {:.1f} "
+          "mm (keyframes {:.1f} mm)",
+          which, 1e3 * e.rpe_frame_t, e.rpe_frame_r_deg, 1e3 * e.rpe_second_t, e.rpe_second_r_deg,
+          1e3 * e.ate, 1e3 * e.keyframe_ate);
+    };
+    if (!o.evaluate.empty()) {
+      log_scores("chained", s.chained);
+      if (s.graph) log_scores("pose graph", s.optimised);
+    }
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

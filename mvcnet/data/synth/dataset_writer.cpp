@@ -114,6 +114,7 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
       seq.keyframe_rgb = "rgb/" + kts + ".png";
       seq.keyframe_depth = "depth/" + kts + ".png";
       seq.keyframe_labels = "label/" + kts + ".png";
+      seq.T_world_key = poses[k].matrix();
       const auto T_key_world = poses[k].inverse();
       for (int j = std::max(0, k - o.radius); j <= std::min(o.frames - 1, k + o.radius); ++j) {
         if (j == k) continue;
