@@ -22,6 +22,8 @@ if [[ -n "$sanitize" ]]; then
   exit
 fi
 build="${BUILD_DIR:-build}"
-cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release
+# The benchmarks are not tests: scripts/bench.sh builds them (about 1.5 of the 2-core
+# machine's build minutes saved here).
+cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DMVCNET_BUILD_BENCH=OFF
 cmake --build "$build"
 ctest --test-dir "$build" --output-on-failure

@@ -688,7 +688,6 @@ void DenseOdometry::set_reference(const RgbdFrame& reference_frame) {
         const bool smooth = depth_left > 0 && depth_right > 0 && depth_up > 0 && depth_down > 0 &&
                             std::abs(depth_right - depth_left) < kSmoothDepthStepRatio * Z &&
                             std::abs(depth_down - depth_up) < kSmoothDepthStepRatio * Z;
-        reference_level.smooth_depth.push_back(smooth && options_.use_depth);
         // The normal from the four neighbours' points, (right - left) x (down - up),
         // turned to face the camera.
         Eigen::Vector3f normal = Eigen::Vector3f::Zero();
@@ -703,6 +702,9 @@ void DenseOdometry::set_reference(const RgbdFrame& reference_frame) {
           if (normal.dot(reference_level.depth_points.back().cast<float>()) > 0) normal = -normal;
         }
         reference_level.depth_normals.push_back(normal);
+        // No geometric residual where the point-to-plane one has no normal.
+        const bool has_normal = normal.squaredNorm() > 0 || options_.objective != Objective::kJoint;
+        reference_level.smooth_depth.push_back(smooth && has_normal && options_.use_depth);
       }
     }
     reference_level.place(geometry::Pose::Identity(), true);

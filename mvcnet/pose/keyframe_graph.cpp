@@ -3,9 +3,10 @@
 #include "mvcnet/pose/depth_sync.h"
 
 #include <Eigen/Geometry>
-#include <Eigen/LU>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <map>
 #include <stdexcept>
 
@@ -17,6 +18,23 @@ namespace {
 // choice: far above any successful pair's, so such a chain weighs little.
 constexpr double kFailedPairSigmaTranslation = 0.1;               // metres
 constexpr double kFailedPairSigmaRotation = 10.0 * M_PI / 180.0;  // radians
+// Synchronised keyframes kept for reuse (a keyframe is aligned with its loop candidates
+// and its neighbours): bounds the memory on long sequences. This project's choice.
+constexpr size_t kSynchronisedKept = 16;
+
+// Inverse of a symmetric positive semi-definite matrix by its eigenvalues, those below
+// kRelativeEigenvalueFloor x the largest raised to it, and symmetric to the last bit: a
+// chain with a nearly singular pair (a plane seen head-on) stays a valid information
+// matrix. This project's choice of floor.
+constexpr double kRelativeEigenvalueFloor = 1e-12;
+Matrix6d symmetric_inverse(const Matrix6d& m) {
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> eigen(0.5 * (m + m.transpose()));
+  const double floor = std::max(eigen.eigenvalues().maxCoeff(), 0.0) * kRelativeEigenvalueFloor;
+  const Eigen::Matrix<double, 6, 1> inverse =
+      eigen.eigenvalues().cwiseMax(floor > 0 ? floor : 1.0).cwiseInverse();
+  const Matrix6d result = eigen.eigenvectors() * inverse.asDiagonal() * eigen.eigenvectors().transpose();
+  return 0.5 * (result + result.transpose());
+}
 
 Matrix6d failed_pair_covariance() {
   Matrix6d covariance = Matrix6d::Zero();
@@ -71,14 +89,14 @@ Matrix6d chained_information(const std::vector<geometry::Pose>& chained,
   Matrix6d covariance = Matrix6d::Zero();
   for (int k = from + 1; k <= to; ++k) {
     const Matrix6d& information = pair_information[k];
-    const Matrix6d pair_covariance = information.isZero(0) || information.determinant() <= 0
+    const Matrix6d pair_covariance = information.isZero(0) || !information.allFinite()
                                          ? failed_pair_covariance()
-                                         : Matrix6d(information.inverse());
+                                         : symmetric_inverse(information);
     const geometry::Pose B_inverse = chained[from].inverse() * chained[k - 1];
     const Matrix6d A = adjoint(B_inverse);
     covariance += A * pair_covariance * A.transpose();
   }
-  return covariance.inverse();
+  return symmetric_inverse(covariance);
 }
 
 std::vector<geometry::Pose> apply_keyframe_poses(const std::vector<geometry::Pose>& chained,
@@ -99,7 +117,7 @@ std::vector<geometry::Pose> apply_keyframe_poses(const std::vector<geometry::Pos
 }
 
 KeyframeGraph build_keyframe_graph(const std::function<RgbdFrame(int)>& frame,
-                                   std::vector<int> keyframes,
+                                   std::vector<int> keyframes, const std::vector<double>& times,
                                    const std::vector<geometry::Pose>& chained,
                                    const std::vector<Matrix6d>& pair_information,
                                    const GraphOptions& options,
@@ -110,6 +128,9 @@ KeyframeGraph build_keyframe_graph(const std::function<RgbdFrame(int)>& frame,
     if (k < 0 || k >= int(chained.size()))
       throw std::invalid_argument("build_keyframe_graph: keyframe " + std::to_string(k) +
                                   " is not a frame of the trajectory");
+  if (times.size() != chained.size() || pair_information.size() != chained.size())
+    throw std::invalid_argument(
+        "build_keyframe_graph: needs one time and one information matrix per frame");
   KeyframeGraph graph;
   graph.keyframes = keyframes;
   for (const int k : keyframes) graph.T_world_key_chained.push_back(chained[k]);
@@ -117,20 +138,27 @@ KeyframeGraph build_keyframe_graph(const std::function<RgbdFrame(int)>& frame,
 
   // Keyframes are too far apart for the odometry's own depth-delay compensation (it
   // takes the velocity from the pair): each keyframe's depth is moved to its colour
-  // instant with the chained motion to its neighbour, once.
+  // instant with the chained motion to its neighbour; the last kSynchronisedKept are kept.
   std::map<int, RgbdFrame> synchronised;
-  auto keyframe = [&](int position) -> const RgbdFrame& {
+  std::deque<int> synchronised_order;
+  auto keyframe = [&](int position) -> RgbdFrame {
     auto found = synchronised.find(position);
     if (found != synchronised.end()) return found->second;
     const int k = keyframes[position];
     RgbdFrame f = frame(k);
     const int neighbour = k + 1 < int(chained.size()) ? k + 1 : k - 1;
     if (odometry_options.compensate_depth_delay && f.depth_delay != 0 && neighbour >= 0) {
-      const double interval = frame(neighbour).time - f.time;
+      const double interval = times[neighbour] - times[k];
       if (std::abs(interval) <= odometry_options.max_delay_interval)
         f = synchronise_depth(f, chained[neighbour].inverse() * chained[k], interval);
     }
-    return synchronised.emplace(position, f).first->second;
+    synchronised.emplace(position, f);
+    synchronised_order.push_back(position);
+    if (synchronised_order.size() > kSynchronisedKept) {
+      synchronised.erase(synchronised_order.front());
+      synchronised_order.pop_front();
+    }
+    return f;
   };
   DenseOdometry odometry(odometry_options);
   // Aligns keyframe `current` to keyframe `reference` (positions in `keyframes`) from the
@@ -168,7 +196,7 @@ KeyframeGraph build_keyframe_graph(const std::function<RgbdFrame(int)>& frame,
     // Loop candidates: earlier keyframes near this one by the chained estimate.
     std::vector<std::pair<double, int>> near;
     for (int i = 0; i + 1 < j; ++i) {
-      if (keyframe(j).time - keyframe(i).time < options.loop_min_seconds) continue;
+      if (times[keyframes[j]] - times[keyframes[i]] < options.loop_min_seconds) continue;
       const geometry::Pose T_i_j = initial[i].inverse() * initial[j];
       if (T_i_j.translation().norm() <= options.loop_max_distance &&
           rotation_deg(T_i_j) <= options.loop_max_angle_deg)

@@ -19,9 +19,9 @@ struct GraphOptions {
   // succeed with at least this share of the reference keyframe's points matched.
   double min_valid_ratio = 0.5;
   // Consecutive keyframes: aligned directly (true), or joined by the chained odometry
-  // with its information propagated along the chain (false, the default: on fr1_rpy
-  // and the synthetic scenes the direct alignment of keyframes 10-20 frames apart was
-  // the less accurate of the two; README, Pose).
+  // with its information propagated along the chain (false, the default: on fr1_rpy_400
+  // and fr1_desk_9 the direct alignment of keyframes 3-20 frames apart gave the worse
+  // ATE; README, Pose).
   bool align_consecutive = false;
   // The alignment the other way round must agree within this (metres, degrees).
   double max_disagreement = 0.005, max_disagreement_deg = 0.25;
@@ -60,12 +60,12 @@ struct KeyframeGraph {
   PoseGraphResult result;                       // result.T_world_key: optimised
 };
 
-// `chained`: every frame's T_world_frame, chained frame to frame; `pair_information[i]`:
-// the information of the alignment of frame i to frame i - 1 (entry 0 unused; a zero
-// matrix for a pair that failed). `frame(i)` loads frame i; keyframes are sorted and
-// made unique.
+// `times`: every frame's colour time (seconds); `chained`: every frame's T_world_frame,
+// chained frame to frame; `pair_information[i]`: the information of the alignment of
+// frame i to frame i - 1 (entry 0 unused; a zero matrix for a pair that failed).
+// `frame(i)` loads frame i; keyframes are sorted and made unique.
 KeyframeGraph build_keyframe_graph(const std::function<RgbdFrame(int)>& frame,
-                                   std::vector<int> keyframes,
+                                   std::vector<int> keyframes, const std::vector<double>& times,
                                    const std::vector<geometry::Pose>& chained,
                                    const std::vector<Matrix6d>& pair_information,
                                    const GraphOptions& options,

@@ -7,6 +7,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <stdexcept>
@@ -180,7 +181,8 @@ PoseGraphResult optimize_pose_graph(const std::vector<geometry::Pose>& T_world_k
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
   result.report = summary.BriefReport();
-  result.iterations = int(summary.iterations.size()) - 1;  // the first entry is the start
+  // The first entry is the start.
+  result.iterations = std::max(0, int(summary.iterations.size()) - 1);
   if (summary.termination_type == ceres::CONVERGENCE)
     result.termination = PoseGraphTermination::kConverged;
   else if (summary.termination_type == ceres::NO_CONVERGENCE)

@@ -182,11 +182,33 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
   graph_keys.erase(std::unique(graph_keys.begin(), graph_keys.end()), graph_keys.end());
   std::vector<geometry::Pose> T_world_key;
   for (const int k : graph_keys) T_world_key.push_back(chained[k]);
+  // What pose_graph.json and summary.json say about the graph: "disabled", how the
+  // optimisation ended, or the error that left the chain in place.
+  std::string graph_status = "disabled";
+  bool graph_built = false;
   if (o.tracker.graph.enabled) {
     const auto g0 = std::chrono::steady_clock::now();
-    graph = build_keyframe_graph([&](int i) { return cache.get(i); }, keys, chained,
-                                 pair_information, o.tracker.graph, o.tracker.odometry);
+    std::vector<double> times;
+    for (const auto& f : d.frames) times.push_back(f.rgb_time);
+    try {
+      graph = build_keyframe_graph([&](int i) { return cache.get(i); }, keys, times, chained,
+                                   pair_information, o.tracker.graph, o.tracker.odometry);
+      graph_built = true;
+    } catch (const std::invalid_argument& e) {
+      // A graph that cannot be built (an edge the optimiser refuses) costs the graph, not
+      // the tracking: the chain is kept and the reason recorded.
+      graph_status = std::string("error: ") + e.what();
+      spdlog::warn("{}: the keyframe pose graph was not optimised ({}); the chained odometry "
+                   "is kept",
+                   o.dataset, e.what());
+    }
     s.graph_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - g0).count();
+  }
+  if (graph_built) {
+    graph_status = to_string(graph.result.termination);
+    if (graph.result.termination == PoseGraphTermination::kFailed)
+      spdlog::warn("{}: the pose graph's optimisation failed ({}); the chained poses are kept",
+                   o.dataset, graph.result.report);
     s.graph = true;
     s.graph_termination = graph.result.termination;
     s.loop_candidates = graph.loop_candidates;
@@ -222,6 +244,8 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
       edges_json.push(io::Json::object()
                           .set("reference", int64_t(edge.edge.reference))
                           .set("current", int64_t(edge.edge.current))
+                          .set("reference_frame", int64_t(graph.keyframes[edge.edge.reference]))
+                          .set("current_frame", int64_t(graph.keyframes[edge.edge.current]))
                           .set("source", to_string(edge.source))
                           .set("valid_ratio", edge.valid_ratio)
                           .set("cost", graph.result.edge_costs.at(e)));
@@ -230,7 +254,10 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
                               io::Json::object()
                                       .set("enabled", o.tracker.graph.enabled)
                                       .set("pose_format", "tx ty tz qx qy qz qw (camera to world)")
-                                      .set("termination", to_string(graph.result.termination))
+                                      .set("edge_indices",
+                                           "positions in 'keyframes' (their frames: *_frame)")
+                                      .set("termination", graph_status)
+                                      .set("report", graph.result.report)
                                       .set("iterations", int64_t(graph.result.iterations))
                                       .set("initial_cost", graph.result.initial_cost)
                                       .set("final_cost", graph.result.final_cost)
@@ -298,7 +325,7 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
                                             .set("aligned_edges", int64_t(s.aligned_edges))
                                             .set("chained_edges", int64_t(s.chained_edges))
                                             .set("loop_edges", int64_t(s.loop_edges))
-                                            .set("termination", to_string(s.graph_termination))
+                                            .set("termination", graph_status)
                                             .set("seconds", s.graph_seconds))
                      .set("failures", reasons);
   // io::Json escapes what it writes (a dataset path with a quote in it, say).

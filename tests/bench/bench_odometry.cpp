@@ -86,18 +86,19 @@ Row evaluate_once(const std::string& name, const std::string& method, const data
 int reps = 3;
 
 #ifdef MVCNET_BENCH_OPEN3D
-// Open3D's RGB-D image (intensity in [0, 1], depth in metres) from our frame; its depth
-// truncation is set to the odometry option's depth_max so that only the option decides.
+// Open3D's RGB-D image (intensity in [0, 1], depth in metres) from our frame, the depth
+// passed as float metres (scale 1) so that it keeps TUM's 0.2 mm steps; its truncation is
+// set to the odometry option's depth_max so that only the option decides.
 std::shared_ptr<open3d::geometry::RGBDImage> to_open3d(const Frame& frame) {
   open3d::geometry::Image color, depth;
   color.Prepare(frame.bgr.cols, frame.bgr.rows, 3, 1);
   cv::Mat rgb(frame.bgr.rows, frame.bgr.cols, CV_8UC3, color.data_.data());
   cv::cvtColor(frame.bgr, rgb, cv::COLOR_BGR2RGB);
-  depth.Prepare(frame.depth.cols, frame.depth.rows, 1, 2);
-  cv::Mat millimetres(frame.depth.rows, frame.depth.cols, CV_16U, depth.data_.data());
-  frame.depth.convertTo(millimetres, CV_16U, 1000.0);
+  depth.Prepare(frame.depth.cols, frame.depth.rows, 1, 4);
+  cv::Mat metres(frame.depth.rows, frame.depth.cols, CV_32F, depth.data_.data());
+  frame.depth.copyTo(metres);
   return open3d::geometry::RGBDImage::CreateFromColorAndDepth(
-      color, depth, 1000.0, open3d::pipelines::odometry::OdometryOption().depth_max_, true);
+      color, depth, 1.0, open3d::pipelines::odometry::OdometryOption().depth_max_, true);
 }
 #endif
 

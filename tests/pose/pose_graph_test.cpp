@@ -140,6 +140,25 @@ TEST(PoseGraph, LoopEdgesRemoveInjectedDrift) {
   EXPECT_LT(r.final_cost, r.initial_cost);
 }
 
+// The edge error is the measurement's right perturbation, the convention of the
+// odometry's information matrix: with T_cur_ref = T_meas exp(d) at rotated poses the
+// error is d (to first order), not the left perturbation Ad(T_meas) d.
+TEST(PoseGraph, EdgeErrorIsTheRightPerturbationOfTheMeasurement) {
+  const geometry::Pose T_world_ref = make_pose({0.4, -1, 2}, 0.9, {1, 2, 3});
+  const geometry::Pose T_meas = make_pose({0.1, 0.2, -0.05}, 0.3, {0, 1, 0.4});
+  Eigen::Matrix<double, 6, 1> d;
+  d << 1e-4, -2e-4, 3e-4, 2e-4, -1e-4, 1.5e-4;
+  const geometry::Pose T_cur_ref = T_meas * make_pose(d.head<3>(), d.tail<3>().norm(), d.tail<3>());
+  const geometry::Pose T_world_cur = T_world_ref * T_cur_ref.inverse();
+  const pose::PoseGraphEdge edge{0, 1, T_meas, Matrix6d::Identity()};
+  const auto e = pose::edge_error(edge, T_world_ref, T_world_cur);
+  EXPECT_LT((e - d).norm(), 1e-7) << e.transpose();
+  const Eigen::Matrix3d R = T_meas.rotation();
+  Eigen::Matrix<double, 6, 1> left;
+  left << R * d.head<3>() + T_meas.translation().cross(R * d.tail<3>()), R * d.tail<3>();
+  EXPECT_GT((e - left).norm(), 1e-5);
+}
+
 TEST(PoseGraph, BadEdgesAreRefusedNamingTheEdge) {
   const std::vector<geometry::Pose> start(3, geometry::Pose::Identity());
   auto expect_refused = [&](const pose::PoseGraphEdge& edge, const std::string& needle) {
@@ -258,9 +277,11 @@ TEST(KeyframeGraph, RecoversTheTrueKeyframePosesOfADriftingLoop) {
   const std::vector<Matrix6d> information(order.size(), Matrix6d::Identity() * 1e6);
   std::vector<int> keys;
   for (int i = 3; i < int(order.size()); i += 6) keys.push_back(i);
+  std::vector<double> times;  // the walk's own clock (the way back repeats frames)
+  for (size_t i = 0; i < order.size(); ++i) times.push_back(0.1 * double(i));
   auto frame = [&](int i) {
     pose::RgbdFrame f = pose::read_tum_frame(dataset, size_t(order[i]));
-    f.time = 0.1 * i;  // the walk's own clock (the way back repeats frames)
+    f.time = times[i];
     return f;
   };
   // The default joins consecutive keyframes by the (drifting) chain; aligning them
@@ -269,7 +290,7 @@ TEST(KeyframeGraph, RecoversTheTrueKeyframePosesOfADriftingLoop) {
     pose::GraphOptions options;
     options.loop_min_seconds = 1.0;  // 10 frames of this walk's clock
     options.align_consecutive = align_consecutive;
-    const auto graph = pose::build_keyframe_graph(frame, keys, chained, information, options,
+    const auto graph = pose::build_keyframe_graph(frame, keys, times, chained, information, options,
                                                   pose::OdometryOptions{});
     int aligned = 0, chain = 0, loops = 0;
     for (const auto& e : graph.edges) {

@@ -72,9 +72,10 @@ TEST(Tracking, SyntheticSceneSequenceFilesMatchTheTruePoses) {
   EXPECT_LT(s.optimised.rpe_frame_t, 0.004);
   EXPECT_LT(s.optimised.rpe_frame_r_deg, 0.15);
   EXPECT_LT(s.chained.rpe_frame_t, 0.004);
-  // Two keyframes, one edge between them (aligned directly).
+  // Two keyframes, one edge between them (chained, the default).
   EXPECT_TRUE(s.graph);
-  EXPECT_EQ(s.aligned_edges + s.chained_edges, 1);
+  EXPECT_EQ(s.chained_edges, 1);
+  EXPECT_EQ(s.aligned_edges + s.loop_edges, 0);
   EXPECT_EQ(s.graph_termination, pose::PoseGraphTermination::kConverged);
   for (const char* f : {"trajectory.txt", "trajectory_chained.txt", "pose_graph.json",
                         "summary.json", "evaluation.json", "trajectory.png"})

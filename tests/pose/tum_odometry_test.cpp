@@ -89,7 +89,7 @@ TEST(TumOdometry, RelativePoseErrorOnRealSequences) {
 // keeps the chain; with loops allowed between nearby keyframes (loop_min_seconds 0) the
 // direct alignments join in and the result must stay within 25% of the chain's ATE
 // (measured: +2% and +14%, README, Pose).
-TEST(TumOdometry, PoseGraphIsNotWorseThanChaining) {
+TEST(TumOdometry, PoseGraphKeepsTheChainWithoutRevisitsAndBoundsNearbyLoops) {
   const fs::path data = shared_data();
   if (data.empty())
     GTEST_SKIP() << "../shared/data is not beside this clone: real-data test skipped";
