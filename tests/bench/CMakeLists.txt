@@ -1,4 +1,5 @@
-# Benchmarks: built with the project, run by scripts/bench.sh (never by ctest).
+# Benchmarks: built with the project (not by scripts/test.sh, which sets MVCNET_BUILD_BENCH=OFF),
+# built and run by scripts/bench.sh (never by ctest).
 add_executable(mvcnet_bench_ops bench_ops.cpp)
 target_link_libraries(mvcnet_bench_ops PRIVATE mvcnet_ops_registered mvcnet_warnings)
 target_compile_options(mvcnet_bench_ops PRIVATE -O2)
