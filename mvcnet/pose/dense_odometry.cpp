@@ -202,6 +202,7 @@ class ReferenceFrame {
 
 void ReferenceFrame::Level::place(const geometry::Pose& T_color_depth, bool in_sync) {
   const double fx = camera.fx, fy = camera.fy, cx = camera.cx, cy = camera.cy;
+  const Eigen::Matrix3f R_color_depth = T_color_depth.rotation().cast<float>();  // for normals
   points.resize(depth_points.size());
   at::parallel_for(
       0, int64_t(depth_points.size()), kPointsPerTask, [&](int64_t begin, int64_t end) {
@@ -246,8 +247,7 @@ void ReferenceFrame::Level::place(const geometry::Pose& T_color_depth, bool in_s
           J[5] = float(dI_dP.y() * P.x() - dI_dP.x() * P.y());
           terms.uses_depth = smooth_depth[i];
           const Eigen::Vector3f normal =
-              in_sync ? depth_normals[i]
-                      : Eigen::Vector3f(T_color_depth.rotation().cast<float>() * depth_normals[i]);
+              in_sync ? depth_normals[i] : Eigen::Vector3f(R_color_depth * depth_normals[i]);
           terms.normal[0] = normal.x(), terms.normal[1] = normal.y(), terms.normal[2] = normal.z();
         }
       });
