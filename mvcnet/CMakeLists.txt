@@ -10,8 +10,8 @@
 #     data ------+------------+      dist (on io): fusion and train link it too
 #    /    \                   |
 #  model  eval               pose
-#    |  \   |
-# fusion train
+#    |  \   |  \
+# fusion train map
 #
 # (ops and cpu_features, in ../ops, sit below model and pose.)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
@@ -60,3 +60,4 @@ add_subdirectory(model)
 add_subdirectory(eval)
 add_subdirectory(train)
 add_subdirectory(fusion)
+add_subdirectory(map)

@@ -15,7 +15,7 @@ namespace fs = std::filesystem;
 void create_output_folders(const std::string& out, bool probabilities) {
   for (const char* sub : {"single", "fused", "color", "gt", "views"})
     fs::create_directories(fs::path(out) / sub);
-  if (probabilities) fs::create_directories(fs::path(out) / "probabilities");
+  if (probabilities) fs::create_directories(fs::path(out) / "probabilities" / "single");
 }
 
 void write_keyframe_outputs(const std::string& out_dir, const std::string& name,
@@ -33,8 +33,11 @@ void write_keyframe_outputs(const std::string& out_dir, const std::string& name,
     io::write_png((out / "gt" / (name + ".png")).string(), gt);
     io::write_png((out / "color" / (name + "_gt.png")).string(), io::colorize_labels(gt));
   }
-  if (probabilities)
+  if (probabilities) {
     io::write_npy((out / "probabilities" / (name + ".npy")).string(), fused_scores[0].softmax(0));
+    io::write_npy((out / "probabilities" / "single" / (name + ".npy")).string(),
+                  single_scores[0].softmax(0));
+  }
 }
 
 void write_view_labels(const std::string& out, const std::string& name, const at::Tensor& scores,

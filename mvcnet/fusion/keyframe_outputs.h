@@ -2,7 +2,9 @@
 //   single/<name>.png, fused/<name>.png   labels 1..K (argmax + 1)
 //   color/<name>_{single,fused,gt}.png    the paper's colours
 //   gt/<name>.png                         the keyframe's labels at the model resolution
-//   probabilities/<name>.npy              the fused class probabilities (optional)
+//   probabilities/<name>.npy              the fused class probabilities [K,H,W] (optional,
+//                                         --probabilities; mvcnet-map integrates them)
+//   probabilities/single/<name>.npy       the keyframe's own, single-view ones (the same)
 //   views/<name>/<frame>.png              each fused view's own labels (<frame>: its index
 //                                         in the sequence file), for mvcnet-eval's
 //                                         multi-view consistency

@@ -26,3 +26,7 @@ endif()
 
 add_executable(mvcnet_bench_fuse bench_fuse.cpp)
 target_link_libraries(mvcnet_bench_fuse PRIVATE mvcnet_fusion mvcnet_warnings)
+
+# mvcnet-map's integration against Open3D's own colour TSDF integrations.
+add_executable(mvcnet_bench_map bench_map.cpp)
+target_link_libraries(mvcnet_bench_map PRIVATE mvcnet_map Open3D::Open3D mvcnet_warnings)

@@ -329,8 +329,10 @@ TEST(ShardedFusion, TwoRanksWriteTheBytesOfOneProcess) {
   fuse("one", 1);
   fuse("two", 2);
   int files = 0;
-  for (const char* sub : {"single", "fused", "color", "gt", "probabilities"})
+  for (const char* sub :
+       {"single", "fused", "color", "gt", "probabilities", "probabilities/single"})
     for (const auto& e : fs::directory_iterator(dir / "one" / sub)) {
+      if (e.is_directory()) continue;
       const auto other = dir / "two" / sub / e.path().filename();
       ASSERT_TRUE(fs::exists(other)) << other;
       EXPECT_EQ(text_of(e.path()), text_of(other)) << other;
@@ -338,7 +340,7 @@ TEST(ShardedFusion, TwoRanksWriteTheBytesOfOneProcess) {
     }
   const auto keyframes = std::distance(fs::directory_iterator(dir / "one" / "fused"), {});
   EXPECT_GT(keyframes, 2);
-  EXPECT_GE(files, 6 * keyframes);  // single, fused, colour, gt, probabilities for each
+  EXPECT_GE(files, 7 * keyframes);  // single, fused, 3 colour, gt, 2 probabilities for each
   const std::string summary = text_of(dir / "two" / "summary.json");
   EXPECT_NE(summary.find("\"processes\": 2"), std::string::npos) << summary;
   EXPECT_NE(summary.find("\"keyframes\": " + std::to_string(keyframes)), std::string::npos)

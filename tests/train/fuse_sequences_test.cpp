@@ -11,6 +11,7 @@
 #include "mvcnet/fusion/fuse_sequences.h"
 #include "mvcnet/geometry/se3.h"
 #include "mvcnet/io/image_io.h"
+#include "mvcnet/io/npy.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/model/bayesian_fusion.h"
 #include "mvcnet/model/model_checkpoint.h"
@@ -118,6 +119,11 @@ TEST_F(FuseTest, ChunkedFusionOfSampledViewsEqualsFusingThemAtOnce) {
     const auto p = torch::from_blob(all.data() + header, {13, 48, 64}, torch::kFloat);
     EXPECT_TRUE(torch::allclose(p.sum(0), torch::ones({48, 64}), 1e-4, 1e-4));
     EXPECT_TRUE(torch::allclose(p, fused[0].softmax(0), 1e-4, 1e-5));
+    // The keyframe's own probabilities, read back with the reader mvcnet-map uses.
+    auto own = io::read_npy_floats((dir_ / "out/probabilities/single" / (name + ".npy")).string());
+    ASSERT_EQ(own.shape, (std::vector<int64_t>{13, 48, 64}));
+    EXPECT_TRUE(torch::allclose(torch::from_blob(own.values.data(), {13, 48, 64}, torch::kFloat),
+                                scores[0].softmax(0), 1e-4, 1e-5));
   }
   EXPECT_LE(differing, total / 1000);
   EXPECT_GT(changed, total / 100);  // the other views did change the keyframe's labels

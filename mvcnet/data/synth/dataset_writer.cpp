@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "mvcnet/data/synth/random.h"
+#include "mvcnet/data/synth/scene_mesh.h"
 #include "mvcnet/data/synth/trajectory.h"
 #include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/io/atomic_file.h"
@@ -61,6 +62,7 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
     (s >= o.scenes - test_scenes ? summary.test : summary.train).push_back(name);
 
     const Scene scene = generate_scene(scene_seed);
+    io::write_ply((dir / "mesh.ply").string(), scene_mesh(scene));
     const RayCaster caster(scene);
     const auto poses = make_trajectory(scene, o.frames, o.fps, scene_seed);
     std::ostringstream rgb_txt, depth_txt, assoc_txt, gt_txt;

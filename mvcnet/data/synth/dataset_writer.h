@@ -32,8 +32,8 @@ struct DatasetSummary {
 
 // Writes DIR/scene_NNN/{rgb,depth,label}/<timestamp>.png, rgb.txt, depth.txt,
 // associations.txt, groundtruth.txt (timestamp tx ty tz qx qy qz qw, camera to
-// world), camera.yaml, sequences/<keyframe timestamp>.yaml, and DIR/splits.yaml.
-// The same options give the same bytes.
+// world), camera.yaml, mesh.ply (the true surfaces, labelled: scene_mesh), sequences/<keyframe
+// timestamp>.yaml, and DIR/splits.yaml. The same options give the same bytes.
 DatasetSummary write_dataset(const DatasetOptions& options);
 
 // The camera of a synthetic image of width x height (a Kinect-like 62 deg field of view).

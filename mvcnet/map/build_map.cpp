@@ -1,0 +1,305 @@
+#include "mvcnet/map/build_map.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <stdexcept>
+
+#include "mvcnet/data/sequence_dataset.h"
+#include "mvcnet/data/tum_dataset.h"
+#include "mvcnet/eval/class_names.h"
+#include "mvcnet/eval/evaluation_report.h"
+#include "mvcnet/io/atomic_file.h"
+#include "mvcnet/io/image_io.h"
+#include "mvcnet/io/json.h"
+#include "mvcnet/io/npy.h"
+#include "mvcnet/io/progress.h"
+#include "mvcnet/io/sequence_file.h"
+#include "mvcnet/map/map_scores.h"
+#include "mvcnet/map/render_map.h"
+#include "mvcnet/map/semantic_volume.h"
+
+namespace mvcnet::map {
+namespace {
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+struct Keyframe {
+  std::string file, name;
+  io::Sequence sequence;
+};
+
+// The sequences of one scene (the dataset folder their images are in).
+std::vector<Keyframe> scene_keyframes(const BuildMapOptions& o, std::string& scene) {
+  const auto files = data::SequenceDataset::find_sequence_files(o.sequences);
+  if (files.empty()) throw std::runtime_error("--sequences: no sequence files found");
+  std::map<std::string, std::vector<Keyframe>> by_scene;
+  for (const auto& f : files) {
+    Keyframe k{f, io::sequence_name(f), io::read_sequence(f)};
+    std::error_code ec;
+    const fs::path dir = fs::weakly_canonical(k.sequence.dataset_dir, ec);
+    by_scene[dir.filename().string()].push_back(std::move(k));
+  }
+  if (!o.scene.empty()) {
+    const auto it = by_scene.find(o.scene);
+    if (it == by_scene.end()) {
+      std::string names;
+      for (const auto& [n, _] : by_scene) names += " " + n;
+      throw std::runtime_error("--scene " + o.scene + ": not among the sequences' scenes:" + names);
+    }
+    scene = o.scene;
+    return it->second;
+  }
+  if (by_scene.size() > 1) {
+    std::string names;
+    for (const auto& [n, _] : by_scene) names += " " + n;
+    throw std::runtime_error("--sequences: the sequence files come from " +
+                             std::to_string(by_scene.size()) +
+                             " scenes, each its own world frame; name one with --scene:" + names);
+  }
+  scene = by_scene.begin()->first;
+  return by_scene.begin()->second;
+}
+
+std::string probability_file(const BuildMapOptions& o, const std::string& name) {
+  const fs::path dir = fs::path(o.fused) / "probabilities";
+  return ((o.map.source == "single" ? dir / "single" : dir) / (name + ".npy")).string();
+}
+
+io::Json volume_json(const VolumeStatistics& s, double box_m3) {
+  const int64_t bytes = s.tsdf_bytes + s.label_bytes;
+  return io::Json::object()
+      .set("tsdf_units", s.tsdf_units)
+      .set("tsdf_voxels", s.tsdf_voxels)
+      .set("label_blocks", s.label_blocks)
+      .set("label_voxels_observed", s.label_voxels)
+      .set("tsdf_bytes", s.tsdf_bytes)
+      .set("label_bytes", s.label_bytes)
+      .set("bytes", bytes)
+      .set("allocated_m3", s.allocated_m3)
+      .set("bounding_box_m3", box_m3)
+      .set("bytes_per_allocated_m3", s.allocated_m3 > 0 ? bytes / s.allocated_m3 : 0.0)
+      .set("bytes_per_bounding_box_m3", box_m3 > 0 ? bytes / box_m3 : 0.0);
+}
+
+// Mesh area per class (each triangle split among its vertices' labels).
+std::vector<double> class_areas(const io::LabelledMesh& m, int classes) {
+  std::vector<double> area(size_t(classes), 0);
+  for (const auto& t : m.triangles) {
+    const Eigen::Vector3f a = m.positions[size_t(t[0])], b = m.positions[size_t(t[1])],
+                          c = m.positions[size_t(t[2])];
+    const double third = 0.5 * double((b - a).cross(c - a).norm()) / 3;
+    for (int k = 0; k < 3; ++k) {
+      const int l = m.labels[size_t(t[k])];
+      if (l >= 1 && l <= classes) area[size_t(l - 1)] += third;
+    }
+  }
+  return area;
+}
+
+// The true pose of each keyframe from the dataset's groundtruth.txt, where it has one.
+std::vector<std::optional<Eigen::Isometry3d>> true_keyframe_poses(
+    const std::vector<Keyframe>& keys) {
+  std::vector<std::optional<Eigen::Isometry3d>> out(keys.size());
+  const std::string dir = keys.front().sequence.dataset_dir;
+  if (!fs::exists(fs::path(dir) / "groundtruth.txt")) return out;
+  const auto d = data::read_tum_dataset(dir);
+  for (size_t i = 0; i < keys.size(); ++i)
+    for (const auto& f : d.frames)
+      if (std::abs(f.rgb_time - keys[i].sequence.keyframe_timestamp) < 1e-4 && f.T_world_cam)
+        out[i] = *f.T_world_cam;
+  return out;
+}
+
+}  // namespace
+
+BuildMapSummary build_map(const BuildMapOptions& o) {
+  const auto t_start = Clock::now();
+  BuildMapSummary summary;
+  const auto keys = scene_keyframes(o, summary.scene);
+  summary.keyframes = int(keys.size());
+  fs::create_directories(o.out);
+  spdlog::info("mapping {}: {} keyframes, {} probabilities, {} m voxels", summary.scene,
+               keys.size(), o.map.source, o.map.volume.voxel_size);
+
+  std::unique_ptr<SemanticVolume> volume;
+  std::vector<std::string> class_names;
+  std::vector<LabelledView> views;
+  Eigen::Vector3d up_sum = Eigen::Vector3d::Zero(), eye_sum = Eigen::Vector3d::Zero();
+  double integrate_seconds = 0;
+  io::Progress progress("mvcnet-map", int64_t(keys.size()), "keyframes", o.progress);
+  for (const auto& k : keys) {
+    const auto& s = k.sequence;
+    const Eigen::Isometry3d T(io::keyframe_world_pose(s, k.file));
+    const std::string prob_path = probability_file(o, k.name);
+    if (!fs::exists(prob_path))
+      throw std::runtime_error(prob_path + ": missing (the probabilities of keyframe " + k.name +
+                               " of " + k.file + "; mvcnet-fuse writes them with --probabilities)");
+    const auto probs = io::read_npy_floats(prob_path);
+    if (probs.shape.size() != 3 || probs.shape[0] < 1 || probs.shape[1] < 1 || probs.shape[2] < 1)
+      throw std::runtime_error(prob_path + ": expected class probabilities [K, H, W]");
+    const int K = int(probs.shape[0]);
+    if (!volume) {
+      volume = std::make_unique<SemanticVolume>(o.map.volume, K);
+      class_names = K == 13 ? eval::class_names_from("nyu13") : std::vector<std::string>{};
+      for (int c = int(class_names.size()); c < K; ++c)
+        class_names.push_back("class " + std::to_string(c + 1));
+    } else if (K != volume->classes()) {
+      throw std::runtime_error(prob_path + ": " + std::to_string(K) +
+                               " classes, the first keyframe had " +
+                               std::to_string(volume->classes()));
+    }
+    LabelledView view;
+    view.depth = io::read_depth(s.path(s.keyframe_depth), s.depth_scale);
+    io::expect_size(view.depth, int(s.camera.width), int(s.camera.height),
+                    s.path(s.keyframe_depth));
+    view.camera = s.camera;
+    view.T_world_camera = T;
+    MapView mv{view.depth, s.camera, T, probs.values.data(), probs.shape[1], probs.shape[2]};
+    const auto t0 = Clock::now();
+    volume->integrate(mv, prob_path);
+    integrate_seconds += seconds_since(t0);
+    view.depth = depth_in_range(view.depth, o.map.volume);  // the scores see what was mapped
+    if (o.evaluate && !s.keyframe_labels.empty()) {
+      view.labels = io::read_labels(s.path(s.keyframe_labels));
+      io::expect_size(view.labels, int(s.camera.width), int(s.camera.height),
+                      s.path(s.keyframe_labels));
+    }
+    views.push_back(view);
+    up_sum += T.linear() * Eigen::Vector3d(0, -1, 0);  // cameras are held upright
+    eye_sum += T.translation();
+    progress.advance(1, k.name);
+  }
+  progress.finish();
+
+  const auto t_extract = Clock::now();
+  const io::LabelledMesh mesh = volume->extract_mesh();
+  const io::LabelledMesh points = volume->extract_points();
+  const double extract_seconds = seconds_since(t_extract);
+  if (mesh.triangles.empty())
+    throw std::runtime_error("the map of " + summary.scene +
+                             " is empty: no depth within [depth_min, depth_max] was integrated");
+  summary.vertices = int64_t(mesh.positions.size());
+  summary.triangles = int64_t(mesh.triangles.size());
+  summary.ms_per_keyframe = 1e3 * integrate_seconds / double(keys.size());
+
+  const fs::path out(o.out);
+  io::write_ply((out / "map.ply").string(), mesh);
+  io::write_ply((out / "points.ply").string(), points);
+  const Eigen::Vector3d up = up_sum.norm() > 0 ? up_sum.normalized() : Eigen::Vector3d::UnitZ();
+  io::write_png((out / "map.png").string(),
+                render_map(mesh, up, eye_sum / double(keys.size()), class_names, o.map.render,
+                           (out / "map.png").string()));
+
+  Eigen::Vector3f lo = mesh.positions.front(), hi = lo;
+  for (const auto& p : mesh.positions) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  const double box_m3 = double((hi - lo).prod());
+  const auto stats = volume->statistics();
+  summary.bytes = stats.tsdf_bytes + stats.label_bytes;
+  const auto voxels = volume->class_voxels();
+  const auto areas = class_areas(mesh, volume->classes());
+  const double voxel_m3 = std::pow(o.map.volume.voxel_size, 3);
+  auto volumes = io::Json::object(), area_json = io::Json::object();
+  for (int c = 0; c < volume->classes(); ++c) {
+    volumes.set(class_names[size_t(c)], double(voxels[size_t(c)]) * voxel_m3);
+    area_json.set(class_names[size_t(c)], areas[size_t(c)]);
+  }
+  int64_t unlabelled = 0;
+  for (const int l : mesh.labels) unlabelled += l == 0;
+  std::vector<std::string> files;
+  for (const auto& k : keys) files.push_back(k.file);
+  auto json =
+      io::Json::object()
+          .set("tool", "mvcnet-map")
+          .set("scene", summary.scene)
+          .set("source", o.map.source)
+          .set("fused", o.fused)
+          .set("keyframes", int64_t(keys.size()))
+          .set("sequence_files", files)
+          .set("volume", volume_json(stats, box_m3))
+          .set("mesh", io::Json::object()
+                           .set("vertices", summary.vertices)
+                           .set("triangles", summary.triangles)
+                           .set("unlabelled_vertices", unlabelled)
+                           .set("bounding_box_min", std::vector<double>{lo.x(), lo.y(), lo.z()})
+                           .set("bounding_box_max", std::vector<double>{hi.x(), hi.y(), hi.z()}))
+          .set("points", int64_t(points.positions.size()))
+          .set("up", std::vector<double>{up.x(), up.y(), up.z()})
+          .set("time_s", io::Json::object()
+                             .set("integration", integrate_seconds)
+                             .set("ms_per_keyframe", summary.ms_per_keyframe)
+                             .set("extraction", extract_seconds))
+          .set("class_volumes_m3", volumes)
+          .set("class_areas_m2", area_json);
+
+  if (o.evaluate) {
+    auto evaluation = io::Json::object();
+    const auto t_eval = Clock::now();
+    const auto v = score_against_views(mesh, views, volume->classes(), o.map.evaluate);
+    if (v.scored > 0) {
+      summary.evaluated_views = true;
+      summary.view_accuracy = v.scores.pixel_accuracy;
+      summary.view_miou = v.scores.mean_iou;
+    }
+    evaluation.set("against_views", io::Json::object()
+                                        .set("vertices", v.vertices)
+                                        .set("vertices_scored", v.scored)
+                                        .set("scores", eval::scores_json(v.scores, class_names)));
+    const fs::path truth_file = fs::path(keys.front().sequence.dataset_dir) / "mesh.ply";
+    const auto truth_poses = true_keyframe_poses(keys);
+    if (!fs::exists(truth_file) || !truth_poses.front()) {
+      evaluation.set("against_surface", "not scored: no " + truth_file.string() +
+                                            (fs::exists(truth_file) ? " true keyframe pose" : "") +
+                                            " (mvcnet-synth writes mesh.ply and groundtruth.txt)");
+    } else {
+      // The map in the truth's frame: the first keyframe's true pose anchors it (a map
+      // from tracked poses is in the tracker's frame; with true poses this is identity).
+      const Eigen::Isometry3d align = *truth_poses.front() * views.front().T_world_camera.inverse();
+      io::LabelledMesh aligned = mesh;
+      for (auto& p : aligned.positions) p = (align * p.cast<double>()).cast<float>();
+      std::vector<LabelledView> true_views;
+      for (size_t i = 0; i < views.size(); ++i)
+        if (truth_poses[i]) {
+          LabelledView tv = views[i];
+          tv.T_world_camera = *truth_poses[i];
+          true_views.push_back(tv);
+        }
+      const auto s = score_against_surface(aligned, io::read_ply(truth_file.string()), true_views,
+                                           volume->classes(), o.map.evaluate);
+      summary.evaluated_surface = true;
+      summary.mean_distance = s.mean_distance;
+      summary.median_distance = s.median_distance;
+      summary.completeness = s.completeness;
+      summary.surface_accuracy = s.labels.pixel_accuracy;
+      summary.surface_miou = s.labels.mean_iou;
+      const Eigen::AngleAxisd r(align.linear());
+      evaluation.set("against_surface",
+                     io::Json::object()
+                         .set("truth", truth_file.string())
+                         .set("alignment", io::Json::object()
+                                               .set("translation_m", align.translation().norm())
+                                               .set("rotation_deg", r.angle() * 180 / M_PI))
+                         .set("mean_distance_m", s.mean_distance)
+                         .set("median_distance_m", s.median_distance)
+                         .set("completeness", s.completeness)
+                         .set("samples_seen", s.samples_seen)
+                         .set("vertices_on_surface", s.vertices_on_surface)
+                         .set("labels", eval::scores_json(s.labels, class_names)));
+    }
+    evaluation.set("seconds", seconds_since(t_eval));
+    json.set("evaluation", evaluation);
+  }
+  json.set("total_s", seconds_since(t_start));
+  json.set("config", o.config_yaml);
+  io::write_text_atomically((out / "summary.json").string(), json.dump(2) + "\n");
+  return summary;
+}
+
+}  // namespace mvcnet::map

@@ -1,0 +1,42 @@
+// mvcnet-map's job: every keyframe of one scene's sequence files, with mvcnet-fuse's
+// class probabilities, its depth and its world pose (sequence files version 2),
+// integrated into a SemanticVolume; written under OUT/, atomically:
+//   map.ply      the labelled mesh (palette colours, int label, float confidence)
+//   points.ply   the labelled point cloud (the TSDF's zero crossing)
+//   map.png      top and perspective views with a legend
+//   summary.json voxels, memory, time, class volumes and areas, and (--evaluate) the scores
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mvcnet/map/map_options.h"
+
+namespace mvcnet::map {
+
+struct BuildMapOptions {
+  std::string fused;                   // mvcnet-fuse's output folder (probabilities/)
+  std::vector<std::string> sequences;  // folders of */sequences/*.yaml, or sequence files
+  std::string scene;                   // the scene to map when the sequences hold several
+  std::string out;
+  bool evaluate = false;
+  MapOptions map;
+  std::string config_yaml;  // the resolved configuration, recorded in summary.json
+  bool progress = true;
+};
+
+struct BuildMapSummary {
+  std::string scene;
+  int keyframes = 0;
+  int64_t vertices = 0, triangles = 0;
+  double ms_per_keyframe = 0;
+  int64_t bytes = 0;
+  bool evaluated_views = false, evaluated_surface = false;
+  double view_accuracy = 0, view_miou = 0;  // 3D labels against the views
+  double mean_distance = 0, median_distance = 0, completeness = 0;
+  double surface_accuracy = 0, surface_miou = 0;  // against the true surface
+};
+
+BuildMapSummary build_map(const BuildMapOptions& options);
+
+}  // namespace mvcnet::map

@@ -1,0 +1,50 @@
+// mvcnet-map's settings: the `map`, `render` and `evaluate` sections of a config
+// (configs/map.yaml documents every key with its default).
+#pragma once
+
+#include <string>
+
+#include "mvcnet/config/config.h"
+
+namespace mvcnet::map {
+
+struct VolumeOptions {
+  // 2 cm voxels and a 4-voxel truncation: the room scale of KinectFusion-style maps
+  // (Open3D's own reconstruction system uses 4 cm / 3 voxels for larger scenes).
+  double voxel_size = 0.02;  // metres
+  double truncation = 0.08;  // of the TSDF, metres; voxels within it of a measured surface
+                             // also receive the view's class probabilities
+  double depth_min = 0.1, depth_max = 4.0;  // metres; depth outside is not integrated
+  // Class probabilities are clamped below to this before their logarithms are summed, so
+  // one view's near-zero probability cannot veto a class every other view supports.
+  double probability_floor = 1e-4;
+};
+
+struct RenderOptions {
+  int width = 640, height = 480;  // of each of the two views (top, perspective)
+  // The top view leaves out what lies above this share of the map's height range (the
+  // ceiling), so the room is seen from above.
+  double cut = 0.8;
+};
+
+struct EvaluateOptions {
+  // A map vertex is seen by a labelled view when its depth there is within this of the
+  // view's depth measurement.
+  double depth_tolerance = 0.05;  // metres
+  // Completeness: the share of the true surface seen by the views with a map vertex
+  // within this distance (3D reconstruction benchmarks use 2-5 cm at room scale).
+  double distance_threshold = 0.05;  // metres
+  double sample_spacing = 0.02;      // of the points sampled on the true surface, metres
+};
+
+struct MapOptions {
+  VolumeOptions volume;
+  RenderOptions render;
+  EvaluateOptions evaluate;
+  std::string source = "fused";  // "fused" or "single": which of mvcnet-fuse's probabilities
+};
+
+// Reads the three sections of `root`; errors name the file and key.
+MapOptions read_map_options(config::Section root);
+
+}  // namespace mvcnet::map

@@ -1,0 +1,84 @@
+// The semantic map: geometry as a sparse TSDF (Open3D's ScalableTSDFVolume, its
+// marching cubes and point extraction), semantics as per-voxel accumulated class
+// log-probabilities on the same voxel lattice: each view adds log p(c | view) to every
+// voxel within the truncation of its measured surface, once per view, so a voxel's
+// posterior is the normalised product of its views' probabilities (the Bayesian rule
+// SemanticFusion applies per surfel, with a uniform prior). Open3D stays inside the .cpp.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "mvcnet/geometry/pinhole.h"
+#include "mvcnet/io/ply.h"
+#include "mvcnet/map/map_options.h"
+
+namespace mvcnet::map {
+
+struct MapView {
+  cv::Mat depth;  // CV_32F metres (0 = missing), camera.width x camera.height
+  geometry::Pinhole camera;
+  Eigen::Isometry3d T_world_camera = Eigen::Isometry3d::Identity();
+  // Class probabilities [K][rows][cols], C order: any resolution (mvcnet-fuse writes the
+  // model's); a depth pixel takes the probabilities of the pixel covering it.
+  const float* probabilities = nullptr;
+  int64_t rows = 0, cols = 0;
+};
+
+struct VolumeStatistics {
+  int64_t tsdf_units = 0, tsdf_voxels = 0;     // Open3D's volume units and their voxels
+  int64_t label_blocks = 0, label_voxels = 0;  // label blocks; voxels with an observation
+  int64_t tsdf_bytes = 0, label_bytes = 0;     // memory held by each part
+  double allocated_m3 = 0;                     // volume of the label blocks
+};
+
+// The accumulated evidence at one voxel.
+struct VoxelPosterior {
+  std::vector<double> log_probability;  // K summed log-probabilities (empty: never observed)
+  int observations = 0;
+};
+
+// `depth` (CV_32F metres) with what lies outside [depth_min, depth_max] (or is not
+// finite) set to 0, missing: the depth a SemanticVolume integrates.
+cv::Mat depth_in_range(const cv::Mat& depth, const VolumeOptions& options);
+
+class SemanticVolume {
+ public:
+  static constexpr int kBlock = 8;  // label blocks of 8^3 voxels
+  SemanticVolume(const VolumeOptions& options, int classes);
+  ~SemanticVolume();
+  SemanticVolume(const SemanticVolume&) = delete;
+  SemanticVolume& operator=(const SemanticVolume&) = delete;
+
+  // Errors (wrong sizes, no probabilities) name `where`.
+  void integrate(const MapView& view, const std::string& where);
+  // The zero crossing as triangles, with vertex normals; each vertex labelled by the
+  // trilinearly weighted sum of its eight neighbouring voxels' log-probabilities (those
+  // observed): label = argmax + 1, confidence = that class's posterior; 0 and 0 where no
+  // neighbour was observed.
+  io::LabelledMesh extract_mesh() const;
+  // The zero crossing as points (Open3D's ExtractPointCloud), labelled the same way.
+  io::LabelledMesh extract_points() const;
+  VoxelPosterior posterior(const Eigen::Vector3i& voxel) const;
+  // The voxel whose cell [i, i + 1) * voxel_size holds `point` (voxel centres at
+  // (i + 0.5) * voxel_size, Open3D's lattice).
+  Eigen::Vector3i voxel_of(const Eigen::Vector3d& point) const;
+  // Observed voxels by argmax class (index 0..K-1).
+  std::vector<int64_t> class_voxels() const;
+  VolumeStatistics statistics() const;
+  int classes() const { return K_; }
+  const VolumeOptions& options() const { return options_; }
+
+ private:
+  void label_vertices(io::LabelledMesh& mesh) const;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  VolumeOptions options_;
+  int K_;
+};
+
+}  // namespace mvcnet::map

@@ -1,0 +1,160 @@
+// The map's file formats: PLY written and read back (by our reader and by Open3D), the
+// .npy reader against the writer, and hostile files.
+#include <gtest/gtest.h>
+#include <open3d/geometry/TriangleMesh.h>
+#include <open3d/io/TriangleMeshIO.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "mvcnet/io/npy.h"
+#include "mvcnet/io/palette.h"
+#include "mvcnet/io/ply.h"
+
+namespace mvcnet {
+namespace {
+namespace fs = std::filesystem;
+
+class FormatsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("mvcnet_formats_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string file(const std::string& name) const { return (dir_ / name).string(); }
+  void write_bytes(const std::string& name, const std::string& bytes) const {
+    std::ofstream(file(name), std::ios::binary) << bytes;
+  }
+  fs::path dir_;
+};
+
+io::LabelledMesh two_triangles() {
+  io::LabelledMesh m;
+  m.positions = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0.5f}};
+  m.normals = {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}, {0, 0.5f, 0.8f}};
+  m.labels = {1, 5, 12, 0};
+  m.confidence = {0.25f, 0.5f, 1.0f, 0.0f};
+  m.triangles = {{0, 1, 2}, {0, 2, 3}};
+  return m;
+}
+
+TEST_F(FormatsTest, PlyRoundTripsAndOpen3DReadsPositionsColoursAndFaces) {
+  const auto m = two_triangles();
+  io::write_ply(file("m.ply"), m);
+  const auto back = io::read_ply(file("m.ply"));
+  ASSERT_EQ(back.positions.size(), 4u);
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(back.positions[i], m.positions[i]);
+    EXPECT_EQ(back.normals[i], m.normals[i]);
+    EXPECT_EQ(back.labels[i], m.labels[i]);
+    EXPECT_EQ(back.confidence[i], m.confidence[i]);
+  }
+  ASSERT_EQ(back.triangles.size(), 2u);
+  EXPECT_EQ(back.triangles[1], Eigen::Vector3i(0, 2, 3));
+
+  open3d::geometry::TriangleMesh o3d;
+  ASSERT_TRUE(open3d::io::ReadTriangleMesh(file("m.ply"), o3d));
+  ASSERT_EQ(o3d.vertices_.size(), 4u);
+  ASSERT_EQ(o3d.triangles_.size(), 2u);
+  ASSERT_EQ(o3d.vertex_colors_.size(), 4u);
+  const auto& palette = io::nyu13_palette_rgb();
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_NEAR((o3d.vertices_[i] - m.positions[i].cast<double>()).norm(), 0, 1e-7);
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(o3d.vertex_colors_[i][k], palette[size_t(m.labels[i])][k] / 255.0, 1e-6);
+  }
+  EXPECT_EQ(o3d.triangles_[0], Eigen::Vector3i(0, 1, 2));
+}
+
+TEST_F(FormatsTest, PointCloudsHaveNoFaceElement) {
+  auto m = two_triangles();
+  m.triangles.clear();
+  m.normals.clear();
+  io::write_ply(file("p.ply"), m);
+  const auto back = io::read_ply(file("p.ply"));
+  EXPECT_EQ(back.positions.size(), 4u);
+  EXPECT_TRUE(back.normals.empty());
+  EXPECT_TRUE(back.triangles.empty());
+  std::ifstream f(file("p.ply"));
+  const std::string text((std::istreambuf_iterator<char>(f)), {});
+  EXPECT_EQ(text.find("element face"), std::string::npos);
+}
+
+TEST_F(FormatsTest, BadPlyFilesGiveErrorsNamingTheFile) {
+  io::write_ply(file("good.ply"), two_triangles());
+  std::ifstream f(file("good.ply"), std::ios::binary);
+  const std::string good((std::istreambuf_iterator<char>(f)), {});
+  auto expect_error = [&](const std::string& name, const std::string& bytes,
+                          const std::string& what) {
+    write_bytes(name, bytes);
+    try {
+      io::read_ply(file(name));
+      ADD_FAILURE() << name << " was accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(file(name)), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  expect_error("truncated.ply", good.substr(0, good.size() - 5), "truncated");
+  expect_error("ascii.ply", "ply\nformat ascii 1.0\nelement vertex 0\nend_header\n", "ascii");
+  expect_error("noheader.ply", "ply\nformat binary_little_endian 1.0\n", "end_header");
+  // A face naming vertex 7 of 4: the last index of the last face.
+  std::string bad_index = good;
+  const int32_t seven = 7;
+  std::memcpy(bad_index.data() + bad_index.size() - 4, &seven, 4);
+  expect_error("index.ply", bad_index, "names vertex 7");
+  std::string quad = good;
+  quad[quad.size() - 13] = 4;  // the second face's count byte
+  expect_error("quad.ply", quad, "not a triangle");
+  expect_error("huge.ply",
+               "ply\nformat binary_little_endian 1.0\nelement vertex 999999999999\nproperty float "
+               "x\nproperty float y\nproperty float z\nend_header\n",
+               "truncated");
+  EXPECT_THROW(io::read_ply(file("absent.ply")), std::runtime_error);
+  // Sizes that disagree are refused before anything is written.
+  auto m = two_triangles();
+  m.labels.pop_back();
+  EXPECT_THROW(io::write_ply(file("w.ply"), m), std::invalid_argument);
+  m = two_triangles();
+  m.triangles.push_back({0, 1, 9});
+  EXPECT_THROW(io::write_ply(file("w.ply"), m), std::invalid_argument);
+  EXPECT_FALSE(fs::exists(file("w.ply")));
+}
+
+TEST_F(FormatsTest, NpyReaderReadsWhatTheWriterWrites) {
+  const auto t = torch::arange(24, torch::kFloat).reshape({2, 3, 4}) / 7;
+  io::write_npy(file("a.npy"), t);
+  const auto back = io::read_npy_floats(file("a.npy"));
+  ASSERT_EQ(back.shape, (std::vector<int64_t>{2, 3, 4}));
+  for (int64_t i = 0; i < 24; ++i) EXPECT_EQ(back.values[size_t(i)], t.flatten()[i].item<float>());
+}
+
+TEST_F(FormatsTest, BadNpyFilesGiveErrorsNamingTheFile) {
+  io::write_npy(file("a.npy"), torch::ones({2, 2}));
+  std::ifstream f(file("a.npy"), std::ios::binary);
+  const std::string good((std::istreambuf_iterator<char>(f)), {});
+  auto expect_error = [&](const std::string& name, const std::string& bytes,
+                          const std::string& what) {
+    write_bytes(name, bytes);
+    try {
+      io::read_npy_floats(file(name));
+      ADD_FAILURE() << name << " was accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(file(name)), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  expect_error("short.npy", good.substr(0, good.size() - 1), "bytes of data");
+  std::string f8 = good;
+  f8.replace(f8.find("<f4"), 3, "<f8");
+  expect_error("f8.npy", f8, "dtype");
+  std::string fortran = good;
+  fortran.replace(fortran.find("False"), 5, "True ");
+  expect_error("fortran.npy", fortran, "C order");
+  expect_error("magic.npy", "not numpy at all", "magic");
+}
+
+}  // namespace
+}  // namespace mvcnet
