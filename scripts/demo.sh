@@ -5,8 +5,11 @@
 # network (configs/demo/pretrain.yaml, the stand-in for the paper's ImageNet start),
 # fine-tune FuseNet-SF3 (single view) and MVCNet-MaxPool from it, fuse 50 views into
 # every test keyframe, evaluate (single view, fused, multi-view consistency) and print
-# the table. Everything goes to runs/demo/ (replaced on every run). About 20 minutes on
-# 2 CPU cores, build included; scripts/study.sh runs the full comparison.
+# the table; then build the semantic 3D map of the first test room from each model's
+# single-view and fused probabilities (tracked poses, and the true ones for
+# MVCNet-MaxPool's fused map), score the maps and print their table. Everything goes to
+# runs/demo/ (replaced on every run). About 20 minutes on 2 CPU cores, build included;
+# scripts/study.sh runs the full comparison.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${BUILD_DIR:-build}"
@@ -16,7 +19,7 @@ stamp() { echo; echo "== [$(( $(date +%s) - start )) s] $*"; }
 
 stamp "build"
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$build" --target mvcnet-synth mvcnet-track mvcnet-train mvcnet-fuse mvcnet-eval
+cmake --build "$build" --target mvcnet-synth mvcnet-track mvcnet-train mvcnet-fuse mvcnet-eval mvcnet-map
 bin="$build/bin"
 rm -rf "$out"
 mkdir -p "$out"
@@ -53,12 +56,39 @@ done
 stamp "results (test keyframes of the 40 unseen rooms, 13 classes, %)"
 "$bin/mvcnet-eval" --compare "${reports[@]}" --out "$out/results.md" --json "$out/results.json" \
   --chart "$out/results.png"
+room=$(sed -n 's/^test: \[\([^],]*\).*/\1/p' "$out/synth/splits.yaml")
+stamp "the semantic 3D map of test room $room (mvcnet-map, configs/map.yaml)"
+map_rows=()
+map_run() {  # name, fused folder, sequences, source, out
+  "$bin/mvcnet-map" --config configs/map.yaml --fused "$2" --sequences "$3" --source "$4" \
+    --out "$5" --evaluate
+  map_rows+=("$(tail -n 1 "$5/scores.md" | sed "s/^|/| $1 |/")")
+}
+for model in fusenet_sf3 mvcnet_maxpool; do
+  name=$([ "$model" = fusenet_sf3 ] && echo FuseNet-SF3 || echo MVCNet-MaxPool)
+  "$bin/mvcnet-fuse" --model "$out/$model/model.pt" --sequences "$out/track/$room" \
+    --out "$out/$model/map_fused" --views 50 --probabilities
+  for source in single fused; do
+    map_run "$name" "$out/$model/map_fused" "$out/track/$room" "$source" "$out/$model/map_$source"
+  done
+done
+map_run MVCNet-MaxPool "$out/mvcnet_maxpool/map_fused" "$out/synth/$room" fused \
+  "$out/mvcnet_maxpool/map_fused_true_poses"
+{
+  head -n 2 "$out/mvcnet_maxpool/map_fused_true_poses/scores.md" |
+    sed '1s/^|/| model |/; 2s/^|/|---|/'
+  printf '%s\n' "${map_rows[@]}"
+} >"$out/map_results.md"
+echo
+cat "$out/map_results.md"
+
 cat <<EOT
 
 Pictures: $out/synth/preview.png (the data), $out/<model>/curves.png (training),
 $out/<model>/fused/color/ (single-view, fused and ground-truth labels in the paper's
-colours), $out/<model>/eval/errors/ and confusion_*.png, $out/results.png (the table);
-tables: $out/results.md and $out/<model>/eval/report.md. Consistency: the share of
+colours), $out/<model>/eval/errors/ and confusion_*.png, $out/results.png (the table),
+$out/<model>/map_{single,fused}/map.png (the 3D map; map.ply opens in MeshLab/Open3D);
+tables: $out/results.md, $out/map_results.md and $out/<model>/eval/report.md. Consistency: the share of
 keyframe pixels labelled as the network labels the same surface point in the fused views.
 Total: $(( $(date +%s) - start )) s.
 EOT

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <map>
 #include <stdexcept>
@@ -125,6 +126,10 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
   BuildMapSummary summary;
   const auto keys = scene_keyframes(o, summary.scene);
   summary.keyframes = int(keys.size());
+  summary.poses = "true";
+  for (const auto& k : keys)
+    for (const auto& f : k.sequence.frames)
+      if (f.quality.source != "groundtruth") summary.poses = "tracked";
   fs::create_directories(o.out);
   spdlog::info("mapping {}: {} keyframes, {} probabilities, {} m voxels", summary.scene,
                keys.size(), o.map.source, o.map.volume.voxel_size);
@@ -296,10 +301,32 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
     evaluation.set("seconds", seconds_since(t_eval));
     json.set("evaluation", evaluation);
   }
+  io::write_text_atomically((out / "scores.md").string(),
+                            scores_table_header() + scores_table_row(summary, o.map.source));
   json.set("total_s", seconds_since(t_start));
   json.set("config", o.config_yaml);
   io::write_text_atomically((out / "summary.json").string(), json.dump(2) + "\n");
   return summary;
+}
+
+std::string scores_table_header() {
+  return "| scene | probabilities | poses | vertices | 3D label acc. | 3D mIoU | distance mean / "
+         "median (mm) | completeness | surface label acc. | surface mIoU |\n"
+         "|---|---|---|---|---|---|---|---|---|---|\n";
+}
+
+std::string scores_table_row(const BuildMapSummary& s, const std::string& source) {
+  char views[64] = "-", surface[160] = "- | - | - | -";
+  if (s.evaluated_views)
+    std::snprintf(views, sizeof views, "%.2f | %.2f", 100 * s.view_accuracy, 100 * s.view_miou);
+  else
+    std::snprintf(views, sizeof views, "- | -");
+  if (s.evaluated_surface)
+    std::snprintf(surface, sizeof surface, "%.1f / %.1f | %.1f%% | %.2f | %.2f",
+                  1e3 * s.mean_distance, 1e3 * s.median_distance, 100 * s.completeness,
+                  100 * s.surface_accuracy, 100 * s.surface_miou);
+  return "| " + s.scene + " | " + source + " | " + s.poses + " | " + std::to_string(s.vertices) +
+         " | " + views + " | " + surface + " |\n";
 }
 
 }  // namespace mvcnet::map

@@ -5,6 +5,7 @@
 //   points.ply   the labelled point cloud (the TSDF's zero crossing)
 //   map.png      top and perspective views with a legend
 //   summary.json voxels, memory, time, class volumes and areas, and (--evaluate) the scores
+//   scores.md    one Markdown table row of the scores (the demo's map table)
 #pragma once
 
 #include <string>
@@ -27,6 +28,7 @@ struct BuildMapOptions {
 
 struct BuildMapSummary {
   std::string scene;
+  std::string poses;  // "true" (every frame's quality.source is groundtruth) or "tracked"
   int keyframes = 0;
   int64_t vertices = 0, triangles = 0;
   double ms_per_keyframe = 0;
@@ -38,5 +40,9 @@ struct BuildMapSummary {
 };
 
 BuildMapSummary build_map(const BuildMapOptions& options);
+
+// The header of scores.md's table, and its row for one map.
+std::string scores_table_header();
+std::string scores_table_row(const BuildMapSummary& summary, const std::string& source);
 
 }  // namespace mvcnet::map
