@@ -7,7 +7,7 @@
 # MALLOC_MMAP_THRESHOLD_ raised so freed memory is reused, as a long training run with
 # jemalloc/tcmalloc (or these variables) would. Both peers see the same setting.
 #
-# Usage: bash scripts/bench.sh [ops] [data] [odometry] [fuse] [train] (default: all).
+# Usage: bash scripts/bench.sh [ops] [data] [odometry] [fuse] [train] [map] (default: all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${BUILD_DIR:-build}"
@@ -101,11 +101,20 @@ bench_train() {
   /usr/bin/python3 tests/bench/summarize_train.py "$results"
 }
 
+bench_map() {
+  echo
+  echo "== mvcnet-map: integration per keyframe at 320x240 against Open3D's colour TSDF integrations =="
+  cmake --build "$build" --target mvcnet_bench_map
+  for run in 1 2 3; do  # three processes: the machine is shared, the ranges are over runs
+    "$build/bin/mvcnet_bench_map" --threads "$threads" --reps 3 --json "$build/bench/map_$run.json"
+  done
+}
+
 sections=("$@")
-[[ ${#sections[@]} -gt 0 ]] || sections=(ops data odometry fuse train)
+[[ ${#sections[@]} -gt 0 ]] || sections=(ops data odometry fuse train map)
 for section in "${sections[@]}"; do
   case "$section" in
-    ops | data | odometry | fuse | train) "bench_$section" ;;
-    *) echo "scripts/bench.sh: unknown section '$section' (ops data odometry fuse train)" >&2; exit 2 ;;
+    ops | data | odometry | fuse | train | map) "bench_$section" ;;
+    *) echo "scripts/bench.sh: unknown section '$section' (ops data odometry fuse train map)" >&2; exit 2 ;;
   esac
 done

@@ -57,6 +57,7 @@ stamp "results (test keyframes of the 40 unseen rooms, 13 classes, %)"
 "$bin/mvcnet-eval" --compare "${reports[@]}" --out "$out/results.md" --json "$out/results.json" \
   --chart "$out/results.png"
 room=$(sed -n 's/^test: \[\([^],]*\).*/\1/p' "$out/synth/splits.yaml")
+[ -n "$room" ] || { echo "demo: no test room in $out/synth/splits.yaml" >&2; exit 1; }
 stamp "the semantic 3D map of test room $room (mvcnet-map, configs/map.yaml)"
 map_rows=()
 map_run() {  # name, fused folder, sequences, source, out
@@ -67,13 +68,16 @@ map_run() {  # name, fused folder, sequences, source, out
 for model in fusenet_sf3 mvcnet_maxpool; do
   name=$([ "$model" = fusenet_sf3 ] && echo FuseNet-SF3 || echo MVCNet-MaxPool)
   "$bin/mvcnet-fuse" --model "$out/$model/model.pt" --sequences "$out/track/$room" \
-    --out "$out/$model/map_fused" --views 50 --probabilities
+    --out "$out/$model/room_fused" --views 50 --probabilities
   for source in single fused; do
-    map_run "$name" "$out/$model/map_fused" "$out/track/$room" "$source" "$out/$model/map_$source"
+    map_run "$name" "$out/$model/room_fused" "$out/track/$room" "$source" "$out/$model/map_$source"
   done
 done
-map_run MVCNet-MaxPool "$out/mvcnet_maxpool/map_fused" "$out/synth/$room" fused \
-  "$out/mvcnet_maxpool/map_fused_true_poses"
+for source in single fused; do  # the same probabilities, integrated with the true poses
+  map_run MVCNet-MaxPool "$out/mvcnet_maxpool/room_fused" "$out/synth/$room" "$source" \
+    "$out/mvcnet_maxpool/map_${source}_true_poses"
+done
+cp "$out/mvcnet_maxpool/map_fused/map.png" "$out/map.png"
 {
   head -n 2 "$out/mvcnet_maxpool/map_fused_true_poses/scores.md" |
     sed '1s/^|/| model |/; 2s/^|/|---|/'

@@ -68,6 +68,7 @@ NpyFloats read_npy_floats(const std::string& path) {
   NpyFloats out;
   uint64_t count = 1;
   const std::string dims = m[1];
+  if (dims.find('-') != std::string::npos) throw fail("negative dimension in the shape");
   const std::regex number("[0-9]+");
   std::sregex_iterator it(dims.begin(), dims.end(), number), done;
   for (; it != done; ++it) {

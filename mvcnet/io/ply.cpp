@@ -86,6 +86,8 @@ double read_value(const char* p, Type t) {
   return 0;
 }
 
+bool is_integer(Type t) { return t != Type::kFloat32 && t != Type::kFloat64; }
+
 struct Property {
   std::string name;
   Type type = Type::kFloat32;
@@ -229,6 +231,8 @@ LabelledMesh read_ply(const std::string& path) {
         if (p.name == "confidence") conf = i;
       }
       if (x < 0 || y < 0 || z < 0) throw fail("vertex without x, y, z");
+      if (label >= 0 && !is_integer(e.properties[size_t(label)].type))
+        throw fail("property 'label' is not of an integer type");
       if (e.count > (bytes.size() - at) / std::max<size_t>(stride, 1))
         throw fail("truncated (the header promises more data)");
       const bool normals = nx >= 0 && ny >= 0 && nz >= 0;
@@ -237,6 +241,8 @@ LabelledMesh read_ply(const std::string& path) {
       };
       for (uint64_t v = 0; v < e.count; ++v, at += stride) {
         mesh.positions.emplace_back(float(value(at, x)), float(value(at, y)), float(value(at, z)));
+        if (!mesh.positions.back().allFinite())
+          throw fail("vertex " + std::to_string(v) + " has a non-finite position");
         if (normals)
           mesh.normals.emplace_back(float(value(at, nx)), float(value(at, ny)),
                                     float(value(at, nz)));
@@ -251,9 +257,12 @@ LabelledMesh read_ply(const std::string& path) {
             at += type_size(p.type);
             continue;
           }
+          if (!is_integer(p.count_type) || !is_integer(p.type))
+            throw fail("list property '" + p.name + "' is not of integer types");
           need(type_size(p.count_type));
           const double count = read_value(bytes.data() + at, p.count_type);
           at += type_size(p.count_type);
+          if (count < 0) throw fail("face " + std::to_string(face) + " has a negative count");
           if (p.name != "vertex_indices" && p.name != "vertex_index") {
             need(size_t(count) * type_size(p.type));
             at += size_t(count) * type_size(p.type);

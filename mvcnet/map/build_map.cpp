@@ -41,12 +41,20 @@ struct Keyframe {
 std::vector<Keyframe> scene_keyframes(const BuildMapOptions& o, std::string& scene) {
   const auto files = data::SequenceDataset::find_sequence_files(o.sequences);
   if (files.empty()) throw std::runtime_error("--sequences: no sequence files found");
+  // Scenes by their dataset folder (its full path: two worlds may both have a scene_000),
+  // named by the folder's name.
   std::map<std::string, std::vector<Keyframe>> by_scene;
+  std::map<std::string, std::string> folder_of;
   for (const auto& f : files) {
     Keyframe k{f, io::sequence_name(f), io::read_sequence(f)};
     std::error_code ec;
     const fs::path dir = fs::weakly_canonical(k.sequence.dataset_dir, ec);
-    by_scene[dir.filename().string()].push_back(std::move(k));
+    const std::string name = dir.filename().string();
+    const auto [it, fresh] = folder_of.emplace(name, dir.string());
+    if (!fresh && it->second != dir.string())
+      throw std::runtime_error("--sequences: two scenes named " + name + " (" + it->second +
+                               " and " + dir.string() + "), each its own world frame: map one");
+    by_scene[name].push_back(std::move(k));
   }
   if (!o.scene.empty()) {
     const auto it = by_scene.find(o.scene);
@@ -72,6 +80,38 @@ std::vector<Keyframe> scene_keyframes(const BuildMapOptions& o, std::string& sce
 std::string probability_file(const BuildMapOptions& o, const std::string& name) {
   const fs::path dir = fs::path(o.fused) / "probabilities";
   return ((o.map.source == "single" ? dir / "single" : dir) / (name + ".npy")).string();
+}
+
+// Class probabilities [K, H, W] of a keyframe of camera `cam`: at most 255 classes (labels
+// are 8-bit), the camera's aspect ratio (the model's resolution may differ), and each
+// pixel's probabilities summing to 1 (which also catches a channel-last [H, W, K] file).
+void check_probabilities(const io::NpyFloats& p, const geometry::Pinhole& cam,
+                         const std::string& path) {
+  if (p.shape.size() != 3 || p.shape[0] < 1 || p.shape[1] < 1 || p.shape[2] < 1)
+    throw std::runtime_error(path + ": expected class probabilities [K, H, W]");
+  const int64_t K = p.shape[0], H = p.shape[1], W = p.shape[2];
+  if (K > 255) throw std::runtime_error(path + ": " + std::to_string(K) + " classes (at most 255)");
+  // Sizes agree with the camera's aspect ratio to within a pixel of rounding.
+  if (std::abs(double(H) * cam.width - double(W) * cam.height) >
+      double(std::max(cam.width, cam.height)))
+    throw std::runtime_error(path + ": probabilities of " + std::to_string(W) + "x" +
+                             std::to_string(H) + " pixels do not match the camera's " +
+                             std::to_string(cam.width) + "x" + std::to_string(cam.height) +
+                             " (expected [K, H, W])");
+  for (int64_t i = 0; i < H * W; ++i) {
+    double sum = 0;
+    for (int64_t k = 0; k < K; ++k) sum += p.values[size_t(k * H * W + i)];
+    if (!(std::abs(sum - 1) < 1e-2))
+      throw std::runtime_error(path + ": the class probabilities of pixel " + std::to_string(i) +
+                               " sum to " + std::to_string(sum) + ", not 1 (expected [K, H, W])");
+  }
+}
+
+std::vector<double> row_major(const Eigen::Matrix4d& M) {
+  std::vector<double> out;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) out.push_back(M(r, c));
+  return out;
 }
 
 io::Json volume_json(const VolumeStatistics& s, double box_m3) {
@@ -148,8 +188,7 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
       throw std::runtime_error(prob_path + ": missing (the probabilities of keyframe " + k.name +
                                " of " + k.file + "; mvcnet-fuse writes them with --probabilities)");
     const auto probs = io::read_npy_floats(prob_path);
-    if (probs.shape.size() != 3 || probs.shape[0] < 1 || probs.shape[1] < 1 || probs.shape[2] < 1)
-      throw std::runtime_error(prob_path + ": expected class probabilities [K, H, W]");
+    check_probabilities(probs, s.camera, prob_path);
     const int K = int(probs.shape[0]);
     if (!volume) {
       volume = std::make_unique<SemanticVolume>(o.map.volume, K);
@@ -241,7 +280,7 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
                              .set("integration", integrate_seconds)
                              .set("ms_per_keyframe", summary.ms_per_keyframe)
                              .set("extraction", extract_seconds))
-          .set("class_volumes_m3", volumes)
+          .set("class_band_volumes_m3", volumes)
           .set("class_areas_m2", area_json);
 
   if (o.evaluate) {
@@ -276,8 +315,13 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
           tv.T_world_camera = *truth_poses[i];
           true_views.push_back(tv);
         }
-      const auto s = score_against_surface(aligned, io::read_ply(truth_file.string()), true_views,
-                                           volume->classes(), o.map.evaluate);
+      SurfaceScores s;
+      try {
+        s = score_against_surface(aligned, io::read_ply(truth_file.string()), true_views,
+                                  volume->classes(), o.map.evaluate);
+      } catch (const std::invalid_argument& e) {
+        throw std::runtime_error(truth_file.string() + ": " + e.what());
+      }
       summary.evaluated_surface = true;
       summary.mean_distance = s.mean_distance;
       summary.median_distance = s.median_distance;
@@ -290,7 +334,8 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
                          .set("truth", truth_file.string())
                          .set("alignment", io::Json::object()
                                                .set("translation_m", align.translation().norm())
-                                               .set("rotation_deg", r.angle() * 180 / M_PI))
+                                               .set("rotation_deg", r.angle() * 180 / M_PI)
+                                               .set("T_true_map", row_major(align.matrix())))
                          .set("mean_distance_m", s.mean_distance)
                          .set("median_distance_m", s.median_distance)
                          .set("completeness", s.completeness)

@@ -4,7 +4,7 @@
 //   map.ply      the labelled mesh (palette colours, int label, float confidence)
 //   points.ply   the labelled point cloud (the TSDF's zero crossing)
 //   map.png      top and perspective views with a legend
-//   summary.json voxels, memory, time, class volumes and areas, and (--evaluate) the scores
+//   summary.json voxels, memory, time, class band volumes and areas, (--evaluate) the scores
 //   scores.md    one Markdown table row of the scores (the demo's map table)
 #pragma once
 

@@ -12,8 +12,11 @@ struct VolumeOptions {
   // 2 cm voxels and a 4-voxel truncation: the room scale of KinectFusion-style maps
   // (Open3D's own reconstruction system uses 4 cm / 3 voxels for larger scenes).
   double voxel_size = 0.02;  // metres
-  double truncation = 0.08;  // of the TSDF, metres; voxels within it of a measured surface
-                             // also receive the view's class probabilities
+  // Of the TSDF, metres. A voxel also receives a view's class probabilities when its depth
+  // is within this of the depth measured at the pixel it projects onto (a difference
+  // along the optical axis; Open3D's TSDF measures along the ray, so at the image's
+  // corners the label band reaches up to about 1.2 times as far).
+  double truncation = 0.08;
   double depth_min = 0.1, depth_max = 4.0;  // metres; depth outside is not integrated
   // Class probabilities are clamped below to this before their logarithms are summed, so
   // one view's near-zero probability cannot veto a class every other view supports.

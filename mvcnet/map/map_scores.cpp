@@ -120,11 +120,31 @@ SurfaceScores score_against_surface(const io::LabelledMesh& map, const io::Label
                                     const EvaluateOptions& o) {
   if (truth.triangles.empty() || truth.labels.size() != truth.positions.size())
     throw std::invalid_argument("the true surface has no labelled triangles");
+  // Void faces (label 0: the synthetic world's unlabelled clutter) are surface without a
+  // class; a surface with no class at all is the file's fault.
+  bool labelled = false;
+  for (const auto& t : truth.triangles) {
+    const int l = truth.labels[size_t(t[0])];
+    if (l < 0 || l > classes)
+      throw std::invalid_argument("a true face has label " + std::to_string(l) + ", not 0.." +
+                                  std::to_string(classes));
+    labelled = labelled || l > 0;
+  }
+  if (!labelled) throw std::invalid_argument("no true face has a label (a PLY without 'label'?)");
+  // Faces without area have no closest point of their own (their edges belong to others).
+  std::vector<Eigen::Vector3i> T;
+  for (const auto& t : truth.triangles) {
+    const Eigen::Vector3f a = truth.positions[size_t(t[0])], b = truth.positions[size_t(t[1])],
+                          c = truth.positions[size_t(t[2])];
+    if (!(a.allFinite() && b.allFinite() && c.allFinite()))
+      throw std::invalid_argument("a true face has a non-finite vertex");
+    if ((b - a).cross(c - a).norm() > 0) T.push_back(t);
+  }
+  if (T.empty()) throw std::invalid_argument("the true surface has no face with an area");
   SurfaceScores out;
   const size_t n = map.positions.size();
   std::vector<double> distance(n);
   std::vector<int> nearest_label(n);
-  const auto& T = truth.triangles;
   auto vertex = [&](int i) { return truth.positions[size_t(i)].cast<double>(); };
 #pragma omp parallel for schedule(dynamic, 64)
   for (size_t i = 0; i < n; ++i) {
@@ -157,13 +177,19 @@ SurfaceScores score_against_surface(const io::LabelledMesh& map, const io::Label
   }
   out.labels = confusion.scores();
 
-  // Completeness over the true surface the views see.
+  // Completeness over the true surface the views see: points on a grid of barycentric
+  // cells of each face, each weighted by its share of the face's area (so a long thin
+  // face counts by its area, not by its number of points).
   const PointGrid grid(map.positions, o.distance_threshold);
-  int64_t seen = 0, covered = 0;
+  constexpr int kMaxSide = 4096;  // a face of up to 80 m at 2 cm
+  int64_t seen = 0;
+  double seen_area = 0, covered_area = 0;
   for (const auto& t : T) {
     const Eigen::Vector3d a = vertex(t[0]), b = vertex(t[1]), c = vertex(t[2]);
     const double longest = std::max({(b - a).norm(), (c - a).norm(), (c - b).norm()});
-    const int m = std::max(1, int(std::ceil(longest / o.sample_spacing)));
+    const int m =
+        int(std::min<double>(kMaxSide, std::max(1.0, std::ceil(longest / o.sample_spacing))));
+    const double weight = 0.5 * (b - a).cross(c - a).norm() / (m * (m + 1) / 2.0);
     for (int i = 0; i < m; ++i)
       for (int j = 0; i + j < m; ++j) {
         const Eigen::Vector3d p = a + (b - a) * ((i + 1.0 / 3) / m) + (c - a) * ((j + 1.0 / 3) / m);
@@ -177,11 +203,12 @@ SurfaceScores score_against_surface(const io::LabelledMesh& map, const io::Label
         }
         if (!visible) continue;
         ++seen;
-        covered += grid.any_within(p, o.distance_threshold);
+        seen_area += weight;
+        if (grid.any_within(p, o.distance_threshold)) covered_area += weight;
       }
   }
   out.samples_seen = seen;
-  out.completeness = seen ? double(covered) / double(seen) : 0;
+  out.completeness = seen_area > 0 ? covered_area / seen_area : 0;
   return out;
 }
 

@@ -4,8 +4,8 @@
 //   of those views give it; 3D label accuracy and mIoU are the paper's scores over the
 //   vertices that have one (eval::ConfusionMatrix, unlabelled vertices count as wrong).
 // - against the true surface (the synthetic world's mesh.ply): each vertex's distance to
-//   it (mean, median), completeness (the share of points sampled on the true surface
-//   that a view sees and that have a map vertex within distance_threshold), and the
+//   it (mean, median), completeness (the share of the true surface that a view sees, by
+//   area, sampled every sample_spacing, with a map vertex within distance_threshold), and the
 //   label scores of the vertices within distance_threshold against the nearest true face.
 #pragma once
 

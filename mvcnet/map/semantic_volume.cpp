@@ -88,7 +88,10 @@ SemanticVolume::SemanticVolume(const VolumeOptions& options, int classes)
 SemanticVolume::~SemanticVolume() = default;
 
 Eigen::Vector3i SemanticVolume::voxel_of(const Eigen::Vector3d& p) const {
-  return (p / options_.voxel_size).array().floor().cast<int>();
+  const Eigen::Array3d v = (p / options_.voxel_size).array().floor();
+  if (!(v.abs() < double(kKeyBias) * kBlock).all())
+    throw std::invalid_argument("SemanticVolume::voxel_of: point outside the map's range");
+  return v.cast<int>();
 }
 
 void SemanticVolume::integrate(const MapView& view, const std::string& where) {
@@ -105,17 +108,6 @@ void SemanticVolume::integrate(const MapView& view, const std::string& where) {
   const double trunc = options_.truncation, vs = options_.voxel_size;
 
   const cv::Mat depth = depth_in_range(view.depth, options_);
-
-  {
-    open3d::geometry::Image o3d_depth, o3d_color;
-    o3d_depth.Prepare(W, H, 1, 4);
-    for (int v = 0; v < H; ++v)
-      std::memcpy(o3d_depth.data_.data() + size_t(v) * W * 4, depth.ptr<float>(v), size_t(W) * 4);
-    o3d_color.Prepare(W, H, 1, 4);  // unused: the TSDF has no colour
-    const open3d::geometry::RGBDImage rgbd(o3d_color, o3d_depth);
-    const open3d::camera::PinholeCameraIntrinsic intrinsic(W, H, cam.fx, cam.fy, cam.cx, cam.cy);
-    impl_->tsdf.Integrate(rgbd, intrinsic, view.T_world_camera.inverse().matrix());
-  }
 
   // The view's log-probabilities, pixel by pixel.
   const int64_t P = view.rows * view.cols;
@@ -157,9 +149,9 @@ void SemanticVolume::integrate(const MapView& view, const std::string& where) {
       for (int k = 0; k <= steps; ++k) {
         const double z = d - trunc + 2 * trunc * k / steps;
         if (z <= 0) continue;
-        const Eigen::Vector3i b = ((T * (ray * z)).array() / block_size).floor().cast<int>();
+        const Eigen::Array3d b = ((T * (ray * z)).array() / block_size).floor();
         int64_t key;
-        if (!Impl::key_of(b, key))
+        if (!(b.abs() < double(kKeyBias - 1)).all() || !Impl::key_of(b.cast<int>(), key))
           throw std::invalid_argument(where + ": a point lies too far from the origin (" +
                                       std::to_string((T * (ray * z)).norm()) + " m) for the map");
         if (key != last) touched.push_back(key), last = key;
@@ -168,6 +160,19 @@ void SemanticVolume::integrate(const MapView& view, const std::string& where) {
   }
   std::sort(touched.begin(), touched.end());
   touched.erase(std::unique(touched.begin(), touched.end()), touched.end());
+
+  // The geometry, now that nothing about this view can fail.
+  {
+    open3d::geometry::Image o3d_depth, o3d_color;
+    o3d_depth.Prepare(W, H, 1, 4);
+    for (int v = 0; v < H; ++v)
+      std::memcpy(o3d_depth.data_.data() + size_t(v) * W * 4, depth.ptr<float>(v), size_t(W) * 4);
+    o3d_color.Prepare(W, H, 1, 4);  // unused: the TSDF has no colour
+    const open3d::geometry::RGBDImage rgbd(o3d_color, o3d_depth);
+    const open3d::camera::PinholeCameraIntrinsic intrinsic(W, H, cam.fx, cam.fy, cam.cx, cam.cy);
+    impl_->tsdf.Integrate(rgbd, intrinsic, view.T_world_camera.inverse().matrix());
+  }
+
   std::vector<Block*> work;
   for (const int64_t key : touched) {
     auto& slot = impl_->blocks[key];

@@ -88,6 +88,10 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--reps")) reps = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--json")) json = argv[i + 1];
   }
+  if (threads < 1 || keyframes < 1 || reps < 1) {
+    std::fprintf(stderr, "mvcnet_bench_map: --threads, --keyframes and --reps must be positive\n");
+    return 2;
+  }
   omp_set_num_threads(threads);
   const int W = 320, H = 240, K = 13;
   const auto scene = data::synth::generate_scene(7);
@@ -108,24 +112,29 @@ int main(int argc, char** argv) {
   const map::VolumeOptions o;  // configs/map.yaml's defaults
   const open3d::camera::PinholeCameraIntrinsic intrinsic(W, H, camera.fx, camera.fy, camera.cx,
                                                          camera.cy);
-  std::printf("%d keyframes at %dx%d, voxel %.3f m, truncation %.3f m, %d threads, %d runs\n",
-              keyframes, W, H, o.voxel_size, o.truncation, threads, reps);
+  std::printf(
+      "%d keyframes at %dx%d, voxel %.3f m, truncation %.3f m, %d threads, %d timed runs after one "
+      "untimed\n",
+      keyframes, W, H, o.voxel_size, o.truncation, threads, reps);
 
   std::vector<Row> rows(4);
   rows[0].name = "ours (TSDF + 13-class labels)";
   rows[1].name = "ours, TSDF part (Open3D legacy, no colour)";
   rows[2].name = "Open3D ScalableTSDFVolume, RGB8 colour";
   rows[3].name = "Open3D VoxelBlockGrid (tensor, CPU), colour";
-  for (int rep = 0; rep < reps; ++rep) {
+  // One untimed run of all four first: the first map a process builds pays the page faults
+  // of fresh memory (ours, run first, measured 61-83 ms per keyframe then).
+  for (int rep = -1; rep < reps; ++rep) {
+    const bool timed = rep >= 0;
     {  // ours
       map::SemanticVolume volume(o, K);
       const auto t0 = Clock::now();
       for (const auto& k : frames)
         volume.integrate({k.depth, camera, k.T, k.probabilities.data(), H, W}, "bench");
-      rows[0].ms_per_keyframe.push_back(ms_since(t0) / keyframes);
+      if (timed) rows[0].ms_per_keyframe.push_back(ms_since(t0) / keyframes);
       const auto t1 = Clock::now();
       const auto mesh = volume.extract_mesh();
-      rows[0].extract_ms.push_back(ms_since(t1));
+      if (timed) rows[0].extract_ms.push_back(ms_since(t1));
       const auto s = volume.statistics();
       rows[0].bytes = s.tsdf_bytes + s.label_bytes;
       rows[0].vertices = int64_t(mesh.positions.size());
@@ -142,10 +151,10 @@ int main(int argc, char** argv) {
       const auto t0 = Clock::now();
       for (size_t i = 0; i < frames.size(); ++i)
         volume.Integrate(images[i], intrinsic, frames[i].T.inverse().matrix());
-      rows[size_t(r)].ms_per_keyframe.push_back(ms_since(t0) / keyframes);
+      if (timed) rows[size_t(r)].ms_per_keyframe.push_back(ms_since(t0) / keyframes);
       const auto t1 = Clock::now();
       const auto mesh = volume.ExtractTriangleMesh();
-      rows[size_t(r)].extract_ms.push_back(ms_since(t1));
+      if (timed) rows[size_t(r)].extract_ms.push_back(ms_since(t1));
       rows[size_t(r)].bytes = int64_t(volume.volume_units_.size()) *
                               int64_t(16 * 16 * 16 * sizeof(open3d::geometry::TSDFVoxel) +
                                       sizeof(integration::UniformTSDFVolume));
@@ -181,10 +190,10 @@ int main(int argc, char** argv) {
             vbg.GetUniqueBlockCoordinates(depths[i], K_t, E, 1.0f, float(o.depth_max), multiplier);
         vbg.Integrate(blocks, depths[i], colors[i], K_t, E, 1.0f, float(o.depth_max), multiplier);
       }
-      rows[3].ms_per_keyframe.push_back(ms_since(t0) / keyframes);
+      if (timed) rows[3].ms_per_keyframe.push_back(ms_since(t0) / keyframes);
       const auto t1 = Clock::now();
       const auto mesh = vbg.ExtractTriangleMesh(1.0f).ToLegacy();
-      rows[3].extract_ms.push_back(ms_since(t1));
+      if (timed) rows[3].extract_ms.push_back(ms_since(t1));
       rows[3].bytes = vbg.GetHashMap().Size() * 16 * 16 * 16 * (4 + 4 + 12);
       rows[3].vertices = int64_t(mesh.vertices_.size());
       rows[3].box_m3 = box_volume(mesh.vertices_);

@@ -3,10 +3,14 @@
 // resolve as the Bayesian rule says; mvcnet-map's job end to end on the synthetic world
 // (files Open3D opens, scores, errors naming the file).
 #include <gtest/gtest.h>
+#include <open3d/camera/PinholeCameraIntrinsic.h>
+#include <open3d/geometry/Image.h>
 #include <open3d/geometry/PointCloud.h>
+#include <open3d/geometry/RGBDImage.h>
 #include <open3d/geometry/TriangleMesh.h>
 #include <open3d/io/PointCloudIO.h>
 #include <open3d/io/TriangleMeshIO.h>
+#include <open3d/pipelines/integration/ScalableTSDFVolume.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -48,7 +52,10 @@ std::vector<float> confident_probabilities(const cv::Mat& labels, int K, float p
   std::vector<float> out(size_t(K * P), (1 - p) / (K - 1));
   for (int64_t i = 0; i < P; ++i) {
     const int l = labels.data[i];
-    if (l >= 1 && l <= K) out[size_t((l - 1) * P + i)] = p;
+    if (l >= 1 && l <= K)
+      out[size_t((l - 1) * P + i)] = p;
+    else  // void: no class preferred
+      for (int k = 0; k < K; ++k) out[size_t(k * P + i)] = 1.0f / K;
   }
   return out;
 }
@@ -281,11 +288,14 @@ TEST(SemanticVolumeTest, ContradictingViewsResolveByTheBayesianRule) {
     ASSERT_EQ(mesh.labels[i], 2) << i;
     ASSERT_NEAR(mesh.confidence[i], books3 / (bed3 + books3 + 11 * other3), 1e-4) << i;
   }
-  // The surface faces the camera: its triangles wind counter-clockwise seen from it.
-  const auto& t = mesh.triangles.front();
-  const Eigen::Vector3f n = (mesh.positions[size_t(t[1])] - mesh.positions[size_t(t[0])])
-                                .cross(mesh.positions[size_t(t[2])] - mesh.positions[size_t(t[0])]);
-  EXPECT_LT(n.z(), 0);
+  // The surface faces the camera: every triangle winds counter-clockwise seen from it.
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3f n =
+        (mesh.positions[size_t(t[1])] - mesh.positions[size_t(t[0])])
+            .cross(mesh.positions[size_t(t[2])] - mesh.positions[size_t(t[0])]);
+    ASSERT_LT(n.z(), 0);
+  }
+
   // Bad input names the view.
   EXPECT_THROW(volume.integrate({cv::Mat(10, 10, CV_32F), camera, T, says_bed.data(), 48, 64}, "v"),
                std::invalid_argument);
@@ -296,6 +306,31 @@ TEST(SemanticVolumeTest, ContradictingViewsResolveByTheBayesianRule) {
     ADD_FAILURE();
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("the nan view"), std::string::npos);
+  }
+}
+
+TEST(SemanticVolumeTest, TheLabelLatticeIsOpen3DsVoxelLattice) {
+  // Open3D's own voxels (a ScalableTSDFVolume of the same settings) have their centres at
+  // (i + 0.5) * voxel_size, where the label voxels' are.
+  map::VolumeOptions o;
+  o.voxel_size = 0.03;
+  open3d::pipelines::integration::ScalableTSDFVolume tsdf(
+      o.voxel_size, o.truncation, open3d::pipelines::integration::TSDFVolumeColorType::NoColor);
+  open3d::geometry::Image depth, color;
+  depth.Prepare(64, 48, 1, 4);
+  color.Prepare(64, 48, 1, 4);
+  for (int i = 0; i < 64 * 48; ++i) reinterpret_cast<float*>(depth.data_.data())[i] = 1.3f;
+  tsdf.Integrate(open3d::geometry::RGBDImage(color, depth),
+                 open3d::camera::PinholeCameraIntrinsic(64, 48, 60, 60, 31.5, 23.5),
+                 Eigen::Matrix4d::Identity());
+  const auto centres = tsdf.ExtractVoxelPointCloud();
+  ASSERT_GT(centres->points_.size(), 100u);
+  map::SemanticVolume volume(o, 13);
+  for (const auto& c : centres->points_) {
+    const Eigen::Vector3d f = c / o.voxel_size - Eigen::Vector3d::Constant(0.5);
+    ASSERT_NEAR((f - f.array().round().matrix()).norm(), 0, 1e-6) << c.transpose();
+    // ... and voxel_of names the voxel with that centre.
+    ASSERT_EQ(volume.voxel_of(c), f.array().round().cast<int>().matrix());
   }
 }
 
@@ -403,6 +438,7 @@ TEST_F(BuildMapTest, WritesAMapOpen3DOpensWithScores) {
   single.evaluate = false;
   map::build_map(single);
   const auto flat = io::read_ply(single.out + "/map.ply");
+  ASSERT_EQ(flat.confidence.size(), flat.positions.size());
   for (size_t i = 0; i < flat.confidence.size(); i += 97)
     ASSERT_NEAR(flat.confidence[i], 1.0 / 13, 1e-4);
 }
@@ -431,8 +467,10 @@ TEST_F(BuildMapTest, AMapInAnotherFrameIsAlignedByItsFirstKeyframe) {
   EXPECT_NEAR(s.completeness, ref.completeness, 0.03);
   EXPECT_NEAR(s.view_accuracy, ref.view_accuracy, 0.02);
   const auto json = YAML::LoadFile(o.out + "/summary.json");
-  EXPECT_NEAR(json["evaluation"]["against_surface"]["alignment"]["translation_m"].as<double>(),
-              G.inverse().translation().norm(), 1e-4);
+  const auto T_true_map = json["evaluation"]["against_surface"]["alignment"]["T_true_map"];
+  const Eigen::Matrix4d expected = G.inverse().matrix();
+  for (int i = 0; i < 16; ++i)
+    EXPECT_NEAR(T_true_map[i].as<double>(), expected(i / 4, i % 4), 1e-5) << i;
 }
 
 TEST_F(BuildMapTest, BadInputGivesErrorsNamingTheFileOrOption) {
@@ -449,10 +487,25 @@ TEST_F(BuildMapTest, BadInputGivesErrorsNamingTheFileOrOption) {
   std::string e = error_of(o);
   EXPECT_NE(e.find(npy.string()), std::string::npos) << e;
   EXPECT_NE(e.find("--probabilities"), std::string::npos) << e;
-  // Probabilities of the wrong shape.
-  io::write_npy(npy.string(), torch::ones({13, 5}));
-  e = error_of(o);
-  EXPECT_NE(e.find(npy.string()), std::string::npos) << e;
+  // Probabilities of the wrong shape: 2-D, channel-last, another aspect ratio, other
+  // classes than the first keyframe's, more than 255 classes, NaN, not summing to 1.
+  const auto good = io::read_npy_floats((dir_ / "aside.npy").string());
+  const auto g = torch::from_blob(const_cast<float*>(good.values.data()), good.shape).clone();
+  auto with_nan = g.clone();
+  with_nan[0][0][0] = NAN;
+  for (const auto& [bad, what] : std::vector<std::pair<torch::Tensor, std::string>>{
+           {torch::ones({13, 5}), "[K, H, W]"},
+           {g.permute({1, 2, 0}).contiguous(), "expected [K, H, W]"},
+           {torch::full({13, 60, 60}, 1.0 / 13), "do not match the camera"},
+           {torch::full({12, 60, 80}, 1.0 / 12), "12 classes, the first keyframe had 13"},
+           {torch::full({256, 3, 4}, 1.0 / 256), "at most 255"},
+           {with_nan, "sum to"},
+           {g * 0.5, "sum to"}}) {
+    io::write_npy(npy.string(), bad);
+    e = error_of(o);
+    EXPECT_NE(e.find(npy.string()), std::string::npos) << e;
+    EXPECT_NE(e.find(what), std::string::npos) << e;
+  }
   fs::rename(dir_ / "aside.npy", npy);
   // A version 1 sequence file has no world pose: named.
   const fs::path v1 = dir_ / "v1/scene_000/sequences";

@@ -113,6 +113,10 @@ TEST_F(FormatsTest, BadPlyFilesGiveErrorsNamingTheFile) {
                "x\nproperty float y\nproperty float z\nend_header\n",
                "truncated");
   EXPECT_THROW(io::read_ply(file("absent.ply")), std::runtime_error);
+  std::string nan_vertex = good;
+  const float nan = std::nanf("");
+  std::memcpy(nan_vertex.data() + nan_vertex.find("end_header\n") + 11, &nan, 4);
+  expect_error("nan.ply", nan_vertex, "non-finite");
   // Sizes that disagree are refused before anything is written.
   auto m = two_triangles();
   m.labels.pop_back();
@@ -154,6 +158,9 @@ TEST_F(FormatsTest, BadNpyFilesGiveErrorsNamingTheFile) {
   fortran.replace(fortran.find("False"), 5, "True ");
   expect_error("fortran.npy", fortran, "C order");
   expect_error("magic.npy", "not numpy at all", "magic");
+  std::string negative = good;
+  negative.replace(negative.find("(2, 2)"), 6, "(-2, 2");
+  expect_error("negative.npy", negative, "negative");
 }
 
 }  // namespace
