@@ -1,5 +1,6 @@
 #include "mvcnet/map/render_map.h"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 
@@ -101,7 +102,22 @@ cv::Mat render_map(const io::LabelledMesh& m, const Eigen::Vector3d& up_in,
   // Horizontal axes: any two perpendicular to up.
   const Eigen::Vector3d helper =
       std::abs(up.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-  const Eigen::Vector3d ax = up.cross(helper).normalized(), ay = up.cross(ax);
+  const Eigen::Vector3d h1 = up.cross(helper).normalized(), h2 = up.cross(h1);
+  // The horizontal axes along the map's principal directions, so walls run along the
+  // picture's edges.
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const auto& p : m.positions)
+    mean += Eigen::Vector2d(h1.dot(p.cast<double>()), h2.dot(p.cast<double>()));
+  mean /= double(m.positions.size());
+  for (const auto& p : m.positions) {
+    const Eigen::Vector2d q =
+        Eigen::Vector2d(h1.dot(p.cast<double>()), h2.dot(p.cast<double>())) - mean;
+    cov += q * q.transpose();
+  }
+  const Eigen::Vector2d major =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvectors().col(1);
+  const Eigen::Vector3d ax = (major.x() * h1 + major.y() * h2).normalized(), ay = up.cross(ax);
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30), hi = -lo;
   for (const auto& p : m.positions) {
     const Eigen::Vector3d q(ax.dot(p.cast<double>()), ay.dot(p.cast<double>()),
