@@ -4,6 +4,12 @@ file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(mvcnet_io SHARED ${sources})
 mvcnet_layer(mvcnet_io io)
 mvcnet_torch_layer(mvcnet_io)
+# Only npy.cpp uses LibTorch here (io's headers but npy.h include none of it): the other
+# files skip the precompiled <torch/torch.h>, whose loading alone costs about 15 s a file.
+# The header is still made here, for the layers above to reuse.
+set(torch_free ${sources})
+list(FILTER torch_free EXCLUDE REGEX "/npy\\.cpp$")
+set_source_files_properties(${torch_free} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 # spdlog is public: its compile definitions must reach every layer that reuses the PCH.
 target_link_libraries(mvcnet_io PUBLIC mvcnet_geometry ${OpenCV_LIBS} yaml-cpp spdlog::spdlog)
 find_package(ZLIB REQUIRED)  # CRC-32 of model archives (zip_integrity)

@@ -9,14 +9,14 @@
 #include <map>
 #include <stdexcept>
 
-#include "mvcnet/data/sequence_dataset.h"
+#include "mvcnet/data/splits.h"
 #include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/eval/class_names.h"
 #include "mvcnet/eval/evaluation_report.h"
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/json.h"
-#include "mvcnet/io/npy.h"
+#include "mvcnet/io/npy_floats.h"
 #include "mvcnet/io/progress.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/map/map_scores.h"
@@ -39,7 +39,7 @@ struct Keyframe {
 
 // The sequences of one scene (the dataset folder their images are in).
 std::vector<Keyframe> scene_keyframes(const BuildMapOptions& o, std::string& scene) {
-  const auto files = data::SequenceDataset::find_sequence_files(o.sequences);
+  const auto files = data::split_sequence_files(o.sequences, "");  // every scene's
   if (files.empty()) throw std::runtime_error("--sequences: no sequence files found");
   // Scenes by their dataset folder (its full path: two worlds may both have a scene_000),
   // named by the folder's name.

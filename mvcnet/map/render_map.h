@@ -1,5 +1,5 @@
-// Pictures of a labelled map (our own rasteriser: Open3D's renderer needs a display or
-// EGL, which a headless CI machine lacks): a top view (orthographic, looking down, the
+// Pictures of a labelled map (our own rasteriser: Open3D's offscreen renderer needs EGL
+// or a display, which a headless CI machine may lack): a top view (orthographic, looking down, the
 // ceiling cut away) and a perspective view from above, on the side the cameras were
 // (back faces culled, so walls seen from behind do not hide the room), each surface in the paper's
 // palette with Lambertian shading, and a legend of the classes shown.

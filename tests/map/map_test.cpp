@@ -25,6 +25,7 @@
 #include "mvcnet/data/synth/scene_mesh.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/npy.h"
+#include "mvcnet/io/npy_floats.h"
 #include "mvcnet/io/palette.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/map/build_map.h"

@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "mvcnet/io/npy.h"
+#include "mvcnet/io/npy_floats.h"
 #include "mvcnet/io/palette.h"
 #include "mvcnet/io/ply.h"
 

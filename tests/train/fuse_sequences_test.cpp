@@ -12,6 +12,7 @@
 #include "mvcnet/geometry/se3.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/npy.h"
+#include "mvcnet/io/npy_floats.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/model/bayesian_fusion.h"
 #include "mvcnet/model/model_checkpoint.h"
