@@ -235,33 +235,37 @@ void SemanticVolume::label_vertices(io::LabelledMesh& mesh) const {
   mesh.labels.assign(n, 0);
   mesh.confidence.assign(n, 0.f);
   const double vs = options_.voxel_size;
-#pragma omp parallel for schedule(static)
-  for (size_t i = 0; i < n; ++i) {
-    // Voxel centres sit at integer coordinates of f.
-    const Eigen::Vector3d f =
-        mesh.positions[i].cast<double>() / vs - Eigen::Vector3d::Constant(0.5);
-    const Eigen::Vector3d base = f.array().floor();
-    const Eigen::Vector3d t = f - base;
-    std::vector<double> L(size_t(K_), 0.0);
-    double weight = 0;
-    for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3i corner(int(base.x()) + (c & 1), int(base.y()) + ((c >> 1) & 1),
-                                   int(base.z()) + ((c >> 2) & 1));
-      const double w = ((c & 1) ? t.x() : 1 - t.x()) * (((c >> 1) & 1) ? t.y() : 1 - t.y()) *
-                       (((c >> 2) & 1) ? t.z() : 1 - t.z());
-      int local = 0;
-      const Block* b = impl_->find(corner, local);
-      if (!b || b->count[size_t(local)] == 0 || w <= 0) continue;
-      const float* s = b->log_sum.data() + size_t(local) * K_;
-      for (int k = 0; k < K_; ++k) L[size_t(k)] += w * s[k];
-      weight += w;
+#pragma omp parallel
+  {
+    std::vector<double> L(static_cast<size_t>(K_), 0.0);  // one per thread, not per vertex
+#pragma omp for schedule(static)
+    for (size_t i = 0; i < n; ++i) {
+      // Voxel centres sit at integer coordinates of f.
+      const Eigen::Vector3d f =
+          mesh.positions[i].cast<double>() / vs - Eigen::Vector3d::Constant(0.5);
+      const Eigen::Vector3d base = f.array().floor();
+      const Eigen::Vector3d t = f - base;
+      std::fill(L.begin(), L.end(), 0.0);
+      double weight = 0;
+      for (int c = 0; c < 8; ++c) {
+        const Eigen::Vector3i corner(int(base.x()) + (c & 1), int(base.y()) + ((c >> 1) & 1),
+                                     int(base.z()) + ((c >> 2) & 1));
+        const double w = ((c & 1) ? t.x() : 1 - t.x()) * (((c >> 1) & 1) ? t.y() : 1 - t.y()) *
+                         (((c >> 2) & 1) ? t.z() : 1 - t.z());
+        int local = 0;
+        const Block* b = impl_->find(corner, local);
+        if (!b || b->count[size_t(local)] == 0 || w <= 0) continue;
+        const float* s = b->log_sum.data() + size_t(local) * K_;
+        for (int k = 0; k < K_; ++k) L[size_t(k)] += w * s[k];
+        weight += w;
+      }
+      if (weight <= 0) continue;
+      const int best = int(std::max_element(L.begin(), L.end()) - L.begin());
+      double z = 0;
+      for (const double l : L) z += std::exp((l - L[size_t(best)]) / weight);
+      mesh.labels[i] = best + 1;
+      mesh.confidence[i] = float(1.0 / z);
     }
-    if (weight <= 0) continue;
-    const int best = int(std::max_element(L.begin(), L.end()) - L.begin());
-    double z = 0;
-    for (const double l : L) z += std::exp((l - L[size_t(best)]) / weight);
-    mesh.labels[i] = best + 1;
-    mesh.confidence[i] = float(1.0 / z);
   }
 }
 
