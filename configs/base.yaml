@@ -11,6 +11,8 @@ model:
   fused_blocks: 3             # depth blocks fused into the RGB branch ("SF3")
   dropout: 0.5
   sync_bn: auto               # several processes: batch norm over all their images (auto: on; README, Several processes)
+  batch_norm: batch           # batch: each batch's statistics | frozen: the running ones the weights came with (fine-tuning)
+  keyframe_loss: false        # bayesian, maxpool: also supervise the keyframe's own scores (docs/study.md)
   depth_normalization: scale  # scale: depth / max_depth; minmax: per image to [0, 1]
   max_depth: 10.0             # metres
   occlusion_tol: 0.05         # relative depth difference of the warping's occlusion test
@@ -50,6 +52,8 @@ train:
   log_every: 20
   val_every: 1000
   checkpoint_every: 1000
+  early_stop_patience: 0      # stop after this many validations without an improvement (0: run all iterations, the cap)
+  early_stop_min_delta: 0.0   # ... of more than this validation mIoU (fraction: 0.005 = half a point)
   device: cpu                 # any LibTorch device: cpu, cuda, cuda:1, mps, xpu (README, Training on a GPU)
   dtype: float32              # float32 | float64 (exactness checks: about 2x slower; exports are float32)
   memory_format: contiguous   # contiguous | channels_last: the convolutions' layout (README, Benchmarks: NCHW is faster at full width)

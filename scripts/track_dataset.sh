@@ -38,7 +38,11 @@ for scene in "$data"/*/; do
   name=$(basename "$scene")
   scenes+=("$name")
   args=(--tum "$scene" --out "$out/$name" --config "$root/configs/track.yaml")
-  [ -f "$scene/keyframes.txt" ] && args+=(--keyframes "$scene/keyframes.txt")
+  # The dataset's keyframe list (mvcnet-prepare-nyu, mvcnet-synth --sparse-labels: the
+  # labelled frames), unless the command line chooses keyframes itself.
+  if [ -f "$scene/keyframes.txt" ] && [[ " $* " != *" --keyframe-every "* && " $* " != *" --keyframe-every="* && " $* " != *" --keyframes "* ]]; then
+    args+=(--keyframes "$scene/keyframes.txt")
+  fi
   [ -f "$scene/groundtruth.txt" ] && args+=(--evaluate "$scene/groundtruth.txt")
   while [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do wait -n || true; done
   ( rc=0; "$track" "${args[@]}" "${per_job[@]}" "$@" >"$logs/$name.log" 2>&1 || rc=$?

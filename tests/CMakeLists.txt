@@ -67,3 +67,15 @@ add_subdirectory(map)
 if(MVCNET_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# The study's statistics (scripts/study_report.py): the standard library only, so any
+# Python 3 runs it (the one CMake found, else the system's).
+if(Python3_Interpreter_FOUND OR EXISTS /usr/bin/python3)
+  if(Python3_Interpreter_FOUND)
+    set(report_python ${Python3_EXECUTABLE})
+  else()
+    set(report_python /usr/bin/python3)
+  endif()
+  add_test(NAME study_report_py
+           COMMAND ${report_python} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_study_report.py)
+endif()

@@ -54,6 +54,13 @@ void ConfusionMatrix::add(const cv::Mat& predicted, const cv::Mat& truth) {
       }
 }
 
+void ConfusionMatrix::add_counts(const ConfusionMatrix& other) {
+  if (other.K_ != K_)
+    throw std::invalid_argument("ConfusionMatrix::add_counts: " + std::to_string(other.K_) +
+                                " classes added to a matrix of " + std::to_string(K_));
+  for (size_t i = 0; i < c_.size(); ++i) c_[i] += other.c_[i];
+}
+
 int64_t ConfusionMatrix::at(int64_t truth, int64_t predicted) const {
   return c_.at((truth - 1) * (K_ + 1) + predicted);
 }

@@ -33,6 +33,8 @@ class ConfusionMatrix {
   // label) counts as wrong for every class. Values above K are an error.
   void add(const cv::Mat& predicted, const cv::Mat& truth);
   void add(int64_t truth, int64_t predicted, int64_t count = 1);
+  // Every count of another matrix of the same classes (std::invalid_argument otherwise).
+  void add_counts(const ConfusionMatrix& other);
   int64_t classes() const { return K_; }
   // c(i, j) for true i, predicted j in 1..K; j = 0 counts unlabelled predictions.
   int64_t at(int64_t truth, int64_t predicted) const;

@@ -68,7 +68,7 @@ Evaluation evaluate_predictions(const EvaluateOptions& o) {
   const auto truth = truth_files(o.gt);
 
   Evaluation ev;
-  for (const auto& s : sets) ev.sets.push_back({s.first, ConfusionMatrix(K), {}});
+  for (const auto& s : sets) ev.sets.push_back({s.first, ConfusionMatrix(K), {}, {}});
   io::Progress progress("evaluating", int64_t(sets[0].second.size()), "images", o.progress);
   for (const auto& [name, first_file] : sets[0].second) {
     const auto t = truth.find(name);
@@ -88,7 +88,10 @@ Evaluation evaluate_predictions(const EvaluateOptions& o) {
         ev.resized_truth = true;
       }
       try {
-        ev.sets[i].confusion.add(pred, gt);
+        ConfusionMatrix image(K);
+        image.add(pred, gt);
+        ev.sets[i].confusion.add_counts(image);
+        ev.sets[i].per_image.push_back(std::move(image));
       } catch (const std::exception& e) {
         throw std::runtime_error(file + " against " + t->second + ": " + e.what());
       }

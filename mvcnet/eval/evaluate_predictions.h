@@ -34,6 +34,9 @@ struct PredictionSet {
   std::string name;  // "single", "fused", or the folder's name
   ConfusionMatrix confusion;
   SegmentationScores scores;
+  // One matrix per image, in Evaluation::images' order (their sum is `confusion`): for
+  // statistics that resample the images (scripts/study_report.py's bootstrap).
+  std::vector<ConfusionMatrix> per_image;
 };
 
 struct Evaluation {

@@ -152,6 +152,17 @@ void write_report(const Evaluation& ev, const EvaluateOptions& o) {
   for (const auto& s : ev.sets)
     io::write_png((fs::path(o.out) / ("confusion_" + s.name + ".png")).string(),
                   confusion_image(s.confusion, o.class_names));
+  // Per image, per set: the confusion counts (row-major [K][K+1], column 0 = no label).
+  io::Json per_set = io::Json::object();
+  for (const auto& s : ev.sets) {
+    io::Json images = io::Json::object();
+    for (size_t n = 0; n < s.per_image.size() && n < ev.images.size(); ++n)
+      images.set(ev.images[n], s.per_image[n].counts());
+    per_set.set(s.name, images);
+  }
+  io::write_text_atomically(
+      (fs::path(o.out) / "confusions.json").string(),
+      io::Json::object().set("classes", o.class_names).set("sets", per_set).dump() + "\n");
   // Last: a report.json means the folder is complete (scripts/study.sh keeps it).
   io::write_text_atomically((fs::path(o.out) / "report.json").string(), report.dump(2) + "\n");
 }

@@ -20,6 +20,9 @@ struct LossOptions {
   // the labelled-pixel weight of all replicas' batches, times their number, so that the
   // mean over the replicas is the loss of the whole batch in one process.
   std::shared_ptr<ReplicaGroup> replicas;
+  // Variants that supervise a fused keyframe prediction (Bayesian, MaxPool): the
+  // keyframe's own scores join that cross entropy, as Augment's do (ScaleViews).
+  bool keyframe_loss = false;
 };
 
 // Labels [N,H,W] (0 = void, 1..K) pooled to every scale's size (factors 16, 8, 4, 2, 1).

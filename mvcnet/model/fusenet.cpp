@@ -31,8 +31,14 @@ torch::Tensor ConvStackImpl::forward(torch::Tensor x) {
   for (size_t i = 0; i < convs_.size(); ++i) {
     // In-place ReLU: BatchNorm's backward needs its input, not its output.
     x = convs_[i]->forward(x);
-    x = replicas_ && is_training() ? sync_batch_norm(x, *norms_[i], *replicas_)
-                                   : norms_[i]->forward(x);
+    auto& bn = *norms_[i];
+    if (frozen_ && is_training())
+      x = F::batch_norm(
+          x, bn.running_mean, bn.running_var,
+          F::BatchNormFuncOptions().weight(bn.weight).bias(bn.bias).training(false).eps(
+              bn.options.eps()));
+    else
+      x = replicas_ && is_training() ? sync_batch_norm(x, bn, *replicas_) : bn.forward(x);
     x.relu_();
     if (i == 0 && dropout_) x = dropout_->forward(x);
   }
@@ -140,6 +146,11 @@ torch::Tensor FuseNetImpl::classify(int64_t scale, const torch::Tensor& features
 void FuseNetImpl::synchronise_batch_norm(std::shared_ptr<ReplicaGroup> replicas) {
   for (auto* blocks : {&rgb_blocks_, &depth_blocks_, &decoder_blocks_})
     for (auto& b : *blocks) b->synchronise_batch_norm(replicas);
+}
+
+void FuseNetImpl::freeze_batch_norm(bool frozen) {
+  for (auto* blocks : {&rgb_blocks_, &depth_blocks_, &decoder_blocks_})
+    for (auto& b : *blocks) b->freeze_batch_norm(frozen);
 }
 
 }  // namespace mvcnet::model

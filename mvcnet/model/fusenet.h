@@ -31,11 +31,15 @@ class ConvStackImpl : public torch::nn::Module {
   // In training, normalise with the statistics of all replicas' batches (null: this
   // batch's, as BatchNorm2d does).
   void synchronise_batch_norm(std::shared_ptr<ReplicaGroup> replicas) { replicas_ = replicas; }
+  // In training too, normalise with the running statistics and leave them as they are
+  // (the affine parameters still learn): fine-tuning with batches of few scenes.
+  void freeze_batch_norm(bool frozen) { frozen_ = frozen; }
 
  private:
   std::vector<torch::nn::Conv2d> convs_;
   std::vector<torch::nn::BatchNorm2d> norms_;
   std::shared_ptr<ReplicaGroup> replicas_;
+  bool frozen_ = false;
   torch::nn::Dropout dropout_{nullptr};
 };
 TORCH_MODULE(ConvStack);
@@ -55,6 +59,8 @@ class FuseNetImpl : public torch::nn::Module {
   const FuseNetOptions& options() const { return options_; }
   // Synchronised batch norm in every conv stack (model/sync_batch_norm.h); null: off.
   void synchronise_batch_norm(std::shared_ptr<ReplicaGroup> replicas);
+  // Frozen batch norm in every conv stack (ConvStackImpl::freeze_batch_norm).
+  void freeze_batch_norm(bool frozen);
   std::vector<ConvStack>& rgb_encoder() { return rgb_blocks_; }
   std::vector<ConvStack>& depth_encoder() { return depth_blocks_; }
   std::vector<ConvStack>& decoder() { return decoder_blocks_; }

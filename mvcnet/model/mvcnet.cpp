@@ -85,6 +85,7 @@ VariantOutput MVCNetImpl::forward(const data::MultiViewBatch& batch) {
     views.key_scores = net_out.scores[s].slice(0, 0, S);
     views.key_features = net_out.features[s].slice(0, 0, S);
     views.key_labels = out.labels[s];
+    views.keyframe_loss = loss_.keyframe_loss;
     views.net = net_.ptr();
     if (F > 0) {
       views.frame_scores = net_out.scores[s].slice(0, S);

@@ -8,6 +8,13 @@
 namespace mvcnet::model {
 namespace {
 
+// A fused prediction's supervision, with the keyframe's own scores beside it when the
+// keyframe loss is on (one cross entropy over both, each labelled pixel counted twice).
+ScaleSupervision fused_supervision(const ScaleViews& v, const torch::Tensor& fused) {
+  if (!v.keyframe_loss) return {fused, v.key_labels, fused};
+  return {torch::cat({fused, v.key_scores}), torch::cat({v.key_labels, v.key_labels}), fused};
+}
+
 ScaleSupervision mono(const ScaleViews& v) { return {v.key_scores, v.key_labels, v.key_scores}; }
 
 // The keyframe loss plus each frame's scores warped into the keyframe against the
@@ -22,7 +29,7 @@ ScaleSupervision augment(const ScaleViews& v) {
 // Paper eq. 8: keyframe scores plus the warped frame scores, then supervised.
 ScaleSupervision bayesian(const ScaleViews& v) {
   auto fused = v.key_scores + warped_score_sum(v.frame_scores, v.grid, v.valid, v.F);
-  return {fused, v.key_labels, fused};
+  return fused_supervision(v, fused);
 }
 
 // view_max_pool over the keyframe's and the warped frames' features (invalid warps
@@ -45,7 +52,7 @@ ScaleSupervision maxpool(const ScaleViews& v) {
       {torch::ones({1, S, h, w}, v.valid.options()), v.valid.view({S, F, h, w}).transpose(0, 1)});
   auto pooled = std::get<0>(ops::view_max_pool(views, masks));
   auto scores = v.net->classify(v.scale, pooled);
-  return {scores, v.key_labels, scores};
+  return fused_supervision(v, scores);
 }
 
 }  // namespace

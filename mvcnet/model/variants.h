@@ -22,7 +22,8 @@ struct ScaleViews {
   torch::Tensor key_features, frame_features;  // [S,C,h,w], [S*F,C,h,w] (what the classifier reads)
   torch::Tensor grid, valid;                   // frames -> keyframe warp at this scale
   torch::Tensor key_labels;                    // [S,h,w] stochastic_label_pool'ed, 0 = void
-  std::shared_ptr<FuseNetImpl> net;            // for its classifier of this scale
+  bool keyframe_loss = false;        // Bayesian, MaxPool: the keyframe's own scores supervised too
+  std::shared_ptr<FuseNetImpl> net;  // for its classifier of this scale
 };
 
 // What a variant's loss sees at one scale: scores against labels (one cross entropy

@@ -15,6 +15,11 @@ const std::map<std::string, std::string>& keys_added_since() {
   static const std::map<std::string, std::string> added{
       {"train.memory_format", "contiguous"},  // issue 15; NCHW before
       {"model.init", ""},                     // issue 16; trained from scratch (or vgg16) before
+      // issue 28: batch statistics, no keyframe term, a fixed schedule before
+      {"model.batch_norm", "batch"},
+      {"model.keyframe_loss", "false"},
+      {"train.early_stop_patience", "0"},
+      {"train.early_stop_min_delta", "0.0"},
   };
   return added;
 }

@@ -30,11 +30,25 @@ TrainConfig read_train_config(config::Section root) {
   o.max_depth = m.number("max_depth", o.max_depth, 1e-3, 1e4);
   c.info.occlusion_tol = m.number("occlusion_tol", c.info.occlusion_tol, 0, 10);
   c.sync_bn = m.choice("sync_bn", c.sync_bn, {"auto", "true", "false"});
+  c.batch_norm = m.choice("batch_norm", c.batch_norm, {"batch", "frozen"});
+  if (c.batch_norm == "frozen" && c.sync_bn == "true")
+    throw config::ConfigError(m.where("batch_norm") + " is frozen but " + m.where("sync_bn") +
+                              " is true: frozen batch norm has no batch statistics to synchronise");
+  c.keyframe_loss = m.boolean("keyframe_loss", c.keyframe_loss);
+  if (c.keyframe_loss && c.info.variant != "bayesian" && c.info.variant != "maxpool")
+    throw config::ConfigError(m.where("keyframe_loss") +
+                              " is for variants bayesian and maxpool; '" + c.info.variant +
+                              "' supervises the keyframe's own scores already");
   c.vgg16 = m.text("vgg16", c.vgg16);
   if (!c.vgg16.empty() && o.width != 1.0)
     throw config::ConfigError(m.where("vgg16") + " needs model.width 1 (VGG16's channels)");
   c.init = m.text("init", c.init);
   c.init_where = m.where("init");
+  if (c.batch_norm == "frozen" && c.init.empty())
+    throw config::ConfigError(m.where("batch_norm") +
+                              " is frozen but model.init is empty: frozen batch norm keeps the "
+                              "running statistics of the weights it starts from (a trained "
+                              "network; VGG16 has none)");
   if (!c.init.empty() && !c.vgg16.empty())
     throw config::ConfigError(m.where("init") + " and " + m.where("vgg16") +
                               " are both set: the weights come from one of them");
@@ -98,6 +112,11 @@ TrainConfig read_train_config(config::Section root) {
   c.log_every = t.integer("log_every", int(c.log_every), 1, 1000000000);
   c.val_every = t.integer("val_every", int(c.val_every), 1, 1000000000);
   c.checkpoint_every = t.integer("checkpoint_every", int(c.checkpoint_every), 1, 1000000000);
+  c.stopping.patience = t.integer("early_stop_patience", int(c.stopping.patience), 0, 1000000);
+  c.stopping.min_delta = t.number("early_stop_min_delta", c.stopping.min_delta, 0, 1);
+  if (c.stopping.patience > 0 && c.val.empty())
+    throw config::ConfigError(t.where("early_stop_patience") +
+                              " stops on the validation mIoU, but data.val lists no folders");
   // A device this build and machine cannot run is refused here, naming the key, rather
   // than at the first step.
   c.device = t.text("device", c.device);

@@ -11,6 +11,7 @@
 #include "mvcnet/data/batch_loader.h"
 #include "mvcnet/data/frame_sampler.h"
 #include "mvcnet/model/model_info.h"
+#include "mvcnet/train/early_stopping.h"
 
 namespace mvcnet::train {
 
@@ -24,6 +25,13 @@ struct TrainConfig {
   // (model/weight_init.h); the optimiser and schedule start afresh. Ignored on --resume.
   std::string init;
   std::string init_where;  // "file: key 'model.init'", for errors found when it is read
+  // Batch norm while training: "batch" (each batch's statistics, running ones updated) or
+  // "frozen" (the running statistics the weights came with, as fine-tuning with small
+  // batches does; the affine parameters still learn). Exports are the same either way.
+  std::string batch_norm = "batch";
+  // Bayesian and MaxPool: also supervise the keyframe's own scores at every scale (the
+  // paper's Fig. 2 can be read either way; model::LossOptions::keyframe_loss).
+  bool keyframe_loss = false;
   // data
   std::string classes = "nyu13";  // nyu13 | nyu40 | a file of class names (-> info.class_names)
   std::vector<std::string> train, val;  // folders of */sequences/*.yaml, or sequence files
@@ -43,6 +51,7 @@ struct TrainConfig {
   uint64_t seed = 0;
   // schedule
   int64_t log_every = 20, val_every = 1000, checkpoint_every = 1000;
+  StoppingRule stopping;  // train.early_stop_patience / early_stop_min_delta (0: fixed iterations)
   std::string device = "cpu";  // any device LibTorch parses and this machine has (model/device.h)
   std::string dtype = "float32";  // float32 | float64 (for exactness checks; exports are float32)
   // contiguous (NCHW) | channels_last (NHWC convolutions, model/device.h set_memory_format)

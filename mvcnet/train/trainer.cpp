@@ -183,7 +183,7 @@ Trainer::Trainer(const TrainConfig& config, const TrainOptions& options)
       dtype_(config.dtype == "float64" ? torch::kDouble : torch::kFloat) {
   at::set_num_threads(dist::threads_per_process(config_.threads, env_));
   world_ = dist::World::join(env_, {config_.dist_backend, config_.dist_timeout_s, device_});
-  sync_bn_ = world_->size() > 1 && config_.sync_bn != "false";
+  sync_bn_ = world_->size() > 1 && config_.sync_bn != "false" && config_.batch_norm != "frozen";
   // Collectives first, then the phase that may fail (together: every rank agrees on the
   // outcome), so that a rank that fails never skips a collective the others enter.
   const auto configs = world_->all_gather(options_.config_yaml);
@@ -355,6 +355,7 @@ void Trainer::build() {
   };
   model::LossOptions loss;
   loss.scale_weights = c.scale_weights;
+  loss.keyframe_loss = c.keyframe_loss;
   if (c.class_weights == "median_frequency")
     loss.class_weights = class_weights_of(*train_set_, c.info.options.num_classes).to(device_);
   const fs::path out(out_);
@@ -412,6 +413,7 @@ void Trainer::build() {
     io::write_text_atomically((out / "metrics.jsonl").string(), metrics);
   }
   if (sync_bn_) state_.net->synchronise_batch_norm(loss.replicas);
+  state_.net->freeze_batch_norm(c.batch_norm == "frozen");
   buckets_ = std::make_unique<dist::GradientBuckets>(state_.net->parameters(), world_);
   mvcnet_ = model::MVCNet(state_.net, model::variant(c.info.variant), loss, c.info.occlusion_tol);
   mvcnet_->train();
@@ -540,14 +542,17 @@ bool Trainer::validate(int64_t it) {
         {counts.data_ptr<int64_t>(), counts.data_ptr<int64_t>() + counts.numel()});
   }
   const auto v = confusion.scores();
-  const bool best = v.mean_iou > p.best_miou;
-  if (best) p.best_miou = v.mean_iou, p.best_iteration = it;
+  StoppingState rule_state = p.stopping_state();
+  const bool best = observe(config_.stopping, rule_state, it, v.mean_iou);
+  p.best_miou = rule_state.best, p.best_iteration = rule_state.best_iteration;
+  p.stopping_reference = rule_state.reference, p.stale_validations = rule_state.stale;
   append_metrics(io::Json::object()
                      .set("iteration", it)
                      .set("val_pixel_accuracy", v.pixel_accuracy)
                      .set("val_class_accuracy", v.class_accuracy)
                      .set("val_mean_iou", v.mean_iou)
                      .set("best", best)
+                     .set("validations_since_improvement", p.stale_validations)
                      .dump());
   p.val_curve.insert(p.val_curve.end(),
                      {double(it), v.pixel_accuracy, v.class_accuracy, v.mean_iou});
@@ -600,6 +605,20 @@ void Trainer::export_model() {
               .set("name", config_.name)
               .set("variant", config_.info.variant)
               .set("iterations", p.iteration)
+              .set("iterations_cap", config_.iterations)
+              .set("stop_reason", p.stop_reason)
+              .set("early_stop_patience", config_.stopping.patience)
+              .set("early_stop_min_delta", config_.stopping.min_delta)
+              .set("val_every", config_.val_every)
+              // Every step holds sequences_per_batch labelled keyframes (and, in
+              // multi-view batches, frames_per_sequence unlabelled views of each).
+              .set("labelled_keyframe_presentations",
+                   p.iteration * config_.sampler.sequences_per_batch)
+              .set("images_seen", p.iteration * config_.sampler.sequences_per_batch *
+                                      (1 + config_.sampler.frames_per_sequence))
+              .set("epochs", double(p.iteration) / double(sampler_->batches_per_epoch()))
+              .set("batch_norm", config_.batch_norm)
+              .set("keyframe_loss", config_.keyframe_loss)
               .set("best_val_mean_iou", p.best_miou >= 0 ? io::Json(p.best_miou) : io::Json())
               .set("best_iteration", p.best_iteration)
               .set("model", (out / "model.pt").string())
@@ -627,19 +646,38 @@ TrainResult Trainer::run() {
                      ? ", " + std::to_string(world_->size()) + " processes (" + world_->backend() +
                            (sync_bn_ ? ", synchronised batch norm)" : ")")
                      : "");
-  for (int64_t it = first; it <= last; ++it) {
+  // A run the stopping rule ended (and that was stopped again before its export) has
+  // nothing left to train.
+  const bool plateaued = p.stop_reason == to_string(StopReason::kPlateau);
+  for (int64_t it = first; it <= last && !plateaued; ++it) {
     const StepStats s = step(it);
     interval_.add(s);
     if (it % c.log_every == 0 || it == c.iterations) log(it, learning_rate(c, it));
-    const bool best = val_set_ && (it % c.val_every == 0 || it == c.iterations) && validate(it);
-    checkpoint(it, best, last);
+    const bool validated = val_set_ && (it % c.val_every == 0 || it == c.iterations);
+    const bool best = validated && validate(it);
+    const bool stop = validated && exhausted(c.stopping, p.stopping_state());
+    if (stop) {
+      p.stop_reason = to_string(StopReason::kPlateau);
+      if (interval_.steps > 0) log(it, learning_rate(c, it));
+      if (world_->leader())
+        spdlog::info(
+            "{}: no validation mIoU gain above {:.2f} points in {} validations; stopping "
+            "at iteration {} (best {:.2f}% at {})",
+            c.name, 100 * c.stopping.min_delta, c.stopping.patience, it, 100 * p.best_miou,
+            p.best_iteration);
+    }
+    checkpoint(it, best, stop ? it : last);
     progress.advance(1, note_);
+    if (stop) break;
   }
   progress.finish();
 
   TrainResult r;
   r.iteration = p.iteration;
-  r.finished = p.iteration >= c.iterations;
+  r.finished = p.iteration >= c.iterations || p.stop_reason == to_string(StopReason::kPlateau);
+  if (r.finished && p.stop_reason.empty())
+    p.stop_reason = to_string(c.stopping.patience > 0 ? StopReason::kCap : StopReason::kFixed);
+  r.stop_reason = p.stop_reason;
   r.best_miou = p.best_miou;
   r.best_iteration = p.best_iteration;
   if (r.finished) export_model();

@@ -40,7 +40,8 @@ struct TrainResult {
   bool finished = false;  // reached config.iterations (model.pt written)
   double best_miou = -1;
   int64_t best_iteration = 0;
-  double seconds = 0;  // this process
+  std::string stop_reason;  // fixed | plateau | cap once finished (train/early_stopping.h)
+  double seconds = 0;       // this process
 };
 
 // A non-finite loss: training stops, the last checkpoint written before stays.

@@ -42,6 +42,9 @@ void save_training_checkpoint(const std::string& path, model::FuseNet& net,
   a.write("trainer.batch", c10::IValue(s.batch));
   a.write("trainer.best_miou", c10::IValue(s.best_miou));
   a.write("trainer.best_iteration", c10::IValue(s.best_iteration));
+  a.write("trainer.stopping_reference", c10::IValue(s.stopping_reference));
+  a.write("trainer.stale_validations", c10::IValue(s.stale_validations));
+  a.write("trainer.stop_reason", c10::IValue(s.stop_reason));
   a.write("trainer.elapsed_s", c10::IValue(s.elapsed_s));
   a.write("trainer.history", c10::IValue(c10::List<std::string>(s.history)));
   a.write("trainer.train_curve", to_tensor(s.train_curve));
@@ -85,6 +88,16 @@ LoadedCheckpoint load_training_checkpoint(
       s.rank_rng.push_back(static_cast<torch::Tensor>(t).cpu());
   else
     s.rank_rng = {s.rng};
+  // Older checkpoints: no stopping rule ran, so the count since the best is derived from
+  // the validation curve (quadruples of iteration, pixel acc, class acc, mIoU).
+  s.stopping_reference = a.try_read("trainer.stopping_reference", v) ? v.toDouble() : s.best_miou;
+  if (a.try_read("trainer.stale_validations", v)) {
+    s.stale_validations = v.toInt();
+  } else {
+    for (size_t i = 0; i + 3 < s.val_curve.size(); i += 4)
+      if (int64_t(s.val_curve[i]) > s.best_iteration) ++s.stale_validations;
+  }
+  if (a.try_read("trainer.stop_reason", v)) s.stop_reason = v.toStringRef();
   if (a.try_read("trainer.open_interval", v))  // older checkpoints: the window restarts
     s.open_interval = from_tensor(v.toTensor());
   if (int64_t(s.rank_rng.size()) != s.world_size)

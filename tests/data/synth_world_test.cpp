@@ -14,6 +14,10 @@
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet_ops/ops.h"
 
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+#include <algorithm>
+
 namespace mvcnet::test {
 namespace {
 
@@ -179,6 +183,82 @@ TEST(SynthWorld, TheSameSeedWritesTheSameBytes) {
     EXPECT_LE(s.frames.size(), 6u);
   }
   fs::remove_all(base);
+}
+
+// --sparse-labels (issue 28, NYUv2's situation): label images for the keyframes only
+// (every K from K/2, listed in keyframes.txt), sequence files whose views are all
+// unlabelled frames, and a validation split taken from the training scenes.
+TEST(SynthWorld, ASparseLabelWorldLabelsOnlyItsKeyframesAndViewsAreUnlabelled) {
+  const auto dir = fs::temp_directory_path() / ("mvcnet_sparse_world_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  auto o = world_options(8, 31, 48, 36, /*seed=*/7);
+  o.keyframe_every = 10;  // keyframes 5, 15, 25
+  o.radius = 12;          // wider than K: the neighbours' keyframes are in reach
+  o.sparse_labels = true;
+  o.val_fraction = 0.25;
+  o.test_fraction = 0.25;
+  o.out = dir.string();
+  const auto summary = write_dataset(o);
+  EXPECT_EQ(summary.train.size(), 4u);
+  EXPECT_EQ(summary.val.size(), 2u);
+  EXPECT_EQ(summary.test.size(), 2u);
+  const auto splits = YAML::LoadFile((dir / "splits.yaml").string());
+  std::set<std::string> seen;
+  for (const char* split : {"train", "val", "test"})
+    for (const auto& n : splits[split]) EXPECT_TRUE(seen.insert(n.as<std::string>()).second);
+  EXPECT_EQ(seen.size(), 8u);
+  EXPECT_EQ(splits["val"][0].as<std::string>(), "scene_004");  // after the training scenes
+  for (const auto& scene : seen) {
+    SCOPED_TRACE(scene);
+    const auto d = dir / scene;
+    std::set<std::string> labelled;
+    for (const auto& e : fs::directory_iterator(d / "label"))
+      labelled.insert(e.path().stem().string());
+    std::vector<std::string> rgb;
+    for (const auto& e : fs::directory_iterator(d / "rgb")) rgb.push_back(e.path().stem().string());
+    std::sort(rgb.begin(), rgb.end());
+    ASSERT_EQ(rgb.size(), 31u);
+    const std::set<std::string> keyframes{rgb[5], rgb[15], rgb[25]};
+    EXPECT_EQ(labelled, keyframes);
+    std::ifstream list(d / "keyframes.txt");
+    std::set<std::string> listed;
+    for (std::string line; std::getline(list, line);)
+      if (!line.empty() && line[0] != '#') listed.insert(line);
+    EXPECT_EQ(listed, keyframes);
+    int sequences = 0;
+    for (const auto& e : fs::directory_iterator(d / "sequences")) {
+      const auto seq = io::read_sequence(e.path().string());  // checks the files exist
+      io::check_sequence_images(seq);
+      EXPECT_TRUE(keyframes.count(fs::path(seq.keyframe_labels).stem().string()));
+      for (const auto& f : seq.frames) {
+        EXPECT_FALSE(labelled.count(fs::path(f.rgb).stem().string())) << f.rgb;
+        EXPECT_LE(std::abs(f.offset), 12);
+      }
+      // Keyframe 15: frames 3..27 less itself and keyframes 5 and 25 = 22 views.
+      if (fs::path(seq.keyframe_labels).stem() == rgb[15]) {
+        EXPECT_EQ(seq.frames.size(), 22u);
+      }
+      ++sequences;
+    }
+    EXPECT_EQ(sequences, 3);
+  }
+  // Without --sparse-labels every frame is labelled and views may be keyframes (as before).
+  o.sparse_labels = false;
+  o.val_fraction = 0;
+  o.out = (dir / "dense").string();
+  write_dataset(o);
+  int labels = 0;
+  for (const auto& e : fs::directory_iterator(dir / "dense/scene_000/label"))
+    labels += e.is_regular_file();
+  EXPECT_EQ(labels, 31);
+  EXPECT_FALSE(fs::exists(dir / "dense/scene_000/keyframes.txt"));
+  EXPECT_FALSE(YAML::LoadFile((dir / "dense/splits.yaml").string())["val"]);
+  // Splits that leave no training scene are refused.
+  o.val_fraction = 0.5;
+  o.test_fraction = 0.5;
+  o.out = (dir / "none").string();
+  EXPECT_THROW(write_dataset(o), std::invalid_argument);
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -78,6 +78,19 @@ TEST_F(EvaluateTest, ScoresBothSetsAndWritesTheReport) {
   for (const char* f :
        {"confusion_single.png", "confusion_fused.png", "errors/single/a.png", "errors/fused/b.png"})
     EXPECT_TRUE(fs::is_regular_file(dir_ / "report" / f)) << f;
+  // confusions.json: each image's counts (row-major [K][K+1], column 0 = no label), the
+  // hand-computed ones of a above; a's and b's sum is the whole matrix.
+  const YAML::Node cj = YAML::LoadFile((dir_ / "report/confusions.json").string());
+  EXPECT_EQ(cj["classes"].size(), 3u);
+  EXPECT_EQ(cj["sets"]["single"]["a"].as<std::vector<int64_t>>(),
+            (std::vector<int64_t>{0, 2, 1, 0, 0, 0, 2, 0, 1, 1, 0, 0}));
+  for (const char* set : {"single", "fused"}) {
+    const auto a = cj["sets"][set]["a"].as<std::vector<int64_t>>();
+    const auto b = cj["sets"][set]["b"].as<std::vector<int64_t>>();
+    const auto& total = ev.sets[std::string(set) == "single" ? 0 : 1].confusion.counts();
+    ASSERT_EQ(a.size(), total.size());
+    for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i] + b[i], total[i]) << set << " " << i;
+  }
   // The error map marks the wrong pixel (a: x=1, y=0) red and the void pixel black.
   const cv::Mat err = io::read_color((dir_ / "report/errors/single/a.png").string());
   EXPECT_EQ(err.at<cv::Vec3b>(1, 2), cv::Vec3b(0, 0, 0));

@@ -175,5 +175,75 @@ TEST(MVCNetVariants, MalformedBatchesNameTheField) {
   EXPECT_THROW(model::variant("max-pool"), std::invalid_argument);
 }
 
+// model.keyframe_loss: the keyframe's own scores join the fused prediction's cross
+// entropy. Both are scored against the same labels (same labelled pixels), so at every
+// scale the loss is the mean of the fused-only loss and Mono's keyframe loss; with
+// eval-mode batch norm and no dropout the keyframe scores are Mono's exactly.
+TEST(MVCNetVariants, TheKeyframeLossIsTheMeanOfTheFusedAndTheKeyframesCrossEntropy) {
+  torch::NoGradGuard no_grad;
+  auto batch = make_batch(2, 2, 32, 48, 5, /*identical=*/false);
+  torch::manual_seed(4);
+  model::FuseNet net(tiny_options(5, 0.0));
+  net->eval();
+  auto run = [&](const char* v, bool keyframe_loss) {
+    model::LossOptions loss{{1, 1, 1, 1, 1}, {}, /*label_seed=*/5, nullptr};
+    loss.keyframe_loss = keyframe_loss;
+    MVCNet m(net, model::variant(v), loss);
+    m->eval();
+    return m->forward(batch);
+  };
+  const auto mono = run("mono", false);
+  for (const char* v : {"bayesian", "maxpool"}) {
+    SCOPED_TRACE(v);
+    const auto off = run(v, false), on = run(v, true);
+    for (int64_t s = 0; s < 5; ++s) {
+      const double expected =
+          0.5 * (off.scale_losses[s].item<double>() + mono.scale_losses[s].item<double>());
+      EXPECT_NEAR(on.scale_losses[s].item<double>(), expected, 1e-5 * std::abs(expected))
+          << "scale " << s;
+      // The prediction reported is still the fused one.
+      EXPECT_TRUE(torch::equal(on.predictions[s], off.predictions[s]));
+    }
+    // The term changes the loss: the test above can fail.
+    EXPECT_GT(std::abs(on.loss.item<double>() - off.loss.item<double>()), 1e-4);
+  }
+}
+
+// Frozen batch norm (fine-tuning): in training mode the network computes what it does
+// in eval mode, leaves the running statistics alone, and still passes gradients to the
+// batch norms' affine parameters.
+TEST(MVCNetVariants, FrozenBatchNormNormalisesWithTheRunningStatisticsInTraining) {
+  torch::manual_seed(5);
+  model::FuseNet net(tiny_options(5, 0.0));
+  const auto rgb = torch::rand({2, 3, 32, 48}), depth = smooth_depth(2, 32, 48);
+  net->train();
+  net->forward(rgb * 0.5, depth * 1.5);  // running statistics away from their start
+  net->eval();
+  torch::Tensor reference;
+  {
+    torch::NoGradGuard no_grad;
+    reference = net->forward(rgb, depth).scores.back().clone();
+  }
+  std::vector<torch::Tensor> stats;
+  for (const auto& b : net->named_buffers())
+    if (b.key().find("running_") != std::string::npos) stats.push_back(b.value().clone());
+  net->train();
+  net->freeze_batch_norm(true);
+  const auto out = net->forward(rgb, depth).scores.back();
+  EXPECT_TRUE(torch::allclose(out, reference, 1e-5, 1e-5)) << (out - reference).abs().max();
+  out.sum().backward();
+  size_t i = 0;
+  for (const auto& b : net->named_buffers())
+    if (b.key().find("running_") != std::string::npos)
+      EXPECT_TRUE(torch::equal(b.value(), stats[i++])) << b.key();
+  const auto& bn = net->rgb_encoder()[0]->norms()[0];
+  ASSERT_TRUE(bn->weight.grad().defined());
+  EXPECT_GT(bn->weight.grad().abs().sum().item<double>(), 0);
+  // Unfrozen, training mode uses the batch's statistics: another answer.
+  net->freeze_batch_norm(false);
+  torch::NoGradGuard no_grad;
+  EXPECT_FALSE(torch::allclose(net->forward(rgb, depth).scores.back(), reference, 1e-3, 1e-3));
+}
+
 }  // namespace
 }  // namespace mvcnet::test

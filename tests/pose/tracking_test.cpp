@@ -3,6 +3,8 @@
 #include <Eigen/Geometry>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
 
 #include "../common/synthetic_world.h"
 #include "mvcnet/data/tum_dataset.h"
@@ -125,6 +127,44 @@ TEST(Tracking, SyntheticSceneSequenceFilesMatchTheTruePoses) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("keys.txt:2"), std::string::npos) << e.what();
   }
+  fs::remove_all(base);
+}
+
+// A sparse-label scene (mvcnet-synth --sparse-labels) tracked through its keyframes.txt,
+// as scripts/track_dataset.sh does: the labelled frames become the keyframes, each
+// sequence file names its keyframe's labels, and no view is a labelled frame.
+TEST(Tracking, ASparseLabelSceneIsTrackedAtItsLabelledKeyframes) {
+  const fs::path base = fs::temp_directory_path() / "mvcnet_tracking_sparse_test";
+  fs::remove_all(base);
+  auto o = world_options(1, 31, 96, 72, /*seed=*/22);
+  o.keyframe_every = 10;  // frames 5, 15, 25 labelled
+  o.radius = 4;
+  o.sparse_labels = true;
+  const auto world = synthetic_world("tracking_sparse_test", o);
+  pose::TrackDatasetOptions t;
+  t.dataset = (world / "scene_000").string();
+  t.keyframes_file = (world / "scene_000/keyframes.txt").string();
+  t.out = (base / "track").string();
+  t.tracker.radius = 4;
+  t.progress = false;
+  const auto s = pose::track_dataset(t);
+  EXPECT_EQ(s.keyframes, 3);
+  EXPECT_EQ(s.failed, 0);
+  std::set<std::string> labelled;
+  for (const auto& e : fs::directory_iterator(world / "scene_000/label"))
+    labelled.insert(e.path().filename().string());
+  ASSERT_EQ(labelled.size(), 3u);
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(base / "track/sequences")) {
+    const auto seq = io::read_sequence(e.path().string());
+    ASSERT_FALSE(seq.keyframe_labels.empty()) << e.path();
+    EXPECT_TRUE(labelled.count(fs::path(seq.keyframe_labels).filename().string()));
+    EXPECT_EQ(seq.frames.size(), 8u);
+    for (const auto& f : seq.frames)
+      EXPECT_FALSE(labelled.count(fs::path(f.rgb).filename().string())) << f.rgb;
+    ++files;
+  }
+  EXPECT_EQ(files, 3);
   fs::remove_all(base);
 }
 

@@ -1,4 +1,5 @@
 // mvcnet-synth --out DIR --scenes N --frames M --width W --height H --seed S [--preview]
+//   [--keyframe-every K --radius R] [--val-fraction F] [--sparse-labels]
 #include <ATen/Parallel.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -26,6 +27,11 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--test-fraction", o.test_fraction, "share of scenes in the test split")
       ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--val-fraction", o.val_fraction,
+                 "share of scenes in a validation split (from the training scenes)")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_flag("--sparse-labels", o.sparse_labels,
+               "label images for the keyframes only (NYUv2's situation); keyframes.txt lists them");
   app.add_flag("--clean-depth", clean, "exact depth: no sensor noise, quantisation or holes");
   app.add_option("--rgb-noise", o.sensor.rgb_noise, "colour noise (8-bit levels)")
       ->check(CLI::NonNegativeNumber);

@@ -83,9 +83,10 @@ int main(int argc, char** argv) {
     if (env.rank != 0) return 0;
     if (r.finished && r.best_miou >= 0)
       spdlog::info(
-          "{}: {} iterations in {:.0f} s; best validation mIoU {:.2f}% (iteration {}); "
+          "{}: {} iterations in {:.0f} s (stop: {}); best validation mIoU {:.2f}% (iteration {}); "
           "model {}/model.pt",
-          config.name, r.iteration, r.seconds, 100 * r.best_miou, r.best_iteration, config.output);
+          config.name, r.iteration, r.seconds, r.stop_reason, 100 * r.best_miou, r.best_iteration,
+          config.output);
     else if (r.finished)
       spdlog::info(
           "{}: {} iterations in {:.0f} s (no validation: the last weights); model {}/model.pt",

@@ -45,12 +45,29 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
     throw std::invalid_argument(
         "mvcnet-synth: scenes and frames must be >= 1, the image at least 8x8, "
         "keyframe_every >= 1 and radius >= 0");
+  if (o.test_fraction < 0 || o.val_fraction < 0 || o.test_fraction + o.val_fraction >= 1)
+    throw std::invalid_argument(
+        "mvcnet-synth: test_fraction and val_fraction must be >= 0 and leave training scenes "
+        "(their sum below 1)");
   const auto t0 = std::chrono::steady_clock::now();
   fs::create_directories(o.out);
   const auto camera = synthetic_camera(o.width, o.height);
   DatasetSummary summary;
-  const int test_scenes =
-      o.scenes > 1 ? std::max(1, int(std::lround(o.scenes * o.test_fraction))) : 0;
+  // At least one test scene when asked for any (and there are two scenes); none for 0.
+  const int test_scenes = o.scenes > 1 && o.test_fraction > 0
+                              ? std::max(1, int(std::lround(o.scenes * o.test_fraction)))
+                              : 0;
+  const int val_scenes =
+      o.val_fraction > 0 ? std::max(1, int(std::lround(o.scenes * o.val_fraction))) : 0;
+  if (o.scenes - test_scenes - val_scenes < 1)
+    throw std::invalid_argument("mvcnet-synth: " + std::to_string(o.scenes) +
+                                " scenes leave none " + "for training after " +
+                                std::to_string(test_scenes) + " test and " +
+                                std::to_string(val_scenes) + " validation scenes");
+  // The keyframes of every scene: K/2, K/2 + K, ... (mvcnet-track's --keyframe-every rule).
+  std::vector<bool> is_keyframe(size_t(o.frames), false);
+  for (int k = o.keyframe_every / 2; k < o.frames; k += o.keyframe_every)
+    is_keyframe[size_t(k)] = true;
   io::Progress progress("mvcnet-synth", int64_t(o.scenes) * o.frames, "frames", o.progress);
   for (int s = 0; s < o.scenes; ++s) {
     const uint64_t scene_seed = mix64(o.seed * 1000003ULL + uint64_t(s));
@@ -59,19 +76,23 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
     const fs::path dir = fs::path(o.out) / name;
     for (const char* sub : {"rgb", "depth", "label", "sequences"})
       fs::create_directories(dir / sub);
-    (s >= o.scenes - test_scenes ? summary.test : summary.train).push_back(name);
+    (s >= o.scenes - test_scenes                ? summary.test
+     : s >= o.scenes - test_scenes - val_scenes ? summary.val
+                                                : summary.train)
+        .push_back(name);
 
     const Scene scene = generate_scene(scene_seed);
     io::write_ply((dir / "mesh.ply").string(), scene_mesh(scene));
     const RayCaster caster(scene);
     const auto poses = make_trajectory(scene, o.frames, o.fps, scene_seed);
-    std::ostringstream rgb_txt, depth_txt, assoc_txt, gt_txt;
+    std::ostringstream rgb_txt, depth_txt, assoc_txt, gt_txt, keyframes_txt;
     const std::string header =
         std::string("# mvcnet-synth ") + name + " (seed " + std::to_string(o.seed) + ")\n";
     rgb_txt << header << "# timestamp filename\n";
     depth_txt << header << "# timestamp filename\n";
     assoc_txt << header << "# rgb_timestamp rgb_file depth_timestamp depth_file\n";
     gt_txt << header << "# timestamp tx ty tz qx qy qz qw (camera to world)\n";
+    keyframes_txt << header << "# timestamp of each labelled keyframe\n";
     std::vector<double> times;
     for (int i = 0; i < o.frames; ++i) {
       const double t = 1000.0 * (s + 1) + i / o.fps;
@@ -83,7 +104,9 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
       const std::string ts = data::format_timestamp(t);
       io::write_png((dir / "rgb" / (ts + ".png")).string(), frame.rgb);
       io::write_depth_png((dir / "depth" / (ts + ".png")).string(), frame.depth, kDepthScale);
-      io::write_png((dir / "label" / (ts + ".png")).string(), frame.labels);
+      if (!o.sparse_labels || is_keyframe[size_t(i)])
+        io::write_png((dir / "label" / (ts + ".png")).string(), frame.labels);
+      if (is_keyframe[size_t(i)]) keyframes_txt << ts << "\n";
       rgb_txt << ts << " rgb/" << ts << ".png\n";
       depth_txt << ts << " depth/" << ts << ".png\n";
       assoc_txt << ts << " rgb/" << ts << ".png " << ts << " depth/" << ts << ".png\n";
@@ -98,6 +121,8 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
     io::write_text_atomically((dir / "depth.txt").string(), depth_txt.str());
     io::write_text_atomically((dir / "associations.txt").string(), assoc_txt.str());
     io::write_text_atomically((dir / "groundtruth.txt").string(), gt_txt.str());
+    if (o.sparse_labels)
+      io::write_text_atomically((dir / "keyframes.txt").string(), keyframes_txt.str());
     std::ostringstream cam;
     cam << "# Intrinsics of every image of this scene (pinhole, no distortion)\n"
         << "fx: " << camera.fx << "\nfy: " << camera.fy << "\ncx: " << camera.cx
@@ -119,7 +144,8 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
       seq.T_world_key = poses[k].matrix();
       const auto T_key_world = poses[k].inverse();
       for (int j = std::max(0, k - o.radius); j <= std::min(o.frames - 1, k + o.radius); ++j) {
-        if (j == k) continue;
+        // A view is an unlabelled frame: with sparse labels never another keyframe.
+        if (j == k || (o.sparse_labels && is_keyframe[size_t(j)])) continue;
         io::SequenceFrame f;
         f.timestamp = times[j];
         f.offset = j - k;
@@ -136,6 +162,10 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
   std::ostringstream splits;
   splits << "# mvcnet-synth splits by scene (seed " << o.seed << ")\ntrain: [";
   for (size_t i = 0; i < summary.train.size(); ++i) splits << (i ? ", " : "") << summary.train[i];
+  if (!summary.val.empty()) {
+    splits << "]\nval: [";
+    for (size_t i = 0; i < summary.val.size(); ++i) splits << (i ? ", " : "") << summary.val[i];
+  }
   splits << "]\ntest: [";
   for (size_t i = 0; i < summary.test.size(); ++i) splits << (i ? ", " : "") << summary.test[i];
   splits << "]\n";

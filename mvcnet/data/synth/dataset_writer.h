@@ -19,7 +19,14 @@ struct DatasetOptions {
   double fps = 30;
   int keyframe_every = 30;      // sequence files: a keyframe every K frames
   int radius = 15;              // ... with the frames up to this far on either side
-  double test_fraction = 0.25;  // share of scenes in the test split (at least one when scenes > 1)
+  double test_fraction = 0.25;  // share of scenes in the test split (>= 1 scene when > 0 and scenes > 1)
+  // Share of scenes in a validation split ("val" in splits.yaml), taken from the training
+  // scenes: for choosing a model (train.early_stop_patience) without the test rooms.
+  double val_fraction = 0;
+  // NYUv2's situation: label images for the keyframes only (the other frames are
+  // unlabelled), keyframes.txt naming them, and sequence files whose views are never
+  // another labelled keyframe.
+  bool sparse_labels = false;
   SensorOptions sensor;
   bool progress = true;
 };
@@ -27,10 +34,11 @@ struct DatasetOptions {
 struct DatasetSummary {
   int frames = 0, sequences = 0;
   double seconds = 0;
-  std::vector<std::string> train, test;  // scene folder names
+  std::vector<std::string> train, val, test;  // scene folder names
 };
 
-// Writes DIR/scene_NNN/{rgb,depth,label}/<timestamp>.png, rgb.txt, depth.txt,
+// Writes DIR/scene_NNN/{rgb,depth,label}/<timestamp>.png (label/: every frame, or the
+// keyframes only with sparse_labels, then also keyframes.txt), rgb.txt, depth.txt,
 // associations.txt, groundtruth.txt (timestamp tx ty tz qx qy qz qw, camera to
 // world), camera.yaml, mesh.ply (the true surfaces, labelled: scene_mesh), sequences/<keyframe
 // timestamp>.yaml, and DIR/splits.yaml. The same options give the same bytes.
