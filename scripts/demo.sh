@@ -1,15 +1,18 @@
 #!/usr/bin/env bash
-# The main job on the synthetic default, end to end (README, "The two commands"):
-# build the tools, generate the synthetic world (160 rooms, 120 for training and 40
-# unseen), track it with the pose module (DVO poses, not the true ones), pretrain one
-# network (configs/demo/pretrain.yaml, the stand-in for the paper's ImageNet start),
-# fine-tune FuseNet-SF3 (single view) and MVCNet-MaxPool from it, fuse 50 views into
-# every test keyframe, evaluate (single view, fused, multi-view consistency) and print
-# the table; then build the semantic 3D map of the first test room from each model's
-# single-view and fused probabilities (tracked poses, and the true ones for
-# MVCNet-MaxPool's fused map), score the maps and print their table. Everything goes to
-# runs/demo/ (replaced on every run). About 20 minutes on 2 CPU cores, build included;
-# scripts/study.sh runs the full comparison.
+# The main job on the synthetic default, end to end (README, "The two commands"), with
+# the study's recipe (protocol v2, docs/study.md): build the tools; train the starting
+# network (configs/demo/start.yaml, the stand-in for the paper's ImageNet start) on a
+# world of its own (seed 0); generate the sparse-label world (seed 1: 128 rooms of 61
+# frames, a labelled keyframe every 30; 80 training, 16 validation, 32 unseen rooms) and
+# track it with the pose module (DVO poses, not the true ones); fine-tune FuseNet-SF3
+# (single view) and MVCNet-MaxPool from the start to convergence on the validation rooms;
+# fuse up to 50 views into every test keyframe, evaluate the three networks (single
+# view, fused, multi-view consistency) and print the table; then build the semantic 3D
+# map of the first test room from each fine-tuned model's single-view and fused
+# probabilities (tracked poses, and the true ones for MVCNet-MaxPool's fused map), score
+# the maps and print their table. Everything goes to runs/demo/ (replaced on every run).
+# About 25 minutes on 2 CPU cores after the build; scripts/study.sh runs the full
+# comparison.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${BUILD_DIR:-build}"
@@ -24,36 +27,47 @@ bin="$build/bin"
 rm -rf "$out"
 mkdir -p "$out"
 
-stamp "synthetic world: 160 rooms x 18 frames, 160x120 (120 train / 40 test rooms), seed 1"
-"$bin/mvcnet-synth" --out "$out/synth" --scenes 160 --frames 18 --width 160 --height 120 \
-  --keyframe-every 6 --radius 6 --seed 1 --preview
+stamp "the starting network's world: 160 rooms x 18 frames, labels on every frame, seed 0"
+"$bin/mvcnet-synth" --out "$out/start_world" --scenes 160 --frames 18 --width 160 --height 120 \
+  --keyframe-every 6 --radius 6 --test-fraction 0 --seed 0
+
+stamp "the starting network: configs/demo/start.yaml (MVCNet-Mono from scratch on its own world)"
+"$bin/mvcnet-train" --config configs/demo/start.yaml
+
+stamp "sparse-label world: 128 rooms x 61 frames, 160x120, a labelled keyframe every 30 (80 train / 16 val / 32 test rooms), seed 1"
+"$bin/mvcnet-synth" --out "$out/synth" --scenes 128 --frames 61 --width 160 --height 120 \
+  --keyframe-every 30 --radius 15 --val-fraction 0.125 --test-fraction 0.25 --sparse-labels \
+  --seed 1 --preview
 
 stamp "tracking every scene with the dense RGB-D odometry"
-MVCNET_BIN="$bin" scripts/track_dataset.sh "$out/synth" "$out/track" --keyframe-every 6 \
-  --radius 6 >"$out/track.log" 2>&1 || { cat "$out/track.log"; exit 1; }
+MVCNET_BIN="$bin" scripts/track_dataset.sh "$out/synth" "$out/track" --radius 15 \
+  >"$out/track.log" 2>&1 || { cat "$out/track.log"; exit 1; }
 grep -h "chained: RPE per frame" "$out/track.log" |
   sed 's/.*RPE per frame \([0-9.]*\) mm \/ \([0-9.]*\) deg.*/\1 \2/' |
   awk '{ n++; t += $1; r += $2; if (n == 1 || $1 < lo) lo = $1; if ($1 > hi) hi = $1 }
     END { if (n) printf "  %d scenes: RPE per frame %.2f mm on average (%.2f to %.2f), %.3f deg\n", n, t / n, lo, hi, r / n }' || true
 
-stamp "pretraining configs/demo/pretrain.yaml (MVCNet-Mono from scratch: the shared start)"
-"$bin/mvcnet-train" --config configs/demo/pretrain.yaml
-
 reports=()
-for model in fusenet_sf3 mvcnet_maxpool; do
-  stamp "fine-tuning configs/demo/$model.yaml from the pretraining"
-  "$bin/mvcnet-train" --config "configs/demo/$model.yaml"
-  stamp "fusing 50 views into every test keyframe ($model)"
+for model in start fusenet_sf3 mvcnet_maxpool; do
+  if [ "$model" != start ]; then
+    stamp "fine-tuning configs/demo/$model.yaml from the starting network, to convergence"
+    "$bin/mvcnet-train" --config "configs/demo/$model.yaml"
+  fi
+  stamp "fusing up to 50 views into every test keyframe ($model)"
   "$bin/mvcnet-fuse" --model "$out/$model/model.pt" --sequences "$out/track" --split test \
     --out "$out/$model/fused" --views 50
   stamp "evaluating ($model)"
-  name=$([ "$model" = fusenet_sf3 ] && echo FuseNet-SF3 || echo MVCNet-MaxPool)
+  case $model in
+    start) name="starting network" ;;
+    fusenet_sf3) name=FuseNet-SF3 ;;
+    *) name=MVCNet-MaxPool ;;
+  esac
   "$bin/mvcnet-eval" --pred "$out/$model/fused" --gt "$out/$model/fused/gt" --name "$name" \
     --out "$out/$model/eval"
   reports+=("$out/$model/eval/report.json")
 done
 
-stamp "results (test keyframes of the 40 unseen rooms, 13 classes, %)"
+stamp "results (test keyframes of the 32 unseen rooms, 13 classes, %)"
 "$bin/mvcnet-eval" --compare "${reports[@]}" --out "$out/results.md" --json "$out/results.json" \
   --chart "$out/results.png"
 room=$(sed -n 's/^test: \[\([^],]*\).*/\1/p' "$out/synth/splits.yaml")

@@ -1,4 +1,5 @@
-# The study's fine-tuning: the demo's (../demo/finetune.yaml), from the study's pretraining.
+# The study's fine-tuning: the demo's (../demo/finetune.yaml), from the study's starting
+# network.
 base: ../demo/finetune.yaml
 model:
-  init: runs/study/pretrain/checkpoints/last.pt
+  init: runs/study/start/checkpoints/last.pt

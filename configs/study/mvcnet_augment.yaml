@@ -1,5 +1,6 @@
-# The study's mvcnet_augment: the variant's own settings, the demo's size and optimiser, fine-tuned
-# from the study's pretraining (scripts/study.sh sets run.output and train.seed).
+# The study's mvcnet_augment (protocol v2): the variant's own settings, the demo's size and optimiser,
+# fine-tuned from the study's starting network to convergence (scripts/study.sh sets
+# run.output and train.seed).
 base: [../mvcnet_augment.yaml, ../datasets/study.yaml, ../demo/common.yaml, finetune.yaml]
 run:
   name: study_mvcnet_augment

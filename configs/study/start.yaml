@@ -1,5 +1,8 @@
-# The study's shared pretraining: the demo's recipe on the same world (scripts/study.sh).
-base: [../demo/pretrain.yaml, ../datasets/study.yaml]
+# The study's starting network: the demo's recipe (../demo/start.yaml) on the same
+# disjoint world, written by scripts/study.sh into runs/study/start_world.
+base: ../demo/start.yaml
 run:
-  name: study_pretrain
-  output: runs/study/pretrain
+  name: study_start
+  output: runs/study/start
+data:
+  train: [runs/study/start_world]

@@ -41,32 +41,47 @@ TEST(TrainConfig, EveryShippedConfigReadsCleanly) {
                                                : std::vector<std::string>{}));
       ++n;
     }
-  EXPECT_EQ(n, 15);  // base, five variants; the demo's pretraining and two models; the study's
-                     // pretraining and five models
+  EXPECT_EQ(n, 15);  // base, five variants; the demo's starting network and two models; the study's
+                     // starting network and five models
 }
 
-// The study's protocol (issue 16): every model fine-tuned from the one pretraining for the
-// same iterations, on the world the demo uses; the demo's models start from the demo's.
-TEST(TrainConfig, TheStudyFineTunesEveryVariantFromOnePretrainingAlike) {
-  const auto pretrain = read("study/pretrain.yaml");
-  EXPECT_EQ(pretrain.init, "");
-  EXPECT_EQ(pretrain.info.variant, "mono");
-  for (const char* v :
-       {"fusenet_sf3", "mvcnet_mono", "mvcnet_augment", "mvcnet_bayesian", "mvcnet_maxpool"}) {
-    SCOPED_TRACE(v);
-    const auto c = read(std::string("study/") + v + ".yaml");
-    EXPECT_EQ(c.init, "runs/study/pretrain/checkpoints/last.pt");
-    EXPECT_EQ(c.iterations, 600);
-    EXPECT_EQ(c.info.options.width, pretrain.info.options.width);
-    EXPECT_EQ(c.info.width, pretrain.info.width);
-    EXPECT_EQ(c.train, std::vector<std::string>{"runs/study/track"});
-    EXPECT_TRUE(c.val.empty()) << "the test rooms choose no model";
-    EXPECT_EQ(c.info.variant, read(std::string(v) + ".yaml").info.variant);
+// The study's protocol v2 (issue 28): every model fine-tuned from one starting network
+// that trained on a world of its own (not the compared rooms), with the same stopping
+// rule (N, P, delta, cap), validation on the validation rooms and never the test rooms,
+// and batch norm frozen alike; the demo follows the same recipe.
+TEST(TrainConfig, TheStudyFineTunesEveryVariantFromOneStartAlikeToConvergence) {
+  for (const std::string where : {"study", "demo"}) {
+    SCOPED_TRACE(where);
+    const auto start = read(where + "/start.yaml");
+    EXPECT_EQ(start.init, "");
+    EXPECT_EQ(start.info.variant, "mono");
+    EXPECT_EQ(start.train, std::vector<std::string>{"runs/" + where + "/start_world"});
+    EXPECT_TRUE(start.val.empty()) << "nothing of the compared worlds chooses the start";
+    EXPECT_EQ(start.stopping.patience, 0);
+    EXPECT_EQ(start.iterations, 2000);
+    const std::vector<std::string> models =
+        where == "study" ? std::vector<std::string>{"fusenet_sf3", "mvcnet_mono", "mvcnet_augment",
+                                                    "mvcnet_bayesian", "mvcnet_maxpool"}
+                         : std::vector<std::string>{"fusenet_sf3", "mvcnet_maxpool"};
+    for (const auto& v : models) {
+      SCOPED_TRACE(v);
+      const auto c = read(where + "/" + v + ".yaml");
+      EXPECT_EQ(c.init, "runs/" + where + "/start/checkpoints/last.pt");
+      EXPECT_EQ(c.iterations, 2000);  // the cap
+      EXPECT_EQ(c.val_every, 100);
+      EXPECT_EQ(c.stopping.patience, 4);
+      EXPECT_DOUBLE_EQ(c.stopping.min_delta, 0.005);
+      EXPECT_EQ(c.batch_norm, "frozen");
+      EXPECT_FALSE(c.keyframe_loss);
+      EXPECT_EQ(c.info.options.width, start.info.options.width);
+      EXPECT_EQ(c.info.width, start.info.width);
+      EXPECT_EQ(c.train, std::vector<std::string>{"runs/" + where + "/track"});
+      EXPECT_EQ(c.train_split, "train");
+      EXPECT_EQ(c.val, c.train);
+      EXPECT_EQ(c.val_split, "val") << "the test rooms choose no model";
+      EXPECT_EQ(c.info.variant, read(v + ".yaml").info.variant);
+    }
   }
-  for (const char* v : {"fusenet_sf3", "mvcnet_maxpool"})
-    EXPECT_EQ(read(std::string("demo/") + v + ".yaml").init,
-              "runs/demo/pretrain/checkpoints/last.pt");
-  EXPECT_EQ(read("demo/pretrain.yaml").iterations, pretrain.iterations);
 }
 
 TEST(TrainConfig, BaseYamlDocumentsExactlyTheCodeDefaults) {
@@ -148,6 +163,31 @@ TEST(TrainConfig, ResumeDifferencesNameTheKeyAndBothValues) {
             "");
   EXPECT_EQ(train::config_difference("model:\n  width: 1\n", "model:\n  width: 1\n  init: a.pt\n"),
             "key 'model.init': \"\" in the run, a.pt now");
+  // Issue 28's keys: a run written before them trained with their defaults.
+  const std::string v27 = "model:\n  width: 1\ntrain:\n  lr: 0.01\n";
+  EXPECT_EQ(train::config_difference(v27,
+                                     "model:\n  width: 1\n  batch_norm: batch\n  keyframe_loss: "
+                                     "false\ntrain:\n  lr: 0.01\n  early_stop_patience: 0\n  "
+                                     "early_stop_min_delta: 0.0\n"),
+            "");
+  EXPECT_EQ(train::config_difference(
+                v27, "model:\n  width: 1\n  batch_norm: frozen\ntrain:\n  lr: 0.01\n"),
+            "key 'model.batch_norm': batch in the run, frozen now");
+  // The shipped base.yaml spells the defaults as the table above does.
+  {
+    auto base = config::Config::load(std::string(MVCNET_SOURCE_DIR) + "/configs/base.yaml");
+    base.set("data.train=[x]");
+    train::read_train_config(base.root());
+    const auto resolved = base.to_yaml();
+    auto without = YAML::Load(resolved);
+    for (const auto& [section, key] :
+         {std::pair{"model", "batch_norm"}, std::pair{"model", "keyframe_loss"},
+          std::pair{"train", "early_stop_patience"}, std::pair{"train", "early_stop_min_delta"}})
+      without[section].remove(key);
+    YAML::Emitter e;
+    e << without;
+    EXPECT_EQ(train::config_difference(e.c_str(), resolved), "");
+  }
   EXPECT_EQ(train::config_difference("a: [1, 2]\n", "a: [1, 3]\n"),
             "key 'a': [1, 2] in the run, [1, 3] now");
   EXPECT_EQ(train::config_difference("a: 1\n", "b: 1\n"), "key 'a': 1 in the run, (absent) now");
@@ -205,6 +245,29 @@ TEST(TrainConfig, InconsistentSettingsAreErrorsNamingTheKey) {
   const auto both = message("fusenet_sf3.yaml", {"model.vgg16=x.pt", "model.init=y.pt"});
   EXPECT_NE(both.find("key 'model.init'"), std::string::npos) << both;
   EXPECT_NE(both.find("key 'model.vgg16' are both set"), std::string::npos) << both;
+  // Protocol v2's keys (issue 28).
+  const auto kf = message("mvcnet_mono.yaml", {"model.keyframe_loss=true"});
+  EXPECT_NE(kf.find("key 'model.keyframe_loss' is for variants bayesian and maxpool"),
+            std::string::npos)
+      << kf;
+  EXPECT_EQ(message("mvcnet_maxpool.yaml", {"model.keyframe_loss=true"}), "no error");
+  const auto patience =
+      message("demo/start.yaml", {"train.early_stop_patience=3"});  // it validates on nothing
+  EXPECT_NE(patience.find("key 'train.early_stop_patience' stops on the validation mIoU"),
+            std::string::npos)
+      << patience;
+  const auto scratch = message("fusenet_sf3.yaml", {"model.batch_norm=frozen"});
+  EXPECT_NE(scratch.find("key 'model.batch_norm' is frozen but model.init is empty"),
+            std::string::npos)
+      << scratch;
+  const auto frozen = message("fusenet_sf3.yaml",
+                              {"model.batch_norm=frozen", "model.sync_bn=true", "model.init=a.pt"});
+  EXPECT_NE(frozen.find("key 'model.batch_norm' is frozen but"), std::string::npos) << frozen;
+  EXPECT_NE(message("fusenet_sf3.yaml", {"model.batch_norm=group"}).find("key 'model.batch_norm'"),
+            std::string::npos);
+  EXPECT_NE(message("fusenet_sf3.yaml", {"train.early_stop_min_delta=2"})
+                .find("key 'train.early_stop_min_delta'"),
+            std::string::npos);
   // The error names the file that set the key (here the base file).
   EXPECT_NE(message("fusenet_sf3.yaml", {"data.train=[]"}).find("key 'data.train'"),
             std::string::npos);
