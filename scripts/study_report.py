@@ -695,6 +695,11 @@ def write_atomically(out_dir, files):
             temps.append((tmp, os.path.join(out_dir, name)))
             with os.fdopen(fd, "w", encoding="utf-8") as f:
                 f.write(text)
+            # mkstemp makes the file private (0600): the outputs get the umask's mode, as
+            # any file the user writes.
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)
         for tmp, final in temps:
             os.replace(tmp, final)
     finally:

@@ -170,6 +170,12 @@ class Claims(unittest.TestCase):
             self.assertLessEqual(c[i]["difference"], hi)
         self.assertEqual(c[1]["seeds"], 3)
         self.assertNotIn("note", c[1])
+        # The outputs are readable as any file the user writes (not mkstemp's 0600).
+        umask = os.umask(0)
+        os.umask(umask)
+        for name in ("results.json", "claims.json", "results.md"):
+            mode = os.stat(os.path.join(out, name)).st_mode & 0o777
+            self.assertEqual(mode, 0o666 & ~umask, name)
         # The point estimate: mean over seeds of each run's mIoU over all keyframes.
         results = load(out, "results.json")
         miou = {m: [r["single"]["mean_iou"] for r in results["runs"]
