@@ -542,17 +542,14 @@ bool Trainer::validate(int64_t it) {
         {counts.data_ptr<int64_t>(), counts.data_ptr<int64_t>() + counts.numel()});
   }
   const auto v = confusion.scores();
-  StoppingState rule_state = p.stopping_state();
-  const bool best = observe(config_.stopping, rule_state, it, v.mean_iou);
-  p.best_miou = rule_state.best, p.best_iteration = rule_state.best_iteration;
-  p.stopping_reference = rule_state.reference, p.stale_validations = rule_state.stale;
+  const bool best = observe(config_.stopping, p.stopping, it, v.mean_iou);
   append_metrics(io::Json::object()
                      .set("iteration", it)
                      .set("val_pixel_accuracy", v.pixel_accuracy)
                      .set("val_class_accuracy", v.class_accuracy)
                      .set("val_mean_iou", v.mean_iou)
                      .set("best", best)
-                     .set("validations_since_improvement", p.stale_validations)
+                     .set("validations_since_improvement", p.stopping.stale)
                      .dump());
   p.val_curve.insert(p.val_curve.end(),
                      {double(it), v.pixel_accuracy, v.class_accuracy, v.mean_iou});
@@ -594,7 +591,7 @@ void Trainer::export_model() {
   const fs::path out(out_);
   const auto& p = state_.progress;
   write_training_curves(p, (out / "curves.png").string());
-  const bool validated = p.best_miou >= 0 && fs::exists(best_path_);
+  const bool validated = p.stopping.best >= 0 && fs::exists(best_path_);
   auto [export_net, info] = model::load_model_checkpoint(validated ? best_path_ : last_path_);
   export_net->eval();
   model::move_to(*export_net, torch::kCPU, torch::kFloat);  // exports are float32 (train.dtype)
@@ -619,8 +616,9 @@ void Trainer::export_model() {
               .set("epochs", double(p.iteration) / double(sampler_->batches_per_epoch()))
               .set("batch_norm", config_.batch_norm)
               .set("keyframe_loss", config_.keyframe_loss)
-              .set("best_val_mean_iou", p.best_miou >= 0 ? io::Json(p.best_miou) : io::Json())
-              .set("best_iteration", p.best_iteration)
+              .set("best_val_mean_iou",
+                   p.stopping.best >= 0 ? io::Json(p.stopping.best) : io::Json())
+              .set("best_iteration", p.stopping.best_iteration)
               .set("model", (out / "model.pt").string())
               .set("exported_from", validated ? "checkpoints/best.pt" : "checkpoints/last.pt")
               .set("training_seconds", p.elapsed_s)
@@ -655,7 +653,7 @@ TrainResult Trainer::run() {
     if (it % c.log_every == 0 || it == c.iterations) log(it, learning_rate(c, it));
     const bool validated = val_set_ && (it % c.val_every == 0 || it == c.iterations);
     const bool best = validated && validate(it);
-    const bool stop = validated && exhausted(c.stopping, p.stopping_state());
+    const bool stop = validated && exhausted(c.stopping, p.stopping);
     if (stop) {
       p.stop_reason = to_string(StopReason::kPlateau);
       if (interval_.steps > 0) log(it, learning_rate(c, it));
@@ -663,8 +661,8 @@ TrainResult Trainer::run() {
         spdlog::info(
             "{}: no validation mIoU gain above {:.2f} points in {} validations; stopping "
             "at iteration {} (best {:.2f}% at {})",
-            c.name, 100 * c.stopping.min_delta, c.stopping.patience, it, 100 * p.best_miou,
-            p.best_iteration);
+            c.name, 100 * c.stopping.min_delta, c.stopping.patience, it, 100 * p.stopping.best,
+            p.stopping.best_iteration);
     }
     checkpoint(it, best, stop ? it : last);
     progress.advance(1, note_);
@@ -678,8 +676,8 @@ TrainResult Trainer::run() {
   if (r.finished && p.stop_reason.empty())
     p.stop_reason = to_string(c.stopping.patience > 0 ? StopReason::kCap : StopReason::kFixed);
   r.stop_reason = p.stop_reason;
-  r.best_miou = p.best_miou;
-  r.best_iteration = p.best_iteration;
+  r.best_miou = p.stopping.best;
+  r.best_iteration = p.stopping.best_iteration;
   if (r.finished) export_model();
   world_->finish();
   r.seconds = since(started_);

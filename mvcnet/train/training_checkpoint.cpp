@@ -40,10 +40,10 @@ void save_training_checkpoint(const std::string& path, model::FuseNet& net,
   a.write("trainer.iteration", c10::IValue(s.iteration));
   a.write("trainer.epoch", c10::IValue(s.epoch));
   a.write("trainer.batch", c10::IValue(s.batch));
-  a.write("trainer.best_miou", c10::IValue(s.best_miou));
-  a.write("trainer.best_iteration", c10::IValue(s.best_iteration));
-  a.write("trainer.stopping_reference", c10::IValue(s.stopping_reference));
-  a.write("trainer.stale_validations", c10::IValue(s.stale_validations));
+  a.write("trainer.best_miou", c10::IValue(s.stopping.best));
+  a.write("trainer.best_iteration", c10::IValue(s.stopping.best_iteration));
+  a.write("trainer.stopping_reference", c10::IValue(s.stopping.reference));
+  a.write("trainer.stale_validations", c10::IValue(s.stopping.stale));
   a.write("trainer.stop_reason", c10::IValue(s.stop_reason));
   a.write("trainer.elapsed_s", c10::IValue(s.elapsed_s));
   a.write("trainer.history", c10::IValue(c10::List<std::string>(s.history)));
@@ -72,8 +72,8 @@ LoadedCheckpoint load_training_checkpoint(
   s.iteration = need(a, "trainer.iteration", path).toInt();
   s.epoch = need(a, "trainer.epoch", path).toInt();
   s.batch = need(a, "trainer.batch", path).toInt();
-  s.best_miou = need(a, "trainer.best_miou", path).toDouble();
-  s.best_iteration = need(a, "trainer.best_iteration", path).toInt();
+  s.stopping.best = need(a, "trainer.best_miou", path).toDouble();
+  s.stopping.best_iteration = need(a, "trainer.best_iteration", path).toInt();
   s.elapsed_s = need(a, "trainer.elapsed_s", path).toDouble();
   for (const auto& h : need(a, "trainer.history", path).toList())
     s.history.push_back(static_cast<c10::IValue>(h).toStringRef());
@@ -88,16 +88,25 @@ LoadedCheckpoint load_training_checkpoint(
       s.rank_rng.push_back(static_cast<torch::Tensor>(t).cpu());
   else
     s.rank_rng = {s.rng};
-  // Older checkpoints: no stopping rule ran, so the count since the best is derived from
-  // the validation curve (quadruples of iteration, pixel acc, class acc, mIoU).
-  s.stopping_reference = a.try_read("trainer.stopping_reference", v) ? v.toDouble() : s.best_miou;
-  if (a.try_read("trainer.stale_validations", v)) {
-    s.stale_validations = v.toInt();
+  // Checkpoints older than the stopping rule: every gain counted (the reference is the
+  // best), and the validations since the best are those after it on the curve
+  // (quadruples of iteration, pixel acc, class acc, mIoU).
+  auto& rule = s.stopping;
+  if (a.try_read("trainer.stopping_reference", v)) {
+    rule.reference = v.toDouble();
+    rule.stale = need(a, "trainer.stale_validations", path).toInt();
   } else {
+    rule.reference = rule.best;
     for (size_t i = 0; i + 3 < s.val_curve.size(); i += 4)
-      if (int64_t(s.val_curve[i]) > s.best_iteration) ++s.stale_validations;
+      rule.stale += int64_t(s.val_curve[i]) > rule.best_iteration;
   }
-  if (a.try_read("trainer.stop_reason", v)) s.stop_reason = v.toStringRef();
+  if (a.try_read("trainer.stop_reason", v)) {
+    try {
+      s.stop_reason = to_string(stop_reason_from_string(v.toStringRef()));
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(path + ": trainer.stop_reason: " + e.what());
+    }
+  }
   if (a.try_read("trainer.open_interval", v))  // older checkpoints: the window restarts
     s.open_interval = from_tensor(v.toTensor());
   if (int64_t(s.rank_rng.size()) != s.world_size)

@@ -19,14 +19,9 @@ namespace mvcnet::train {
 struct TrainingProgress {
   int64_t iteration = 0;         // iterations done
   int64_t epoch = 0, batch = 0;  // the sampler position of the next batch
-  double best_miou = -1;         // best validation mIoU so far (-1: none yet)
-  int64_t best_iteration = 0;
-  double stopping_reference = -1;  // the stopping rule's reference score (early_stopping.h)
-  int64_t stale_validations = 0;   // validations since its last improvement
-  std::string stop_reason;         // "" while running; plateau once the rule stopped the run
-  StoppingState stopping_state() const {
-    return {best_miou, best_iteration, stopping_reference, stale_validations};
-  }
+  // The best validation so far (-1: none yet) and the stopping rule's count.
+  StoppingState stopping;
+  std::string stop_reason;           // "" while running; plateau once the rule stopped the run
   double elapsed_s = 0;              // training time so far, over all resumptions
   std::vector<std::string> history;  // metrics.jsonl lines so far
   std::vector<double> train_curve;   // (iteration, loss, pixel accuracy) triples

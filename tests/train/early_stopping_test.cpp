@@ -75,19 +75,7 @@ TEST(StoppingRule, ReasonsRoundTripAndAnUnknownOneIsNamed) {
 }
 
 fs::path run_dir(const std::string& name) {
-  const auto d = fs::temp_directory_path() / "mvcnet_early_stopping_test" / name;
-  fs::remove_all(d);
-  return d;
-}
-
-train::TrainResult run(const train::TrainConfig& c, const std::string& yaml, bool resume = false,
-                       int64_t stop_after = 0) {
-  train::TrainOptions o;
-  o.config_yaml = yaml;
-  o.resume = resume;
-  o.stop_after = stop_after;
-  o.progress = false;
-  return train::train(c, o);
+  return fresh_run_dir("mvcnet_early_stopping_test", name);
 }
 
 // A minimum delta of 50 points: only the first validation (iteration 3) can improve, so

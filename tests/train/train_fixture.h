@@ -13,6 +13,7 @@
 #include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/model/model_info.h"
 #include "mvcnet/train/train_config.h"
+#include "mvcnet/train/trainer.h"
 
 namespace mvcnet::test {
 
@@ -74,6 +75,24 @@ inline train::TrainConfig tiny_config(const std::filesystem::path& out, const st
   c.check_all_read();
   if (yaml) *yaml = c.to_yaml();
   return t;
+}
+
+// A fresh (removed) folder `name` under the temporary folder `suite`.
+inline std::filesystem::path fresh_run_dir(const std::string& suite, const std::string& name) {
+  const auto d = std::filesystem::temp_directory_path() / suite / name;
+  std::filesystem::remove_all(d);
+  return d;
+}
+
+// Trains `c` in this process, quietly; `stop_after` > 0 stops early with a checkpoint.
+inline train::TrainResult run(const train::TrainConfig& c, const std::string& yaml,
+                              bool resume = false, int64_t stop_after = 0) {
+  train::TrainOptions o;
+  o.config_yaml = yaml;
+  o.resume = resume;
+  o.stop_after = stop_after;
+  o.progress = false;
+  return train::train(c, o);
 }
 
 }  // namespace mvcnet::test

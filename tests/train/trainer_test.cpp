@@ -20,21 +20,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path run_dir(const std::string& name) {
-  const auto d = fs::temp_directory_path() / "mvcnet_trainer_test" / name;
-  fs::remove_all(d);
-  return d;
-}
-
-train::TrainResult run(const train::TrainConfig& c, const std::string& yaml, bool resume = false,
-                       int64_t stop_after = 0) {
-  train::TrainOptions o;
-  o.config_yaml = yaml;
-  o.resume = resume;
-  o.stop_after = stop_after;
-  o.progress = false;
-  return train::train(c, o);
-}
+fs::path run_dir(const std::string& name) { return fresh_run_dir("mvcnet_trainer_test", name); }
 
 int lines_of(const fs::path& f) {
   std::ifstream in(f);
