@@ -9,6 +9,8 @@ map:
   depth_min: 0.1           # metres; depth outside [depth_min, depth_max] is not integrated
   depth_max: 4.0
   probability_floor: 0.0001  # probabilities are clamped to at least this before the log
+  max_memory_gb: 0         # refuse a map estimated above this (0: the memory available;
+                           # the estimate and its bound: docs/reliability.md)
 render:
   width: 640               # of each view (top, perspective) in map.png
   height: 480

@@ -3,10 +3,10 @@
 # own folder (a link under build/layers/<folder>/mvcnet/), and a target reaches the
 # roots of the layers it links. An include in the wrong direction is "No such file".
 #
-#   geometry   config
-#      |         |
-#      io        |
-#      |         |
+#   geometry   config       (io links config for its YAML parser, which refuses repeated
+#      |       /  |         keys: every YAML and JSON file is read through it)
+#      io ----+   |
+#      |          |
 #     data ------+------------+      dist (on io): fusion and train link it too
 #    /    \                   |
 #  model  eval               pose

@@ -1,5 +1,7 @@
 #include "mvcnet/config/config.h"
 
+#include "mvcnet/config/yaml_file.h"
+
 #include <cmath>
 #include <filesystem>
 #include <functional>
@@ -58,9 +60,9 @@ YAML::Node load_merged(const fs::path& file, std::vector<fs::path>& stack, Origi
     if (fs::equivalent(f, file)) throw ConfigError(name + ": includes itself (base cycle)");
   YAML::Node doc;
   try {
-    doc = YAML::LoadFile(name);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(name + ": not valid YAML: " + e.what());
+    doc = load_yaml_file(file);
+  } catch (const YamlError& e) {
+    throw ConfigError(e.what());
   }
   if (doc.IsNull()) doc = YAML::Node(YAML::NodeType::Map);
   if (!doc.IsMap()) throw ConfigError(name + ": the top level must be a mapping of keys");
@@ -137,9 +139,9 @@ void Config::set(const std::string& assignment) {
   const std::string key = assignment.substr(0, eq), text = assignment.substr(eq + 1);
   YAML::Node value;
   try {
-    value = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError("--set '" + assignment + "': the value is not valid YAML: " + e.what());
+    value = load_yaml_text(text, "--set '" + assignment + "': the value");
+  } catch (const YamlError& e) {
+    throw ConfigError(e.what());
   }
   std::vector<std::string> parts;
   std::stringstream ss(key);

@@ -16,7 +16,10 @@ View augment(const View& v, const AugmentOptions& o, uint64_t seed) {
   auto resize = [&](const torch::Tensor& t, bool nearest) {
     auto x = t.unsqueeze(0).to(torch::kFloat);
     auto opts = F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w});
-    opts = nearest ? opts.mode(torch::kNearest) : opts.mode(torch::kBicubic).align_corners(false);
+    // Depth and labels: the pixel-centre nearest rule (data::resize_nearest's, and the K
+    // update below); torch's kNearest takes the top-left source pixel instead.
+    opts =
+        nearest ? opts.mode(torch::kNearestExact) : opts.mode(torch::kBicubic).align_corners(false);
     return F::interpolate(x, opts).squeeze(0);
   };
   auto rgb = resize(v.rgb, false).clamp(0, 1);

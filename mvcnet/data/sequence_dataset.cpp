@@ -64,11 +64,14 @@ View SequenceDataset::load(const io::Sequence& s, const std::string& rgb_path,
   return v;
 }
 
-View SequenceDataset::keyframe(int64_t i) const {
+View SequenceDataset::keyframe(int64_t i, bool need_labels) const {
   const auto& s = sequence(i);
-  if (s.keyframe_labels.empty())
-    throw std::runtime_error(
-        file(i) + ": field 'keyframe.labels' is empty: the keyframe has no labels to train on");
+  if (s.keyframe_labels.empty()) {
+    if (need_labels)
+      throw std::runtime_error(
+          file(i) + ": field 'keyframe.labels' is empty: the keyframe has no labels to train on");
+    return load(s, s.keyframe_rgb, s.keyframe_depth, nullptr, "keyframe");
+  }
   return load(s, s.keyframe_rgb, s.keyframe_depth, &s.keyframe_labels, "keyframe");
 }
 

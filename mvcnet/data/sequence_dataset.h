@@ -34,7 +34,10 @@ class SequenceDataset {
   int64_t width() const { return width_; }
   int64_t height() const { return height_; }
 
-  View keyframe(int64_t i) const;
+  // The keyframe, with its labels; an unlabelled one (keyframe.labels "", as mvcnet-track
+  // writes for a recording without labels) is refused unless `need_labels` is false
+  // (fusion: the labels are only written beside the predictions).
+  View keyframe(int64_t i, bool need_labels = true) const;
   View frame(int64_t i, int64_t j) const;  // sequences_[i].frames[j]
 
  private:

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "mvcnet/config/yaml_file.h"
 #include "mvcnet/data/sequence_dataset.h"
 
 namespace mvcnet::data {
@@ -22,9 +23,9 @@ std::vector<std::string> split_sequence_files(const std::vector<std::string>& in
                                list.string());
     YAML::Node doc;
     try {
-      doc = YAML::LoadFile(list.string());
-    } catch (const YAML::Exception& e) {
-      throw std::runtime_error(list.string() + ": not valid YAML: " + e.what());
+      doc = config::load_yaml_file(list);
+    } catch (const config::YamlError& e) {
+      throw std::runtime_error(e.what());
     }
     const YAML::Node& d = doc;
     if (!d.IsMap() || !d[split] || !d[split].IsSequence())

@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "mvcnet/config/yaml_file.h"
 #include "mvcnet/io/atomic_file.h"
 
 namespace mvcnet::data {
@@ -74,12 +75,6 @@ std::optional<geometry::Pose> interpolate_pose(
 }
 
 }  // namespace
-
-std::string format_timestamp(double seconds) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6f", seconds);
-  return buf;
-}
 
 std::vector<std::pair<double, std::string>> read_tum_list(const std::string& path) {
   std::vector<std::pair<double, std::string>> out;
@@ -187,7 +182,7 @@ TumDataset read_tum_dataset(const std::string& dir, double max_dt) {
   const fs::path cam = fs::path(dir) / "camera.yaml";
   if (fs::is_regular_file(cam)) {
     try {
-      const auto y = YAML::LoadFile(cam.string());
+      const auto y = config::load_yaml_file(cam);
       for (const auto& kv : y) {
         const auto k = kv.first.as<std::string>();
         if (k != "fx" && k != "fy" && k != "cx" && k != "cy" && k != "width" && k != "height" &&

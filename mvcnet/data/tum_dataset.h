@@ -8,6 +8,7 @@
 
 #include "mvcnet/geometry/pinhole.h"
 #include "mvcnet/geometry/se3.h"
+#include "mvcnet/io/sequence_file.h"
 
 namespace mvcnet::data {
 
@@ -25,8 +26,7 @@ struct TumDataset {
   std::vector<TumFrame> frames;   // in time order
 };
 
-// A timestamp as the TUM lists and file names write it ("%.6f" seconds).
-std::string format_timestamp(double seconds);
+using io::format_timestamp;  // "%.6f" seconds, as the TUM lists and file names write it
 
 // "timestamp filename" lines ('#' comments); errors name the file and the line.
 std::vector<std::pair<double, std::string>> read_tum_list(const std::string& path);

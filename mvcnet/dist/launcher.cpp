@@ -143,7 +143,8 @@ int launch_local(const LaunchOptions& o) {
     for (int r = 0; r < o.nproc; ++r) {
       auto& k = ranks[size_t(r)];
       const std::string log = o.log_dir + "/rank" + std::to_string(r) + ".log";
-      k.log = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+      k.log = ::open(log.c_str(),
+                     O_WRONLY | O_CREAT | O_CLOEXEC | (o.append_logs ? O_APPEND : O_TRUNC), 0644);
       if (k.log < 0) throw std::runtime_error(log + ": cannot open (" + std::strerror(errno) + ")");
       int fds[2];
       if (::pipe2(fds, O_CLOEXEC) != 0)

@@ -12,7 +12,8 @@ namespace mvcnet::dist {
 struct LaunchOptions {
   int nproc = 1;
   std::vector<std::string> arguments;  // every rank's command line after the program name
-  std::string log_dir;                 // every rank's output appended to log_dir/rank<r>.log
+  std::string log_dir;                 // every rank's output in log_dir/rank<r>.log
+  bool append_logs = false;            // after an earlier run's (a resumed run); else replaced
   bool echo_rank0 = true;              // rank 0's output also on this process's stdout
   double grace_s = 10;  // once a rank fails or a signal comes: SIGTERM, then SIGKILL after this
 };

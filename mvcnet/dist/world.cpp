@@ -1,5 +1,7 @@
 #include "mvcnet/dist/world.h"
 
+#include <unistd.h>
+
 #include <c10/util/Exception.h>
 #include <torch/csrc/distributed/c10d/PrefixStore.hpp>
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
@@ -105,6 +107,24 @@ std::shared_ptr<World> World::join(const Environment& env, const WorldOptions& o
   tcp = c10::make_intrusive<c10d::PrefixStore>(prefix, tcp);
   w->impl_->store = tcp;
 
+  // One process per rank: a RANK given twice would let the spare wait out its timeout
+  // (or, worse, take another's place in the group).
+  const std::string rank_key = "rank_taken/" + std::to_string(env.rank);
+  char host[256] = {};
+  ::gethostname(host, sizeof host - 1);
+  const std::string whoami = std::string(host) + " pid " + std::to_string(::getpid());
+  try {
+    if (tcp->add(rank_key, 1) > 1) {
+      const auto owner = tcp->get(rank_key + "/by");
+      throw std::runtime_error(
+          me + " (" + whoami + "): RANK=" + std::to_string(env.rank) +
+          " is taken by another process of this run (" + std::string(owner.begin(), owner.end()) +
+          "): every process needs its own RANK in 0.." + std::to_string(env.world_size - 1));
+    }
+    tcp->set(rank_key + "/by", std::vector<uint8_t>(whoami.begin(), whoami.end()));
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(me + ": the rendezvous store at " + where + " failed: " + what(e));
+  }
   // Every rank must agree on the world's size before anyone waits for ranks that will
   // never come; rank order, so the lowest disagreeing pair is reported at once.
   const std::string size = std::to_string(env.world_size);

@@ -4,10 +4,12 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <stdexcept>
 
+#include "mvcnet/config/yaml_file.h"
 #include "mvcnet/io/json.h"
 #include "mvcnet/io/plot_bars.h"
 
@@ -70,15 +72,38 @@ std::vector<MethodSummary> summarize_reports(const std::vector<std::string>& fil
   std::vector<std::string> order;
   std::map<std::string, std::pair<SetAccumulator, SetAccumulator>> acc;
   std::map<std::string, int> runs;
+  std::vector<std::string> classes;  // every report's, the first's
+  std::string classes_file;
+  std::map<std::string, std::string> given;  // canonical path -> as given
   for (const auto& f : files) {
+    std::error_code ec;
+    const auto canonical = std::filesystem::weakly_canonical(f, ec).string();
+    if (const auto [at, fresh] = given.emplace(canonical, f); !fresh)
+      throw std::runtime_error(f + ": is given twice (also as " + at->second +
+                               "): a run counts once");
     YAML::Node r;
     try {
-      r = YAML::LoadFile(f);  // JSON is YAML
+      r = config::load_yaml_file(f);  // JSON is YAML
     } catch (const YAML::Exception& e) {
       throw std::runtime_error(f + ": not a readable report (" + e.what() + ")");
     }
     if (!r.IsMap() || !r["sets"] || !r["method"])
       throw std::runtime_error(f + ": not an mvcnet-eval report");
+    std::vector<std::string> these;
+    try {
+      these = r["classes"].as<std::vector<std::string>>();
+    } catch (const YAML::Exception& e) {
+      throw std::runtime_error(f + ": 'classes' must list the class names (" + e.what() + ")");
+    }
+    if (classes_file.empty()) {
+      classes = these;
+      classes_file = f;
+    } else if (these != classes) {
+      throw std::runtime_error(f + ": its " + std::to_string(these.size()) +
+                               " classes are not those of " + classes_file + " (" +
+                               std::to_string(classes.size()) +
+                               "): scores over different class sets are not comparable");
+    }
     const auto method = r["method"].as<std::string>();
     if (!runs.count(method)) order.push_back(method);
     ++runs[method];

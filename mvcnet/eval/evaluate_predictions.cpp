@@ -1,11 +1,14 @@
 #include "mvcnet/eval/evaluate_predictions.h"
 
-#include <opencv2/imgproc.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
+#include "mvcnet/config/yaml_file.h"
+#include "mvcnet/data/image_tensor.h"
 #include "mvcnet/data/sequence_dataset.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/palette.h"
@@ -35,11 +38,51 @@ std::map<std::string, std::string> truth_files(const std::string& gt) {
   for (const auto& f : data::SequenceDataset::find_sequence_files({gt})) {
     const auto s = io::read_sequence(f, /*check_files=*/false);
     if (s.keyframe_labels.empty()) continue;
-    files[io::sequence_name(f)] = s.path(s.keyframe_labels);
+    const auto [at, fresh] = files.emplace(io::keyframe_name(f, s), s.path(s.keyframe_labels));
+    if (!fresh)
+      throw std::runtime_error(gt + ": two sequence files hold keyframe '" + at->first + "' (" + f +
+                               "); remove the copy");
   }
   if (files.empty())
     throw std::runtime_error(gt + ": holds neither label PNGs nor sequence files with labels");
   return files;
+}
+
+// A folder mvcnet-fuse wrote is scored only when the run finished (its summary.json is
+// written last) and holds every keyframe the summary counts: a stopped run's first
+// keyframes are not the test set.
+void check_finished(
+    const std::string& pred,
+    const std::vector<std::pair<std::string, std::map<std::string, std::string>>>& sets) {
+  const fs::path dir(pred), summary = dir / "summary.json";
+  std::string owner;
+  if (std::ifstream m(dir / ".mvcnet-output"); m) std::getline(m, owner);
+  if (!fs::exists(summary)) {
+    if (owner == "mvcnet-fuse")
+      throw std::runtime_error(pred + ": an unfinished mvcnet-fuse output (no summary.json, " +
+                               std::to_string(sets.front().second.size()) +
+                               " keyframes so far): the run was stopped; fuse again");
+    return;
+  }
+  YAML::Node s;
+  try {
+    s = config::load_yaml_file(summary);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string(e.what()));
+  }
+  if (!s.IsMap() || !s["keyframes"]) return;  // not mvcnet-fuse's summary
+  int64_t keyframes = -1;
+  try {
+    keyframes = s["keyframes"].as<int64_t>();
+  } catch (const YAML::Exception&) {
+    throw std::runtime_error(summary.string() + ": 'keyframes' must be a count");
+  }
+  for (const auto& [name, files] : sets)
+    if (int64_t(files.size()) != keyframes)
+      throw std::runtime_error(pred + ": " + name + "/ holds " + std::to_string(files.size()) +
+                               " predictions, its summary.json counts " +
+                               std::to_string(keyframes) +
+                               " keyframes: files were added or removed after the run");
 }
 
 }  // namespace
@@ -65,6 +108,7 @@ Evaluation evaluate_predictions(const EvaluateOptions& o) {
       if (!sets[i].second.count(name))
         throw std::runtime_error(o.pred + ": '" + name + "' is in " + sets[0].first +
                                  "/ but not in " + sets[i].first + "/");
+  check_finished(o.pred, sets);
   const auto truth = truth_files(o.gt);
 
   Evaluation ev;
@@ -84,7 +128,14 @@ Evaluation evaluate_predictions(const EvaluateOptions& o) {
                                  std::to_string(pred.rows) + ", the other predictions " +
                                  std::to_string(ev.width) + "x" + std::to_string(ev.height));
       if (gt.size() != pred.size()) {
-        cv::resize(gt, gt, pred.size(), 0, 0, cv::INTER_NEAREST);
+        // Only a scale: another aspect ratio is another crop or camera, not this image.
+        if (int64_t(gt.cols) * pred.rows != int64_t(gt.rows) * pred.cols)
+          throw std::runtime_error(t->second + ": ground truth of " + std::to_string(gt.cols) +
+                                   "x" + std::to_string(gt.rows) +
+                                   " is another aspect ratio than " + file + " (" +
+                                   std::to_string(pred.cols) + "x" + std::to_string(pred.rows) +
+                                   "): not the same image");
+        gt = data::resize_nearest(gt, pred.cols, pred.rows);  // the data pipeline's rule
         ev.resized_truth = true;
       }
       try {
@@ -122,7 +173,8 @@ Evaluation evaluate_predictions(const EvaluateOptions& o) {
       c.sequence_files = fused_sequence_files(o.pred);
     else
       for (const auto& f : data::SequenceDataset::find_sequence_files(o.sequences)) {
-        const auto [it, fresh] = c.sequence_files.emplace(io::sequence_name(f), f);
+        const auto [it, fresh] = c.sequence_files.emplace(
+            io::keyframe_name(f, io::read_sequence(f, /*check_files=*/false)), f);
         if (!fresh)
           throw std::runtime_error(f + " and " + it->second +
                                    " (--sequences) both give the name '" + it->first + "'");

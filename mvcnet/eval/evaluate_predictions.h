@@ -17,7 +17,7 @@ struct EvaluateOptions {
   // mvcnet-fuse writes), or a folder of <name>.png label images itself.
   std::string pred;
   // A folder of <name>.png label images, or a folder (or file) of sequence files whose
-  // keyframe labels are the ground truth (names as io::sequence_name gives them).
+  // keyframe labels are the ground truth (names as io::keyframe_name gives them).
   std::string gt;
   std::vector<std::string> class_names;  // K names for labels 1..K
   std::string out;                       // report folder

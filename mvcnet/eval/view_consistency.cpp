@@ -1,6 +1,7 @@
 #include "mvcnet/eval/view_consistency.h"
 
 #include <yaml-cpp/yaml.h>
+
 #include <Eigen/Geometry>
 
 #include <cmath>
@@ -8,6 +9,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "mvcnet/config/yaml_file.h"
 #include "mvcnet/data/image_tensor.h"
 #include "mvcnet/geometry/se3.h"
 #include "mvcnet/io/image_io.h"
@@ -97,7 +99,7 @@ std::map<std::string, std::string> fused_sequence_files(const std::string& pred)
   if (!fs::is_regular_file(summary)) return files;
   YAML::Node s;
   try {
-    s = YAML::LoadFile(summary.string());  // JSON is YAML
+    s = config::load_yaml_file(summary);  // JSON is YAML
   } catch (const YAML::Exception& e) {
     throw std::runtime_error(summary.string() + ": not readable (" + e.what() + ")");
   }

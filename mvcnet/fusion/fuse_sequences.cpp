@@ -1,5 +1,7 @@
 #include "mvcnet/fusion/fuse_sequences.h"
 
+#include <spdlog/spdlog.h>
+
 #include <cstdio>
 
 #include <algorithm>
@@ -76,12 +78,20 @@ void write_summary(const FuseOptions& o, const FuseSummary& s, const model::Pred
   // Where each keyframe's sequence is, for mvcnet-eval's consistency (absolute: the
   // evaluation may run elsewhere).
   io::Json files = io::Json::object();
+  int64_t labelled = 0;  // keyframes with labels: what mvcnet-eval can score
+  for (int64_t i = 0; i < d.size(); ++i) labelled += !d.sequence(i).keyframe_labels.empty();
+  if (labelled == 0)
+    spdlog::info(
+        "no keyframe has labels (a recording without them): predictions and "
+        "probabilities written, nothing for mvcnet-eval to score");
   for (int64_t i = 0; i < d.size(); ++i)
-    files.set(io::sequence_name(d.file(i)), std::filesystem::absolute(d.file(i)).string());
+    files.set(io::keyframe_name(d.file(i), d.sequence(i)),
+              std::filesystem::absolute(d.file(i)).string());
   io::write_text_atomically((std::filesystem::path(o.out) / "summary.json").string(),
                             io::Json::object()
                                     .set("processes", s.processes)
                                     .set("keyframes", s.keyframes)
+                                    .set("labelled_keyframes", labelled)
                                     .set("views_per_keyframe", s.views_per_keyframe)
                                     .set("views_requested", o.views)
                                     .set("model_kind", predictor.kind())
@@ -124,13 +134,17 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
   const auto files = data::split_sequence_files(o.sequences, o.split);
   if (files.empty()) throw std::runtime_error("no sequence files found in the given --sequences");
   const data::SequenceDataset d(files, info.width, info.height);
-  // Two keyframes of one name would write one file.
+  // One keyframe is fused once: two files of one keyframe name (a copied or linked
+  // sequence file, or two worlds' scenes of one name) would write one output twice.
   std::map<std::string, std::string> names;
   for (int64_t i = 0; i < d.size(); ++i) {
-    const auto [it, fresh] = names.emplace(io::sequence_name(d.file(i)), d.file(i));
+    const auto [it, fresh] = names.emplace(io::keyframe_name(d.file(i), d.sequence(i)), d.file(i));
     if (!fresh)
-      throw std::runtime_error(d.file(i) + " and " + it->second + " both give the output name '" +
-                               it->first + "': fuse them into different --out folders");
+      throw std::runtime_error(d.file(i) + " and " + it->second + " both hold keyframe '" +
+                               it->first +
+                               "' (scene and keyframe timestamp): each keyframe is fused once; "
+                               "remove the copy, or fuse different worlds into different --out "
+                               "folders");
   }
   const auto world = o.world ? o.world : dist::World::solo();
   const int64_t rank = world->rank(), ranks = world->size();
@@ -156,7 +170,7 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
   for (int64_t i = rank; i < d.size(); i += ranks) {
     // Stages 1 and 2: load the keyframe (at the model's resolution), choose its views.
     auto t = Clock::now();
-    const data::View key = d.keyframe(i);
+    const data::View key = d.keyframe(i, /*need_labels=*/false);
     const std::vector<int> chosen = choose_views(d.sequence(i), o.views);
     s.load_s += since(t);
 
@@ -170,7 +184,7 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
     s.network_s += since(t);
     // Stage 4, fuse: the keyframe's scores plus every chosen frame's, warped, chunk by chunk.
     torch::Tensor fused = key_scores.clone();
-    const std::string name = io::sequence_name(d.file(i));
+    const std::string name = io::keyframe_name(d.file(i), d.sequence(i));
     for (size_t b = 0; b < chosen.size(); b += size_t(o.batch)) {
       t = Clock::now();
       const std::vector<int> frames(chosen.begin() + b,

@@ -54,7 +54,7 @@ std::vector<int> uniform_views(int count, int views);
 // labels at the model resolution, where it has them), OUT/probabilities/<name>.npy with
 // `probabilities`, OUT/views/<name>/<frame>.png (every fused view's own labels, for
 // mvcnet-eval's consistency) and OUT/summary.json (with each keyframe's sequence file);
-// <name> = io::sequence_name. All atomic.
+// <name> = io::keyframe_name. All atomic.
 FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& options);
 
 }  // namespace mvcnet::fusion

@@ -1,5 +1,5 @@
 # io: atomic files, images, JSON, .npy, palettes, progress, plots, sequence files.
-# Depends on geometry.
+# Depends on geometry and config (its YAML parser).
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(mvcnet_io SHARED ${sources})
 mvcnet_layer(mvcnet_io io)
@@ -11,7 +11,7 @@ set(torch_free ${sources})
 list(FILTER torch_free EXCLUDE REGEX "/npy\\.cpp$")
 set_source_files_properties(${torch_free} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 # spdlog is public: its compile definitions must reach every layer that reuses the PCH.
-target_link_libraries(mvcnet_io PUBLIC mvcnet_geometry ${OpenCV_LIBS} yaml-cpp spdlog::spdlog)
+target_link_libraries(mvcnet_io PUBLIC mvcnet_geometry mvcnet_config ${OpenCV_LIBS} yaml-cpp spdlog::spdlog)
 find_package(ZLIB REQUIRED)  # CRC-32 of model archives (zip_integrity)
 target_link_libraries(mvcnet_io PRIVATE ZLIB::ZLIB)
 target_include_directories(mvcnet_io PUBLIC ${OpenCV_INCLUDE_DIRS})

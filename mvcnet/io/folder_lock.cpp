@@ -59,4 +59,16 @@ FolderLock::~FolderLock() {
 
 FolderLock::FolderLock(FolderLock&& other) noexcept : fd_(other.fd_) { other.fd_ = -1; }
 
+void check_not_locked(const std::string& folder, const std::string& what) {
+  const std::string path = (std::filesystem::path(folder) / ".lock").string();
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return;  // no lock file: nobody holds it
+  const bool held = ::flock(fd, LOCK_EX | LOCK_NB) != 0 && errno == EWOULDBLOCK;
+  const std::string pid = held ? holder_of(fd) : "";
+  ::close(fd);  // releases what this call took
+  if (held)
+    throw std::runtime_error(folder + " (" + what + "): in use by another process (pid " + pid +
+                             "); wait for it to finish, or choose another folder");
+}
+
 }  // namespace mvcnet::io

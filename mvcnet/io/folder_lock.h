@@ -24,4 +24,7 @@ class FolderLock {
   int fd_ = -1;
 };
 
+// Throws as FolderLock would when another process holds `folder`'s lock; creates nothing.
+void check_not_locked(const std::string& folder, const std::string& what);
+
 }  // namespace mvcnet::io

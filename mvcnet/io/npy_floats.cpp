@@ -1,6 +1,7 @@
 #include "mvcnet/io/npy_floats.h"
 
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <regex>
 #include <stdexcept>
@@ -8,6 +9,8 @@
 namespace mvcnet::io {
 
 NpyFloats read_npy_floats(const std::string& path) {
+  if (std::filesystem::is_directory(path))
+    throw std::runtime_error(path + ": is a folder, not a file");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw std::runtime_error(path + ": cannot open");
   const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());

@@ -39,17 +39,20 @@ void check_not_input(const std::string& output, const std::string& output_option
                            output_option);
 }
 
-FolderLock claim_output_folder(const std::string& out, const std::string& option,
-                               const std::string& tool, const std::vector<InputPath>& inputs,
-                               const std::vector<std::string>& keep) {
+namespace {
+
+// The entries claim_output_folder would remove; throws when it would refuse the folder.
+std::vector<fs::path> replaced_entries(const std::string& out, const std::string& option,
+                                       const std::string& tool,
+                                       const std::vector<InputPath>& inputs,
+                                       const std::vector<std::string>& keep) {
   for (const auto& input : inputs) check_not_input(out, option, input);
   if (fs::exists(out) && !fs::is_directory(out))
     throw std::runtime_error(option + " " + out + ": exists and is not a folder");
-  FolderLock lock(out, option);
-  const fs::path marker = fs::path(out) / kMarker;
-  std::string owner;
-  if (std::ifstream m(marker); m) std::getline(m, owner);
   std::vector<fs::path> old;
+  if (!fs::exists(out)) return old;
+  std::string owner;
+  if (std::ifstream m(fs::path(out) / kMarker); m) std::getline(m, owner);
   for (const auto& e : fs::directory_iterator(out)) {
     const std::string name = e.path().filename().string();
     if (name == ".lock" || name == kMarker ||
@@ -61,9 +64,58 @@ FolderLock claim_output_folder(const std::string& out, const std::string& option
     throw std::runtime_error(option + " " + out + ": is not empty (" + old.front().string() +
                              ") and was not written by " + tool +
                              "; choose an empty or new folder");
-  for (const auto& p : old) fs::remove_all(p);
+  return old;
+}
+
+}  // namespace
+
+void check_output_folder(const std::string& out, const std::string& option, const std::string& tool,
+                         const std::vector<InputPath>& inputs,
+                         const std::vector<std::string>& keep) {
+  replaced_entries(out, option, tool, inputs, keep);
+  check_not_locked(out, option);
+}
+
+FolderLock claim_output_folder(const std::string& out, const std::string& option,
+                               const std::string& tool, const std::vector<InputPath>& inputs,
+                               const std::vector<std::string>& keep) {
+  replaced_entries(out, option, tool, inputs, keep);  // refused before anything is created
+  FolderLock lock(out, option);
+  const fs::path marker = fs::path(out) / kMarker;
+  for (const auto& p : replaced_entries(out, option, tool, inputs, keep)) fs::remove_all(p);
   write_text_atomically(marker.string(), tool + "\n");
   return lock;
+}
+
+bool check_output_file(const std::string& out, const std::string& option,
+                       const std::vector<InputPath>& inputs,
+                       const std::function<bool(const std::string&)>& is_own) {
+  for (const auto& input : inputs) check_not_input(out, option, input);
+  std::error_code ec;
+  const fs::path file = fs::weakly_canonical(fs::absolute(out), ec);
+  if (fs::is_directory(file, ec))
+    throw std::runtime_error(option + " " + out + ": is a folder; give a file name (e.g. " +
+                             (fs::path(out) / "model.pt").string() + ")");
+  for (fs::path dir = file.parent_path(); !dir.empty(); dir = dir.parent_path()) {
+    for (const char* mark : {kMarker, ".lock"})
+      if (fs::exists(dir / mark, ec)) {
+        std::string owner;
+        if (std::ifstream m(dir / kMarker); m) std::getline(m, owner);
+        throw std::runtime_error(
+            option + " " + out + ": lies inside " + dir.string() + ", the output folder of " +
+            (owner.empty() ? std::string("a running tool") : owner) + " (" + mark +
+            "); a tool never writes into another run's folder: choose a file "
+            "outside it");
+      }
+    if (dir == dir.root_path()) break;
+  }
+  if (!fs::exists(file, ec)) return false;
+  if (!fs::is_regular_file(file, ec) || !is_own(file.string()))
+    throw std::runtime_error(option + " " + out +
+                             ": exists and was not written by this tool; it is left as it is: "
+                             "remove it or choose another " +
+                             option);
+  return true;
 }
 
 }  // namespace mvcnet::io

@@ -2,6 +2,7 @@
 // folder that holds one run's outputs, never an earlier run's mixed in.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -26,8 +27,25 @@ void check_not_input(const std::string& output, const std::string& output_option
 // wrote before (its marker file .mvcnet-output names the tool) has its old contents
 // removed, so old and new outputs are never mixed; any other non-empty folder is
 // refused, naming it. Entries named in `keep` (the launcher's logs/) stay.
+// What claim_output_folder checks, without writing anything: the --nproc launcher runs
+// it before it creates OUT/logs, so that a folder the ranks would refuse is refused first.
+// Also refuses a folder another process holds locked.
+void check_output_folder(const std::string& out, const std::string& option, const std::string& tool,
+                         const std::vector<InputPath>& inputs,
+                         const std::vector<std::string>& keep = {});
+
 FolderLock claim_output_folder(const std::string& out, const std::string& option,
                                const std::string& tool, const std::vector<InputPath>& inputs,
                                const std::vector<std::string>& keep = {});
+
+// Checks that `tool` may write the single file `out` (mvcnet-export's model): it is none
+// of the inputs; no folder it lies in is a tool's output folder (one with the marker, or
+// the lock of a running tool: another run's files are never replaced); and, when it
+// exists, `is_own(out)` recognises it as this tool's earlier output. That one is
+// replaced (the return value says so, for a log line); anything else is refused, naming
+// `option` and the path.
+bool check_output_file(const std::string& out, const std::string& option,
+                       const std::vector<InputPath>& inputs,
+                       const std::function<bool(const std::string&)>& is_own);
 
 }  // namespace mvcnet::io

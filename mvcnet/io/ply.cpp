@@ -154,6 +154,8 @@ void write_ply(const std::string& path, const LabelledMesh& m) {
 }
 
 LabelledMesh read_ply(const std::string& path) {
+  if (std::filesystem::is_directory(path))
+    throw std::runtime_error(path + ": is a folder, not a file");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw std::runtime_error(path + ": cannot open");
   std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());

@@ -2,14 +2,18 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <map>
 #include <set>
 #include <sstream>
 #include <stdexcept>
 #include <type_traits>
 
+#include "mvcnet/config/yaml_file.h"
 #include "mvcnet/geometry/se3.h"
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/image_io.h"
@@ -100,9 +104,9 @@ Sequence read_sequence(const std::string& path, bool check_files) {
   if (!fs::is_regular_file(path)) throw std::runtime_error(path + ": sequence file does not exist");
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path + ": not valid YAML: " + e.what());
+    root = config::load_yaml_file(path);
+  } catch (const config::YamlError& e) {
+    throw std::runtime_error(e.what());
   }
   c.only_keys(root, "", {"format", "version", "dataset", "camera", "keyframe", "frames"});
   if (c.get<std::string>(root, "format", "") != "mvcnet-sequence")
@@ -162,6 +166,25 @@ Sequence read_sequence(const std::string& path, bool check_files) {
     fr.quality.residual = c.get<double>(q, "residual", f + ".quality");
     fr.quality.iterations = c.get<int>(q, "iterations", f + ".quality");
     s.frames.push_back(fr);
+  }
+  // One entry per frame: a frame listed twice would be fused twice, and the keyframe is
+  // not one of its own views.
+  if (!std::isfinite(s.keyframe_timestamp)) c.fail("keyframe.timestamp", "must be finite");
+  std::map<double, size_t> times;
+  std::map<std::string, size_t> images;
+  for (size_t i = 0; i < s.frames.size(); ++i) {
+    const std::string f = "frames[" + std::to_string(i) + "]";
+    const auto& fr = s.frames[i];
+    if (!std::isfinite(fr.timestamp)) c.fail(f + ".timestamp", "must be finite");
+    if (fr.timestamp == s.keyframe_timestamp || fr.rgb == s.keyframe_rgb)
+      c.fail(f, "is the keyframe itself (timestamp " + std::to_string(fr.timestamp) + ", rgb " +
+                    fr.rgb + "); a keyframe is not one of its own views");
+    if (const auto [at, fresh] = times.emplace(fr.timestamp, i); !fresh)
+      c.fail(f + ".timestamp",
+             "repeats frames[" + std::to_string(at->second) + "] (each frame is listed once)");
+    if (const auto [at, fresh] = images.emplace(fr.rgb, i); !fresh)
+      c.fail(f + ".rgb", "repeats frames[" + std::to_string(at->second) + "]'s image " + fr.rgb +
+                             " (each frame is listed once)");
   }
   if (check_files) {
     auto exists = [&](const std::string& rel, const std::string& field) {
@@ -275,12 +298,20 @@ void check_sequence_images(const Sequence& s) {
   }
 }
 
+std::string format_timestamp(double seconds) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6f", seconds);
+  return buf;
+}
+
+std::string keyframe_name(const std::string& path, const Sequence& s) {
+  const fs::path folder = fs::absolute(path).lexically_normal().parent_path();
+  const fs::path scene = folder.filename() == "sequences" ? folder.parent_path() : folder;
+  return scene.filename().string() + "_" + format_timestamp(s.keyframe_timestamp);
+}
+
 std::string sequence_name(const std::string& path) {
-  const std::filesystem::path p(path);
-  const auto parent = p.parent_path();
-  if (parent.filename() == "sequences" && !parent.parent_path().filename().empty())
-    return parent.parent_path().filename().string() + "_" + p.stem().string();
-  return p.stem().string();
+  return keyframe_name(path, read_sequence(path, /*check_files=*/false));
 }
 
 }  // namespace mvcnet::io

@@ -58,9 +58,16 @@ void write_sequence(const std::string& path, const Sequence& sequence);
 // the file is version 1 and has none.
 const Eigen::Matrix4d& keyframe_world_pose(const Sequence& sequence, const std::string& path);
 
-// A short unique name for the sequence in `path`: "<scene>_<file stem>" for the layout
-// mvcnet-track writes (<scene>/sequences/<keyframe timestamp>.yaml), else the stem.
-// Predictions and their evaluation are named by it.
+// A timestamp as the TUM lists and file names write it ("%.6f" seconds).
+std::string format_timestamp(double seconds);
+
+// The keyframe's name, "<scene>_<keyframe timestamp>" (format_timestamp), where <scene>
+// is the folder holding the sequences/ folder of `path` (the layout mvcnet-track and
+// mvcnet-synth write), else `path`'s own folder. From the keyframe, not the file's name:
+// a copied or linked sequence file names the same keyframe, and is refused as a repeat
+// where keyframes are collected. Predictions and their evaluation are named by it.
+std::string keyframe_name(const std::string& path, const Sequence& s);
+// The same, reading the sequence file at `path`.
 std::string sequence_name(const std::string& path);
 
 // Reads every image of the sequence and checks it has the camera's size (and the depth

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "mvcnet/data/splits.h"
+#include "mvcnet/data/synth/scene.h"
 #include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/eval/class_names.h"
 #include "mvcnet/eval/evaluation_report.h"
@@ -20,6 +21,7 @@
 #include "mvcnet/io/progress.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/map/map_scores.h"
+#include "mvcnet/map/memory_estimate.h"
 #include "mvcnet/map/render_map.h"
 #include "mvcnet/map/semantic_volume.h"
 
@@ -44,9 +46,14 @@ std::vector<Keyframe> scene_keyframes(const BuildMapOptions& o, std::string& sce
   // Scenes by their dataset folder (its full path: two worlds may both have a scene_000),
   // named by the folder's name.
   std::map<std::string, std::vector<Keyframe>> by_scene;
-  std::map<std::string, std::string> folder_of;
+  std::map<std::string, std::string> folder_of, file_of;
   for (const auto& f : files) {
-    Keyframe k{f, io::sequence_name(f), io::read_sequence(f)};
+    auto sequence = io::read_sequence(f);
+    Keyframe k{f, io::keyframe_name(f, sequence), std::move(sequence)};
+    if (const auto [at, fresh] = file_of.emplace(k.name, f); !fresh)
+      throw std::runtime_error("--sequences: " + f + " and " + at->second +
+                               " both hold keyframe '" + k.name +
+                               "': each keyframe is integrated once; remove the copy");
     std::error_code ec;
     const fs::path dir = fs::weakly_canonical(k.sequence.dataset_dir, ec);
     const std::string name = dir.filename().string();
@@ -75,6 +82,56 @@ std::vector<Keyframe> scene_keyframes(const BuildMapOptions& o, std::string& sce
   }
   scene = by_scene.begin()->first;
   return by_scene.begin()->second;
+}
+
+std::string probability_file(const BuildMapOptions& o, const std::string& name);
+
+// Open3D's volume holds float coordinates: 1e4 m is where their step reaches 1 mm, the
+// smallest map.voxel_size.
+constexpr double kMaxMapExtent = 1e4;
+
+std::string gigabytes(int64_t bytes) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2f GB", double(bytes) / 1e9);
+  return b;
+}
+
+// Refuses a map that would not fit in memory (map.voxel_size is a cube law), naming the
+// estimate, the bound and the key, and the voxel size that would fit.
+void check_memory(const std::vector<DepthView>& views, const BuildMapOptions& o,
+                  const std::vector<Keyframe>& keys) {
+  int classes = 13;  // the class count only scales the label part; the first file's if readable
+  const std::string first = probability_file(o, keys.front().name);
+  if (fs::is_regular_file(first)) try {
+      classes = int(io::read_npy_floats(first).shape.at(0));
+    } catch (const std::exception&) {
+      // the integration loop reports it, naming the file
+    }
+  std::string bound;
+  int64_t available = available_memory_bytes(&bound);
+  if (o.map.max_memory_gb > 0 && o.map.max_memory_gb * 1e9 < double(available)) {
+    available = int64_t(o.map.max_memory_gb * 1e9);
+    bound = "map.max_memory_gb";
+  }
+  const auto e = estimate_map_memory(views, o.map.volume, classes, available);
+  if (e.bytes <= available) {
+    spdlog::info("the map will take about {} ({} label blocks, {} TSDF units); {} available",
+                 gigabytes(e.bytes), e.label_blocks, e.tsdf_units, gigabytes(available));
+    return;
+  }
+  VolumeOptions larger = o.map.volume;
+  while (larger.voxel_size < 1 &&
+         estimate_map_memory(views, larger, classes, available).bytes > available) {
+    larger.voxel_size *= 1.25;
+    larger.truncation = std::max(larger.truncation, larger.voxel_size);
+  }
+  throw std::runtime_error(
+      "map.voxel_size=" + std::to_string(o.map.volume.voxel_size) + ": the map of " +
+      std::to_string(keys.size()) + " keyframes would take more than " + gigabytes(e.bytes) +
+      " (counted up to the bound: " + std::to_string(e.label_blocks) + " label blocks, " +
+      std::to_string(e.tsdf_units) + " TSDF units), more than the " + gigabytes(available) +
+      " available (" + bound + "); map.voxel_size " + std::to_string(larger.voxel_size) +
+      " or larger would fit; no map was written");
 }
 
 std::string probability_file(const BuildMapOptions& o, const std::string& name) {
@@ -179,14 +236,33 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
   std::vector<LabelledView> views;
   Eigen::Vector3d up_sum = Eigen::Vector3d::Zero(), eye_sum = Eigen::Vector3d::Zero();
   double integrate_seconds = 0;
-  io::Progress progress("mvcnet-map", int64_t(keys.size()), "keyframes", o.progress);
+  // The keyframes' depth first: what the map will need is known before it is built.
+  std::vector<DepthView> depth_views;
   for (const auto& k : keys) {
     const auto& s = k.sequence;
+    cv::Mat depth = io::read_depth(s.path(s.keyframe_depth), s.depth_scale);
+    io::expect_size(depth, int(s.camera.width), int(s.camera.height), s.path(s.keyframe_depth));
     const Eigen::Isometry3d T(io::keyframe_world_pose(s, k.file));
+    if (!(T.translation().norm() <= kMaxMapExtent))
+      throw std::runtime_error(
+          k.file + ": field 'keyframe.T_world_key' puts the camera " +
+          std::to_string(T.translation().norm()) + " m from the world origin; a map reaches " +
+          std::to_string(int(kMaxMapExtent)) + " m (float coordinates: 1 mm steps there)");
+    depth_views.push_back({depth, s.camera, T});
+  }
+  check_memory(depth_views, o, keys);
+  io::Progress progress("mvcnet-map", int64_t(keys.size()), "keyframes", o.progress);
+  for (size_t ki = 0; ki < keys.size(); ++ki) {
+    const auto& k = keys[ki];
+    const auto& s = k.sequence;
+    const Eigen::Isometry3d T = depth_views[ki].T_world_camera;
     const std::string prob_path = probability_file(o, k.name);
     if (!fs::exists(prob_path))
       throw std::runtime_error(prob_path + ": missing (the probabilities of keyframe " + k.name +
                                " of " + k.file + "; mvcnet-fuse writes them with --probabilities)");
+    if (!fs::is_regular_file(prob_path))
+      throw std::runtime_error(prob_path + ": is not a file (the probabilities of keyframe " +
+                               k.name + " must be an .npy file)");
     const auto probs = io::read_npy_floats(prob_path);
     check_probabilities(probs, s.camera, prob_path);
     const int K = int(probs.shape[0]);
@@ -201,14 +277,20 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
                                std::to_string(volume->classes()));
     }
     LabelledView view;
-    view.depth = io::read_depth(s.path(s.keyframe_depth), s.depth_scale);
-    io::expect_size(view.depth, int(s.camera.width), int(s.camera.height),
-                    s.path(s.keyframe_depth));
+    view.depth = depth_views[ki].depth;
     view.camera = s.camera;
     view.T_world_camera = T;
     MapView mv{view.depth, s.camera, T, probs.values.data(), probs.shape[1], probs.shape[2]};
     const auto t0 = Clock::now();
-    volume->integrate(mv, prob_path);
+    try {
+      volume->integrate(mv, prob_path);
+    } catch (const std::bad_alloc&) {
+      throw std::runtime_error(
+          "map.voxel_size=" + std::to_string(o.map.volume.voxel_size) + ": out of memory after " +
+          std::to_string(ki) + " of " + std::to_string(keys.size()) +
+          " keyframes (the estimate before integrating was within what was available: see "
+          "docs/reliability.md for the bound); use a larger map.voxel_size");
+    }
     integrate_seconds += seconds_since(t0);
     view.depth = depth_in_range(view.depth, o.map.volume);  // the scores see what was mapped
     if (o.evaluate && !s.keyframe_labels.empty()) {
@@ -286,7 +368,13 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
   if (o.evaluate) {
     auto evaluation = io::Json::object();
     const auto t_eval = Clock::now();
-    const auto v = score_against_views(mesh, views, volume->classes(), o.map.evaluate);
+    ViewLabelScores v;
+    try {
+      v = score_against_views(mesh, views, volume->classes(), o.map.evaluate);
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error("--evaluate against the keyframes' labels (" + keys.front().file +
+                               ", ...): " + e.what());
+    }
     if (v.scored > 0) {
       summary.evaluated_views = true;
       summary.view_accuracy = v.scores.pixel_accuracy;
@@ -298,6 +386,13 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
                                         .set("scores", eval::scores_json(v.scores, class_names)));
     const fs::path truth_file = fs::path(keys.front().sequence.dataset_dir) / "mesh.ply";
     const auto truth_poses = true_keyframe_poses(keys);
+    if (fs::exists(truth_file) && volume->classes() != data::synth::kNumClasses)
+      throw std::runtime_error(
+          "--evaluate: the map has " + std::to_string(volume->classes()) + " classes, " +
+          truth_file.string() + " is labelled with mvcnet-synth's " +
+          std::to_string(data::synth::kNumClasses) +
+          " (nyu13): scores across different class sets mean nothing; map a 13-class model's "
+          "probabilities");
     if (!fs::exists(truth_file) || !truth_poses.front()) {
       evaluation.set("against_surface", "not scored: no " + truth_file.string() +
                                             (fs::exists(truth_file) ? " true keyframe pose" : "") +

@@ -45,6 +45,9 @@ struct MapOptions {
   RenderOptions render;
   EvaluateOptions evaluate;
   std::string source = "fused";  // "fused" or "single": which of mvcnet-fuse's probabilities
+  // A map whose estimated memory (memory_estimate.h) exceeds this is refused before it is
+  // built; 0: the memory available to the process (MemAvailable, cgroup, ulimit -v).
+  double max_memory_gb = 0;
 };
 
 // Reads the three sections of `root`; errors name the file and key.

@@ -103,7 +103,11 @@ ViewLabelScores score_against_views(const io::LabelledMesh& map,
       int x, y;
       if (v.labels.empty() || !sees(v, p, o.depth_tolerance, x, y)) continue;
       const int l = v.labels.at<uint8_t>(y, x);
-      if (l >= 1 && l <= classes) ++votes[size_t(l)];
+      if (l > classes)
+        throw std::invalid_argument("a keyframe label is " + std::to_string(l) + ", the map has " +
+                                    std::to_string(classes) +
+                                    " classes: the labels and the model's classes differ");
+      if (l >= 1) ++votes[size_t(l)];
     }
     const auto best = std::max_element(votes.begin() + 1, votes.end());
     if (*best == 0) continue;

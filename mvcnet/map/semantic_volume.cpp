@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <string>
 #include <unordered_map>
+#include <unordered_set>
 
 namespace mvcnet::map {
 namespace {
@@ -39,6 +40,16 @@ struct Block {
   std::vector<float> log_sum;   // [voxel][class]
   std::vector<uint16_t> count;  // views that observed each voxel
 };
+
+// The memory each part holds: what statistics() reports and predict_statistics() foresees.
+int64_t tsdf_bytes_of(int64_t units) {
+  const int64_t unit_voxels = int64_t(kUnitResolution) * kUnitResolution * kUnitResolution;
+  return units * int64_t(unit_voxels * sizeof(open3d::geometry::TSDFVoxel) +
+                         sizeof(integration::UniformTSDFVolume));
+}
+int64_t label_bytes_of(int64_t blocks, int classes) {
+  return blocks * int64_t(sizeof(Block) + kVoxels * (classes * sizeof(float) + sizeof(uint16_t)));
+}
 
 }  // namespace
 
@@ -304,16 +315,69 @@ std::vector<int64_t> SemanticVolume::class_voxels() const {
 VolumeStatistics SemanticVolume::statistics() const {
   VolumeStatistics s;
   s.tsdf_units = int64_t(impl_->tsdf.volume_units_.size());
-  const int64_t unit_voxels = int64_t(kUnitResolution) * kUnitResolution * kUnitResolution;
-  s.tsdf_voxels = s.tsdf_units * unit_voxels;
-  s.tsdf_bytes = s.tsdf_units * int64_t(unit_voxels * sizeof(open3d::geometry::TSDFVoxel) +
-                                        sizeof(integration::UniformTSDFVolume));
+  s.tsdf_voxels = s.tsdf_units * int64_t(kUnitResolution) * kUnitResolution * kUnitResolution;
+  s.tsdf_bytes = tsdf_bytes_of(s.tsdf_units);
   s.label_blocks = int64_t(impl_->blocks.size());
   for (const auto& [key, b] : impl_->blocks)
     for (const uint16_t c : b->count) s.label_voxels += c > 0;
-  s.label_bytes =
-      s.label_blocks * int64_t(sizeof(Block) + kVoxels * (K_ * sizeof(float) + sizeof(uint16_t)));
+  s.label_bytes = label_bytes_of(s.label_blocks, K_);
   s.allocated_m3 = double(s.label_blocks) * std::pow(options_.voxel_size * kBlock, 3);
+  return s;
+}
+
+VolumeStatistics SemanticVolume::predict_statistics(const std::vector<MapView>& views,
+                                                    const VolumeOptions& o, int classes,
+                                                    int64_t stop_above) {
+  std::unordered_set<int64_t> blocks, units;
+  const double vs = o.voxel_size, trunc = o.truncation;
+  const double block_size = vs * kBlock, unit_size = vs * kUnitResolution;
+  const int steps = int(std::ceil(2 * trunc / vs));
+  auto bytes = [&] {
+    return label_bytes_of(int64_t(blocks.size()), classes) + tsdf_bytes_of(int64_t(units.size()));
+  };
+  auto sampled = [](int i, int n) { return i % kTouchStride == 0 || i == n - 1; };
+  for (const auto& view : views) {
+    const auto& cam = view.camera;
+    const cv::Mat depth = depth_in_range(view.depth, o);
+    const Eigen::Isometry3d& T = view.T_world_camera;
+    for (int v = 0; v < depth.rows; ++v) {
+      if (bytes() > stop_above) break;
+      for (int u = 0; u < depth.cols; ++u) {
+        const float d = depth.at<float>(v, u);
+        if (d <= 0) continue;
+        const Eigen::Vector3d ray((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
+        if (sampled(v, depth.rows) && sampled(u, depth.cols))
+          for (int k = 0; k <= steps; ++k) {  // integrate's blocks
+            const double z = d - trunc + 2 * trunc * k / steps;
+            if (z <= 0) continue;
+            int64_t key;
+            const Eigen::Array3d b = ((T * (ray * z)).array() / block_size).floor();
+            if ((b.abs() < double(kKeyBias - 1)).all() && Impl::key_of(b.cast<int>(), key))
+              blocks.insert(key);
+          }
+        if (v % kUnitSamplingStride == 0 && u % kUnitSamplingStride == 0) {  // Open3D's units
+          const Eigen::Vector3d p = T * (ray * double(d));
+          const Eigen::Array3d lo = ((p.array() - trunc) / unit_size).floor(),
+                               hi = ((p.array() + trunc) / unit_size).floor();
+          if (!((lo.abs() < double(kKeyBias - 1)).all() && (hi.abs() < double(kKeyBias - 1)).all()))
+            continue;  // integrate names the point
+          for (int x = int(lo[0]); x <= int(hi[0]); ++x)
+            for (int y = int(lo[1]); y <= int(hi[1]); ++y)
+              for (int z = int(lo[2]); z <= int(hi[2]); ++z) {
+                int64_t key;
+                if (Impl::key_of({x, y, z}, key)) units.insert(key);
+              }
+        }
+      }
+    }
+  }
+  VolumeStatistics s;
+  s.tsdf_units = int64_t(units.size());
+  s.tsdf_voxels = s.tsdf_units * int64_t(kUnitResolution) * kUnitResolution * kUnitResolution;
+  s.tsdf_bytes = tsdf_bytes_of(s.tsdf_units);
+  s.label_blocks = int64_t(blocks.size());
+  s.label_bytes = label_bytes_of(s.label_blocks, classes);
+  s.allocated_m3 = double(s.label_blocks) * std::pow(block_size, 3);
   return s;
 }
 

@@ -70,6 +70,14 @@ class SemanticVolume {
   // Observed voxels by argmax class (index 0..K-1).
   std::vector<int64_t> class_voxels() const;
   VolumeStatistics statistics() const;
+  // The statistics integrating `views` (probabilities unused) would end with, counted
+  // without allocating anything: the label blocks and Open3D units each view touches, by
+  // the same sampling as integrate (ours) and as Open3D's ScalableTSDFVolume (every 4th
+  // pixel, the units within the truncation of its point). Counting stops once the bytes
+  // pass `stop_above` (the result is then a lower bound above it).
+  static VolumeStatistics predict_statistics(const std::vector<MapView>& views,
+                                             const VolumeOptions& options, int classes,
+                                             int64_t stop_above = INT64_MAX);
   int classes() const { return K_; }
   const VolumeOptions& options() const { return options_; }
 

@@ -55,6 +55,11 @@ class ScriptPredictor : public Predictor {
                                e.what_without_backtrace() + ")");
     }
     if (known) info_ = *known;
+    try {
+      info_.validate();  // class names against num_classes, sizes, variant
+    } catch (const std::exception& e) {
+      throw std::runtime_error(path + ": its model info is inconsistent: " + e.what());
+    }
     if (!is_frozen(module_)) {
       module_.to(device_);
       module_.eval();

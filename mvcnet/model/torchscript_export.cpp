@@ -4,11 +4,15 @@
 #include <torch/csrc/jit/frontend/sugared_value.h>
 #include <torch/csrc/jit/frontend/tracer.h>
 
+#include <caffe2/serialize/inline_container.h>
+
 #include <algorithm>
+#include <fstream>
 #include <sstream>
 #include <unordered_map>
 
 #include "mvcnet/io/atomic_file.h"
+#include "mvcnet/io/zip_integrity.h"
 
 namespace mvcnet::model {
 namespace {
@@ -24,6 +28,9 @@ struct OpsResolver : torch::jit::Resolver {
     return torch::jit::nativeResolver()->resolveValue(name, m, loc);
   }
 };
+
+// The extra record naming the tool that wrote an export.
+constexpr const char* kWriterRecord = "mvcnet_writer";
 
 constexpr const char* kForward = R"JIT(
 def forward(self, rgb: Tensor, depth: Tensor) -> Tensor:
@@ -121,12 +128,34 @@ void define_fuse(torch::jit::Module& module) {
 }
 
 void save_torchscript(FuseNet& net, const ModelInfo& info, const std::string& path,
-                      InferenceGraph graph) {
+                      InferenceGraph graph, const std::string& writer) {
+  for (const auto& p : net->parameters())
+    if (p.scalar_type() != torch::kFloat)
+      throw std::runtime_error(path + ": exports are float32, the network's weights are " +
+                               std::string(c10::toString(p.scalar_type())) +
+                               " (convert with model::move_to first); nothing written");
   auto module = export_torchscript(net, info);
   if (graph == InferenceGraph::frozen) module = freeze_for_inference(module);
   std::ostringstream bytes;
-  module.save(bytes);
+  module.save(bytes, {{kWriterRecord, writer}});
   io::write_bytes_atomically(path, bytes.str());
+}
+
+bool is_export_written_by(const std::string& path, const std::string& writer) {
+  try {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return false;
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    io::check_zip_integrity(bytes, path);  // LibTorch's reader trusts what it reads
+    std::istringstream stream(bytes);
+    caffe2::serialize::PyTorchStreamReader reader(&stream);
+    const std::string record = std::string("extra/") + kWriterRecord;
+    if (!reader.hasRecord(record)) return false;
+    const auto [data, size] = reader.getRecord(record);
+    return std::string(static_cast<const char*>(data.get()), size) == writer;
+  } catch (const std::exception&) {
+    return false;
+  }
 }
 
 }  // namespace mvcnet::model

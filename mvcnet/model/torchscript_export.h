@@ -35,7 +35,15 @@ void define_fuse(torch::jit::Module& module);
 // export_torchscript, frozen for inference unless `graph` is plain, and an atomic save.
 // A frozen file loads on any device with torch.jit.load(path, map_location) but cannot be
 // trained or moved with .to(); the plain one can.
+// The archive records `writer` (extra/mvcnet_writer) so that a tool can tell its own
+// earlier output from any other file before replacing it. Exports are float32: a float64
+// network is refused (model::move_to it first).
 void save_torchscript(FuseNet& net, const ModelInfo& info, const std::string& path,
-                      InferenceGraph graph = InferenceGraph::frozen);
+                      InferenceGraph graph = InferenceGraph::frozen,
+                      const std::string& writer = "mvcnet");
+
+// Whether `path` is an intact TorchScript archive that save_torchscript wrote for
+// `writer`. Never throws: any other file (or none) is false.
+bool is_export_written_by(const std::string& path, const std::string& writer);
 
 }  // namespace mvcnet::model

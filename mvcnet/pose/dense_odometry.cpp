@@ -606,14 +606,11 @@ RgbdFrame RgbdFrame::from_bgr(const cv::Mat& bgr, const cv::Mat& depth,
   cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
   gray.convertTo(frame.intensity, CV_32F, 1.0 / 255.0);
   frame.depth = depth.clone();
-  int valid_pixels = 0;
   for (int v = 0; v < frame.depth.rows; ++v)
     for (int u = 0; u < frame.depth.cols; ++u) {
       float& z = frame.depth.at<float>(v, u);
       if (!std::isfinite(z) || z < 0) z = 0;  // NaN, inf and negative depth are missing
-      valid_pixels += z > 0;
     }
-  if (valid_pixels == 0) throw std::invalid_argument("RgbdFrame: 'depth' has no valid pixel");
   return frame;
 }
 

@@ -85,8 +85,9 @@ struct RgbdFrame {
   geometry::Pinhole camera;
   double time = 0;         // seconds, of the colour image
   double depth_delay = 0;  // seconds from the colour image to the depth image (0 = in sync)
-  // From an 8-bit BGR image and metric depth; validates sizes and values (errors name
-  // the argument: mismatched sizes, no valid depth, non-finite values).
+  // From an 8-bit BGR image and metric depth; validates sizes (errors name the argument).
+  // Non-finite and negative depth is missing; a frame with no depth at all is valid
+  // input: tracking against it fails (too few points), and mvcnet-track counts it.
   static RgbdFrame from_bgr(const cv::Mat& bgr, const cv::Mat& depth,
                             const geometry::Pinhole& camera);
 };

@@ -52,7 +52,7 @@ std::vector<int> keyframe_indices(const TrackDatasetOptions& o, const data::TumD
   std::ifstream f(o.keyframes_file);
   if (!f) throw std::runtime_error(o.keyframes_file + ": cannot open the keyframe list");
   std::string line;
-  int number = 0;
+  int number = 0, previous_line = 0;
   while (std::getline(f, line)) {
     ++number;
     if (line.empty() || line[0] == '#') continue;
@@ -67,7 +67,18 @@ std::vector<int> keyframe_indices(const TrackDatasetOptions& o, const data::TumD
     if (best < 0 || std::abs(d.frames[best].rgb_time - t) > 0.02)
       throw std::runtime_error(o.keyframes_file + ":" + std::to_string(number) +
                                ": no frame at timestamp " + data::format_timestamp(t));
+    // One keyframe per frame, in time order: a repeat would be counted twice but give
+    // one sequence file and one graph node.
+    if (!keys.empty() && best <= keys.back())
+      throw std::runtime_error(o.keyframes_file + ":" + std::to_string(number) + ": timestamp " +
+                               data::format_timestamp(t) +
+                               (best == keys.back()
+                                    ? " is the frame of line " + std::to_string(previous_line) +
+                                          " again (each keyframe is listed once)"
+                                    : " comes before line " + std::to_string(previous_line) +
+                                          "'s (keyframes are listed in time order)"));
     keys.push_back(best);
+    previous_line = number;
   }
   return keys;
 }
@@ -76,9 +87,18 @@ std::vector<int> keyframe_indices(const TrackDatasetOptions& o, const data::TumD
 
 RgbdFrame read_tum_frame(const data::TumDataset& d, size_t i) {
   const auto& f = d.frames.at(i);
-  RgbdFrame frame = RgbdFrame::from_bgr(
-      io::read_color((fs::path(d.dir) / f.rgb).string()),
-      io::read_depth((fs::path(d.dir) / f.depth).string(), d.depth_scale), d.camera);
+  const std::string rgb = (fs::path(d.dir) / f.rgb).string(),
+                    depth = (fs::path(d.dir) / f.depth).string();
+  RgbdFrame frame;
+  try {
+    frame =
+        RgbdFrame::from_bgr(io::read_color(rgb), io::read_depth(depth, d.depth_scale), d.camera);
+  } catch (const std::invalid_argument& e) {
+    // Sizes that disagree with the camera (camera.yaml, or the intrinsics' default).
+    throw std::runtime_error(rgb + " and " + depth + " (the frame at " +
+                             data::format_timestamp(f.rgb_time) + ", camera from " +
+                             d.intrinsics_source + "): " + e.what());
+  }
   frame.time = f.rgb_time;
   frame.depth_delay = f.depth_time - f.rgb_time;
   return frame;
@@ -138,6 +158,16 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
   const auto d = data::read_tum_dataset(o.dataset);
   if (d.frames.size() < 2)
     throw std::runtime_error(o.dataset + ": needs at least two associated frames");
+  if (!o.evaluate.empty()) {
+    // A ground truth that matches no frame would score 0 mm, a perfect score: refused
+    // before anything is tracked.
+    Trajectory stamps;
+    for (const auto& f : d.frames) stamps.push_back({f.rgb_time, geometry::Pose::Identity()});
+    if (absolute_trajectory_error(stamps, data::read_tum_trajectory(o.evaluate)).matched < 2)
+      throw std::runtime_error("--evaluate " + o.evaluate + ": its poses match fewer than 2 of " +
+                               o.dataset + "'s " + std::to_string(d.frames.size()) +
+                               " frame timestamps: another recording's ground truth?");
+  }
   fs::create_directories(fs::path(o.out) / "sequences");
   FrameCache cache(d);
   TrackDatasetSummary s;
@@ -198,9 +228,10 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
       // A graph that cannot be built (an edge the optimiser refuses) costs the graph, not
       // the tracking: the chain is kept and the reason recorded.
       graph_status = std::string("error: ") + e.what();
-      spdlog::warn("{}: the keyframe pose graph was not optimised ({}); the chained odometry "
-                   "is kept",
-                   o.dataset, e.what());
+      spdlog::warn(
+          "{}: the keyframe pose graph was not optimised ({}); the chained odometry "
+          "is kept",
+          o.dataset, e.what());
     }
     s.graph_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - g0).count();
   }
@@ -250,24 +281,24 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
                           .set("valid_ratio", edge.valid_ratio)
                           .set("cost", graph.result.edge_costs.at(e)));
     }
-    io::write_text_atomically((fs::path(o.out) / "pose_graph.json").string(),
-                              io::Json::object()
-                                      .set("enabled", o.tracker.graph.enabled)
-                                      .set("pose_format", "tx ty tz qx qy qz qw (camera to world)")
-                                      .set("edge_indices",
-                                           "positions in 'keyframes' (their frames: *_frame)")
-                                      .set("termination", graph_status)
-                                      .set("report", graph.result.report)
-                                      .set("iterations", int64_t(graph.result.iterations))
-                                      .set("initial_cost", graph.result.initial_cost)
-                                      .set("final_cost", graph.result.final_cost)
-                                      .set("loop_candidates", int64_t(graph.loop_candidates))
-                                      .set("loops_rejected", int64_t(graph.loops_rejected))
-                                      .set("seconds", s.graph_seconds)
-                                      .set("keyframes", keyframes_json)
-                                      .set("edges", edges_json)
-                                      .dump(2) +
-                                  "\n");
+    io::write_text_atomically(
+        (fs::path(o.out) / "pose_graph.json").string(),
+        io::Json::object()
+                .set("enabled", o.tracker.graph.enabled)
+                .set("pose_format", "tx ty tz qx qy qz qw (camera to world)")
+                .set("edge_indices", "positions in 'keyframes' (their frames: *_frame)")
+                .set("termination", graph_status)
+                .set("report", graph.result.report)
+                .set("iterations", int64_t(graph.result.iterations))
+                .set("initial_cost", graph.result.initial_cost)
+                .set("final_cost", graph.result.final_cost)
+                .set("loop_candidates", int64_t(graph.loop_candidates))
+                .set("loops_rejected", int64_t(graph.loops_rejected))
+                .set("seconds", s.graph_seconds)
+                .set("keyframes", keyframes_json)
+                .set("edges", edges_json)
+                .dump(2) +
+            "\n");
   }
 
   // Keyframe sequences.

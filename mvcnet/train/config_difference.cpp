@@ -6,6 +6,8 @@
 #include <map>
 #include <set>
 
+#include "mvcnet/config/yaml_file.h"
+
 namespace mvcnet::train {
 namespace {
 
@@ -54,7 +56,8 @@ std::string config_difference(const std::string& a, const std::string& b) {
     const std::string tx = text_of(x), ty = text_of(y);
     return tx == ty ? "" : "key '" + path + "': " + tx + " in the run, " + ty + " now";
   };
-  const YAML::Node x = YAML::Load(a), y = YAML::Load(b);
+  const YAML::Node x = config::load_yaml_text(a, "the run's config"),
+                   y = config::load_yaml_text(b, "the config now");
   return diff(x, y, "");
 }
 

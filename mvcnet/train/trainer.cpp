@@ -2,6 +2,7 @@
 
 #include <ATen/Parallel.h>
 #include <spdlog/spdlog.h>
+#include <opencv2/core.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -9,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -17,9 +19,11 @@
 #include "mvcnet/data/synth/random.h"
 #include "mvcnet/dist/replica_check.h"
 #include "mvcnet/io/atomic_file.h"
+#include "mvcnet/io/image_io.h"
 #include "mvcnet/io/json.h"
 #include "mvcnet/io/output_paths.h"
 #include "mvcnet/io/progress.h"
+#include "mvcnet/io/sequence_file.h"
 #include "mvcnet/model/device.h"
 #include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/model/torchscript_export.h"
@@ -65,6 +69,9 @@ torch::Tensor class_weights_of(const data::SequenceDataset& d, int64_t K) {
     for (int64_t k = 1; k <= K; ++k)
       if (c[k] > 0) pixels[k - 1] += double(c[k]), image_pixels[k - 1] += total;
   }
+  if (std::all_of(pixels.begin(), pixels.end(), [](double p) { return p == 0; }))
+    throw std::runtime_error("data.train: the " + std::to_string(d.size()) +
+                             " training keyframes hold no labelled pixel (every label is 0, void)");
   return model::median_frequency_weights(pixels, image_pixels);
 }
 
@@ -131,7 +138,19 @@ std::unique_ptr<data::SequenceDataset> dataset_of(const std::vector<std::string>
   if (files.empty())
     throw std::runtime_error(std::string(key) + ": no sequence files found (split '" + split +
                              "')");
-  return std::make_unique<data::SequenceDataset>(files, info.width, info.height);
+  auto set = std::make_unique<data::SequenceDataset>(files, info.width, info.height);
+  // One entry per keyframe: a folder given twice, or a copied sequence file, would weigh
+  // its keyframes double.
+  std::map<std::string, std::string> names;
+  for (int64_t i = 0; i < set->size(); ++i) {
+    const auto name = io::keyframe_name(set->file(i), set->sequence(i));
+    if (const auto [at, fresh] = names.emplace(name, set->file(i)); !fresh)
+      throw std::runtime_error(std::string(key) + ": " + set->file(i) + " and " + at->second +
+                               " both hold keyframe '" + name +
+                               "' (a folder given twice, or a copied sequence file): each "
+                               "keyframe is trained on once");
+  }
+  return set;
 }
 
 }  // namespace
@@ -258,6 +277,41 @@ void Trainer::together(const std::string& what, const std::function<void()>& pha
 
 Trainer::~Trainer() = default;
 
+std::vector<fs::path> check_run_folder(const TrainConfig& config, bool resume, bool check_lock) {
+  const fs::path out(config.output);
+  const std::string last = (out / "checkpoints" / "last.pt").string();
+  for (const auto& [folders, key] :
+       {std::pair{&config.train, "data.train"}, {&config.val, "data.val"}})
+    for (const auto& folder : *folders)
+      io::check_not_input(out.string(), "run.output", {folder, key});
+  if (fs::exists(out) && !fs::is_directory(out))
+    throw std::runtime_error(config.output + " (run.output): exists and is not a folder");
+  if (check_lock) io::check_not_locked(out.string(), "run.output");
+  if (!resume && fs::exists(last))
+    throw std::runtime_error(config.output + ": holds a run already (" + last +
+                             "); pass --resume to continue it or choose another run.output");
+  if (resume && !fs::exists(last))
+    throw std::runtime_error(config.output + ": nothing to resume (no " + last + ")");
+  // A fresh run starts in an empty folder: files of another run (a best.pt, a model.pt)
+  // would otherwise be mixed with this one's, or exported as its result. What a run
+  // writes before its first checkpoint (it was stopped before one) is replaced.
+  std::vector<fs::path> old;
+  if (resume || !fs::exists(out)) return old;
+  static const std::set<std::string> replaced = {"config.resolved.yaml", "metrics.jsonl",
+                                                 "curves.png"};
+  for (const auto& entry : fs::directory_iterator(out)) {
+    const std::string name = entry.path().filename().string();
+    if (name == ".lock" || name == "logs") continue;  // ours, the launcher's (this run)
+    if (replaced.count(name) || (name == "checkpoints" && fs::is_empty(entry.path()))) {
+      old.push_back(entry.path());
+      continue;
+    }
+    throw std::runtime_error(config.output + ": is not empty (" + entry.path().string() +
+                             "); choose another run.output or remove it");
+  }
+  return old;
+}
+
 // Locks the run folder for this run; refuses to overwrite a run (or to resume a missing
 // one); creates the folders and removes the temporary files a killed run left.
 void Trainer::prepare_run_folder() {
@@ -265,39 +319,15 @@ void Trainer::prepare_run_folder() {
   out_ = out.string();
   last_path_ = (checkpoints / "last.pt").string();
   best_path_ = (checkpoints / "best.pt").string();
-  if (!world_->leader()) return;  // rank 0 alone writes the run folder
-  for (const auto& [folders, key] :
-       {std::pair{&config_.train, "data.train"}, {&config_.val, "data.val"}})
-    for (const auto& folder : *folders) io::check_not_input(out_, "run.output", {folder, key});
+  if (!world_->leader()) return;               // rank 0 alone writes the run folder
+  check_run_folder(config_, options_.resume);  // before the lock creates the folder
   lock_.emplace(out_, "run.output");
   for (const auto& folder : {out, checkpoints})
     for (const auto& name : io::remove_stale_temporaries(folder.string()))
       spdlog::info("removed {}, left by a run that was stopped while writing it",
                    (folder / name).string());
-  if (!options_.resume && fs::exists(last_path_))
-    throw std::runtime_error(config_.output + ": holds a run already (" + last_path_ +
-                             "); pass --resume to continue it or choose another run.output");
-  // A fresh run starts in an empty folder: files of another run (a best.pt, a model.pt)
-  // would otherwise be mixed with this one's, or exported as its result. What a run
-  // writes before its first checkpoint (it was stopped before one) is replaced.
-  if (!options_.resume) {
-    static const std::set<std::string> replaced = {"config.resolved.yaml", "metrics.jsonl",
-                                                   "curves.png"};
-    std::vector<fs::path> old;
-    for (const auto& entry : fs::directory_iterator(out)) {
-      const std::string name = entry.path().filename().string();
-      if (name == ".lock" || name == "logs") continue;  // ours, the launcher's (this run)
-      if (replaced.count(name) || (name == "checkpoints" && fs::is_empty(entry.path()))) {
-        old.push_back(entry.path());
-        continue;
-      }
-      throw std::runtime_error(config_.output + ": is not empty (" + entry.path().string() +
-                               "); choose another run.output or remove it");
-    }
-    for (const auto& p : old) fs::remove_all(p);
-  }
-  if (options_.resume && !fs::exists(last_path_))
-    throw std::runtime_error(config_.output + ": nothing to resume (no " + last_path_ + ")");
+  for (const auto& p : check_run_folder(config_, options_.resume, /*check_lock=*/false))
+    fs::remove_all(p);
   fs::create_directories(checkpoints);
   // A validated run's best.pt is what it exports at the end: a damaged one is found now,
   // not after the remaining iterations.
@@ -318,12 +348,37 @@ void Trainer::load_data() {
   train_set_ = dataset_of(config_.train, config_.train_split, "data.train", config_.info);
   if (!config_.val.empty())
     val_set_ = dataset_of(config_.val, config_.val_split, "data.val", config_.info);
+  if (val_set_) {
+    std::set<std::string> trained;
+    for (int64_t i = 0; i < train_set_->size(); ++i)
+      trained.insert(io::keyframe_name(train_set_->file(i), train_set_->sequence(i)));
+    int64_t shared = 0;
+    for (int64_t i = 0; i < val_set_->size(); ++i)
+      shared += trained.count(io::keyframe_name(val_set_->file(i), val_set_->sequence(i)));
+    if (shared > 0)
+      spdlog::warn(
+          "data.val: {} of its {} keyframes are training keyframes too: the validation "
+          "(and the stopping rule) measure fit, not generalisation",
+          shared, val_set_->size());
+  }
+  // Every keyframe's labels within the class list, found now rather than at the step
+  // that first draws it (hours in, without the file's name).
+  const int64_t K = config_.info.options.num_classes;
   for (const auto* set : {train_set_.get(), val_set_.get()})
-    for (int64_t i = 0; set && i < set->size(); ++i)
-      if (set->sequence(i).keyframe_labels.empty())
+    for (int64_t i = 0; set && i < set->size(); ++i) {
+      const auto& s = set->sequence(i);
+      if (s.keyframe_labels.empty())
         throw std::runtime_error(set->file(i) + ": keyframe has no labels (" +
                                  (set == train_set_.get() ? "training" : "validation") +
                                  " needs them)");
+      double top = 0;
+      cv::minMaxLoc(io::read_labels(s.path(s.keyframe_labels)), nullptr, &top);
+      if (top > double(K))
+        throw std::runtime_error(s.path(s.keyframe_labels) + " (" + set->file(i) +
+                                 "): the keyframe's labels reach " + std::to_string(int(top)) +
+                                 ", the class list (data.classes) has " + std::to_string(K) +
+                                 " classes: labels 1.." + std::to_string(K) + " (0 = void)");
+    }
   sampler_ = std::make_unique<data::FrameSampler>(*train_set_, config_.sampler);
   if (sampler_->batches_per_epoch() < 1)
     throw std::runtime_error("data: " + std::to_string(train_set_->size()) +
@@ -595,7 +650,8 @@ void Trainer::export_model() {
   auto [export_net, info] = model::load_model_checkpoint(validated ? best_path_ : last_path_);
   export_net->eval();
   model::move_to(*export_net, torch::kCPU, torch::kFloat);  // exports are float32 (train.dtype)
-  model::save_torchscript(export_net, info, (out / "model.pt").string());
+  model::save_torchscript(export_net, info, (out / "model.pt").string(),
+                          model::InferenceGraph::frozen, "mvcnet-train");
   io::write_text_atomically(
       (out / "summary.json").string(),
       io::Json::object()

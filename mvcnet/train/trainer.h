@@ -9,6 +9,7 @@
 #include <torch/optim/optimizer.h>
 
 #include <chrono>
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -120,6 +121,15 @@ class Trainer {
 };
 
 TrainResult train(const TrainConfig& config, const TrainOptions& options);
+
+// The run folder's checks, writing nothing: run.output is no input folder, is not held
+// by another process, and holds no other run (a fresh run) or this run's last.pt
+// (--resume). The trainer's rank 0 applies them when it claims the folder; the --nproc
+// launcher before it creates run.output/logs. Returns the entries a fresh run replaces
+// (what a run that stopped before its first checkpoint left).
+// `check_lock` false: the caller holds the lock itself.
+std::vector<std::filesystem::path> check_run_folder(const TrainConfig& config, bool resume,
+                                                    bool check_lock = true);
 
 // Throws TrainingDiverged naming the iteration and the first scale (0 = 1/16 ... 4 = 1/1)
 // whose loss is NaN or infinite.

@@ -9,6 +9,7 @@
 
 #include "../common/documented_defaults.h"
 #include "mvcnet/config/config.h"
+#include "mvcnet/config/yaml_file.h"
 #include "mvcnet/pose/odometry_config.h"
 
 namespace mvcnet::test {
@@ -183,6 +184,32 @@ TEST_F(ConfigTest, FileErrorsNameTheFile) {
   const auto nobase = write("nobase.yaml", "base: missing.yaml\n");
   EXPECT_NE(error_of([&] { Config::load(nobase); }).find("missing.yaml: config file not found"),
             std::string::npos);
+}
+
+TEST_F(ConfigTest, ARepeatedKeyIsRefusedNamingFileKeyAndBothLines) {
+  // A second `train:` section used to replace the first silently (threads: 1 dropped).
+  const auto f =
+      write("twice.yaml", "train:\n  threads: 1\nmodel:\n  width: 4\ntrain:\n  lr: 0.1\n");
+  const auto msg = error_of([&] { Config::load(f); });
+  EXPECT_NE(msg.find(f), std::string::npos) << msg;
+  EXPECT_NE(msg.find("'train' is given twice (lines 1 and 5)"), std::string::npos) << msg;
+  // Nested, in a base file (named, not the including one), and in a --set value.
+  write("sub/base.yaml", "train:\n  lr: 0.1\n  lr: 0.2\n");
+  const auto top = write("top.yaml", "base: sub/base.yaml\n");
+  const auto nested = error_of([&] { Config::load(top); });
+  EXPECT_NE(nested.find("sub/base.yaml: key 'train.lr' is given twice (lines 2 and 3)"),
+            std::string::npos)
+      << nested;
+  auto c = Config::load(write("ok.yaml", "train:\n  lr: 0.1\n"));
+  const auto set = error_of([&] { c.set("train={lr: 1, lr: 2}"); });
+  EXPECT_NE(set.find("--set 'train={lr: 1, lr: 2}'"), std::string::npos) << set;
+  EXPECT_NE(set.find("'lr' is given twice"), std::string::npos) << set;
+  // The same key in two mappings of a list is not a repeat.
+  EXPECT_NO_THROW(config::load_yaml_text("- {a: 1}\n- {a: 2}\n", "list"));
+  EXPECT_THROW(config::load_yaml_text("- {a: 1, a: 2}\n", "list"), config::YamlError);
+  // The check can fail: a file without a repeat passes it.
+  EXPECT_NONFATAL_FAILURE(error_of([&] { Config::load(write("once.yaml", "train:\n  lr: 1\n")); }),
+                          "no ConfigError");
 }
 
 TEST_F(ConfigTest, TrackConfigDocumentsTheDefaults) {

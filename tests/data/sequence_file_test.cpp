@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <opencv2/imgcodecs.hpp>
 
 #include "mvcnet/io/image_io.h"
@@ -149,6 +150,23 @@ TEST(SequenceFile, ValidationErrorsNameTheFileAndTheField) {
   // (tests/fuzz/corpus/sequence/finding_non_utf8_path.yaml).
   expect_error(f.edited("depth: depth/", "depth: depth/\xff\x01"), "is not UTF-8 text");
   expect_error(f.edited("depth: depth/", "depth: \"depth/\\x01\"\n    #"), "is not UTF-8 text");
+  // One entry per frame (issue 29: a frame listed twice was fused twice), and no key twice.
+  for (const auto& [change, needle] :
+       std::vector<std::pair<std::function<void(io::Sequence&)>, std::string>>{
+           {[](io::Sequence& s) { s.frames[1].timestamp = s.frames[0].timestamp; },
+            "field 'frames[1].timestamp': repeats frames[0]"},
+           {[](io::Sequence& s) { s.frames[1].rgb = s.frames[0].rgb; },
+            "field 'frames[1].rgb': repeats frames[0]'s image"},
+           {[](io::Sequence& s) { s.frames[0].rgb = s.keyframe_rgb; }, "the keyframe itself"},
+           {[](io::Sequence& s) { s.frames[0].timestamp = s.keyframe_timestamp; },
+            "the keyframe itself"}}) {
+    auto repeated = f.seq;
+    change(repeated);
+    io::write_sequence(f.path(), repeated);
+    expect_error(f.path(), needle);
+  }
+  expect_error(f.edited("offset: -1", "offset: -1\n    offset: 1"),
+               "key 'frames[0].offset' is given twice (lines");
   // Cameras that cannot project, and depth scales that are not one.
   expect_error(f.edited("cx: 15.5", "cx: .nan"), "finite cx");
   expect_error(f.edited("fx: 50", "fx: .inf"), "finite fx");

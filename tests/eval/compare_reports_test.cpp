@@ -14,14 +14,39 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string report(const fs::path& dir, const std::string& name, const std::string& method,
-                   double miou, const std::string& extra = "") {
+                   double miou, const std::string& extra = "",
+                   const std::string& classes = "[\"bed\", \"books\"]") {
   const auto f = dir / (name + ".json");
-  std::ofstream(f) << "{\"method\": \"" << method << "\", \"sets\": {"
+  std::ofstream(f) << "{\"method\": \"" << method << "\", \"classes\": " << classes
+                   << ", \"sets\": {"
                    << "\"single\": {\"pixel_accuracy\": 0.5, \"class_accuracy\": 0.25, "
                    << "\"mean_iou\": " << miou << extra << "}, "
                    << "\"fused\": {\"pixel_accuracy\": 0.75, \"class_accuracy\": 0.5, "
                    << "\"mean_iou\": " << miou + 0.05 << "}}}\n";
   return f.string();
+}
+
+// Issue 29: reports over different class sets were averaged into one row.
+TEST(CompareReports, ReportsOfOtherClassSetsOrGivenTwiceAreRefused) {
+  const auto dir = fs::temp_directory_path() / "mvcnet_compare_classes_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const auto a = report(dir, "a", "MaxPool", 0.1);
+  const auto b = report(dir, "b", "MaxPool", 0.2, "", "[\"bed\", \"books\", \"ceiling\"]");
+  const auto c = report(dir, "c", "FuseNet", 0.2, "", "[\"bed\", \"chair\"]");
+  for (const auto& [files, needle] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+           {{a, b}, "b.json: its 3 classes are not those of"},
+           {{a, c}, "c.json: its 2 classes are not those of"},
+           {{a, (dir / "." / "a.json").string()}, "is given twice"}}) {
+    try {
+      eval::summarize_reports(files);
+      ADD_FAILURE() << "accepted " << needle;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_EQ(eval::summarize_reports({a, report(dir, "d", "MaxPool", 0.3)})[0].runs, 2);
+  fs::remove_all(dir);
 }
 
 TEST(CompareReports, MethodsAreGroupedWithMeanAndSampleStandardDeviation) {

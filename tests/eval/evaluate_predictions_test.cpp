@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "mvcnet/eval/class_names.h"
 #include "mvcnet/eval/evaluation_report.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/json.h"
@@ -107,6 +108,63 @@ TEST_F(EvaluateTest, GroundTruthIsResizedToThePredictions) {
   EXPECT_DOUBLE_EQ(ev.sets[0].scores.pixel_accuracy, 12.0 / 15);
 }
 
+// Issue 29: ground truth of another size was resized with OpenCV's top-left nearest
+// rule, where fusion and training use the pixel centre (data::resize_nearest), so a
+// perfect prediction scored below 100 %. At a third of the size, each prediction pixel's
+// centre is the centre of the middle one of 3 ground-truth pixels (label 2 here, hand
+// computed), where the top-left rule takes the first (label 1).
+TEST_F(EvaluateTest, GroundTruthIsResizedByThePipelinesRuleAndAnotherAspectIsRefused) {
+  cv::Mat gt(6, 12, CV_8U);
+  for (int y = 0; y < 6; ++y)
+    for (int x = 0; x < 12; ++x) gt.at<uint8_t>(y, x) = uint8_t(x % 3 == 1 && y % 3 == 1 ? 2 : 1);
+  for (const char* name : {"a", "b"}) {
+    io::write_png((dir_ / "gt" / (std::string(name) + ".png")).string(), gt);
+    for (const char* set : {"single", "fused"})
+      io::write_png((dir_ / "pred" / set / (std::string(name) + ".png")).string(),
+                    cv::Mat(2, 4, CV_8U, cv::Scalar(2)));
+  }
+  const auto ev = eval::evaluate_predictions(o_);
+  EXPECT_TRUE(ev.resized_truth);
+  EXPECT_DOUBLE_EQ(ev.sets[0].scores.pixel_accuracy, 1.0);
+  EXPECT_DOUBLE_EQ(ev.sets[1].scores.mean_iou, 1.0);
+  io::write_png((dir_ / "gt/b.png").string(), cv::Mat(3, 8, CV_8U, cv::Scalar(2)));  // not 2:1
+  try {
+    eval::evaluate_predictions(o_);
+    ADD_FAILURE() << "accepted ground truth of another aspect ratio";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("gt/b.png: ground truth of 8x3 is another aspect ratio"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// Issue 29: a stopped mvcnet-fuse's folder (no summary.json, some keyframes) was scored
+// as if complete.
+TEST_F(EvaluateTest, AnUnfinishedOrAlteredFuseFolderIsRefused) {
+  std::ofstream(dir_ / "pred" / ".mvcnet-output") << "mvcnet-fuse\n";
+  auto message = [&] {
+    try {
+      eval::evaluate_predictions(o_);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message().find("an unfinished mvcnet-fuse output (no summary.json, 2 keyframes"),
+            std::string::npos)
+      << message();
+  std::ofstream(dir_ / "pred" / "summary.json") << "{\"keyframes\": 3}\n";
+  EXPECT_NE(message().find("single/ holds 2 predictions, its summary.json counts 3"),
+            std::string::npos)
+      << message();
+  std::ofstream(dir_ / "pred" / "summary.json") << "{\"keyframes\": 2}\n";
+  EXPECT_EQ(message(), "accepted");
+  // A folder of predictions not written by mvcnet-fuse needs no summary.
+  fs::remove(dir_ / "pred" / "summary.json");
+  fs::remove(dir_ / "pred" / ".mvcnet-output");
+  EXPECT_EQ(message(), "accepted");
+}
+
 TEST_F(EvaluateTest, ErrorsNameTheFile) {
   fs::remove(dir_ / "gt/b.png");
   try {
@@ -128,6 +186,26 @@ TEST_F(EvaluateTest, ErrorsNameTheFile) {
   }
   fs::remove(dir_ / "pred/fused/b.png");
   EXPECT_THROW(eval::evaluate_predictions(o_), std::runtime_error);  // b missing from fused/
+}
+
+// Issue 29: a class file with a repeated name wrote duplicate JSON keys, and '|' broke
+// report.md's table.
+TEST(ClassNames, ARepeatedNameOrABarIsRefusedNamingTheLine) {
+  const auto f = fs::temp_directory_path() / "mvcnet_class_names_test.txt";
+  auto message = [&](const std::string& text) {
+    std::ofstream(f) << text;
+    try {
+      return std::to_string(eval::class_names_from(f.string()).size());
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+  };
+  EXPECT_EQ(message("# mine\nbed\n\nchair\n"), "2");
+  EXPECT_NE(
+      message("bed\nchair\n bed \n").find(":3: class name 'bed' is given twice (lines 1 and 3)"),
+      std::string::npos);
+  EXPECT_NE(message("bed\nta|ble\n").find(":2: class name 'ta|ble'"), std::string::npos);
+  fs::remove(f);
 }
 
 TEST(Json, EscapesAndWritesNullForNonFinite) {

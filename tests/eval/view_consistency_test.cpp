@@ -120,7 +120,7 @@ class ConsistencyReportTest : public ::testing::Test {
            ("mvcnet_consistency_" +
             std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
-    for (const char* d : {"data", "pred/single", "pred/fused", "pred/views/room_0", "gt"})
+    for (const char* d : {"data", "pred/single", "pred/fused", "pred/views/room_0.000000", "gt"})
       fs::create_directories(dir_ / d);
     labels_ = pattern_labels();
     io::write_png((dir_ / "data/rgb.png").string(), cv::Mat(kH, kW, CV_8UC3, cv::Scalar(90)));
@@ -135,19 +135,23 @@ class ConsistencyReportTest : public ::testing::Test {
       io::SequenceFrame f;
       f.offset = offset;
       f.timestamp = offset;
-      f.rgb = "rgb.png", f.depth = "depth.png";
+      f.rgb = "rgb" + std::to_string(offset) + ".png",
+      f.depth = "depth.png";  // one image per frame
+      io::write_png((dir_ / "data" / f.rgb).string(), cv::Mat(kH, kW, CV_8UC3, cv::Scalar(90)));
       s.frames.push_back(f);
     }
-    sequence_ = (dir_ / "room_0.yaml").string();
+    // The keyframe's name (io::keyframe_name): its scene folder and its timestamp.
+    fs::create_directories(dir_ / "room" / "sequences");
+    sequence_ = (dir_ / "room" / "sequences" / "0.yaml").string();
     io::write_sequence(sequence_, s);
     // Fused labels: the keyframe's, but class 13 where the pattern has 6.
     fused_ = labels_.clone();
     fused_.setTo(13, labels_ == 6);
-    io::write_png((dir_ / "gt/room_0.png").string(), labels_);
-    io::write_png((dir_ / "pred/single/room_0.png").string(), labels_);
-    io::write_png((dir_ / "pred/fused/room_0.png").string(), fused_);
-    io::write_png((dir_ / "pred/views/room_0/0.png").string(), labels_);
-    io::write_png((dir_ / "pred/views/room_0/1.png").string(), permute(labels_));
+    io::write_png((dir_ / "gt/room_0.000000.png").string(), labels_);
+    io::write_png((dir_ / "pred/single/room_0.000000.png").string(), labels_);
+    io::write_png((dir_ / "pred/fused/room_0.000000.png").string(), fused_);
+    io::write_png((dir_ / "pred/views/room_0.000000/0.png").string(), labels_);
+    io::write_png((dir_ / "pred/views/room_0.000000/1.png").string(), permute(labels_));
     o_.pred = (dir_ / "pred").string();
     o_.gt = (dir_ / "gt").string();
     o_.out = (dir_ / "report").string();
@@ -173,7 +177,7 @@ TEST_F(ConsistencyReportTest, AveragesTheViewsForSingleAndFusedLabels) {
   ASSERT_LT(kept, 0.9);
   // The files named by mvcnet-fuse's summary.json ...
   std::ofstream(dir_ / "pred/summary.json")
-      << "{\"keyframes\": 1, \"sequence_files\": {\"room_0\": \"" << sequence_ << "\"}}\n";
+      << "{\"keyframes\": 1, \"sequence_files\": {\"room_0.000000\": \"" << sequence_ << "\"}}\n";
   auto ev = eval::evaluate_predictions(o_);
   ASSERT_TRUE(ev.consistency.has_value());
   EXPECT_EQ(ev.consistency->keyframes, 1);
@@ -208,16 +212,17 @@ TEST_F(ConsistencyReportTest, ErrorsNameTheFile) {
   };
   // No summary.json and no --sequences.
   auto e = error();
-  EXPECT_NE(e.find("no sequence file for keyframe 'room_0'"), std::string::npos) << e;
+  EXPECT_NE(e.find("no sequence file for keyframe 'room_0.000000'"), std::string::npos) << e;
   EXPECT_NE(e.find("--sequences"), std::string::npos) << e;
   // A view file named after no frame.
   o_.sequences = {sequence_};
-  io::write_png((dir_ / "pred/views/room_0/7.png").string(), labels_);
+  io::write_png((dir_ / "pred/views/room_0.000000/7.png").string(), labels_);
   e = error();
   EXPECT_NE(e.find("7.png: not named after a frame of " + sequence_), std::string::npos) << e;
-  fs::remove(dir_ / "pred/views/room_0/7.png");
+  fs::remove(dir_ / "pred/views/room_0.000000/7.png");
   // A view of another size.
-  io::write_png((dir_ / "pred/views/room_0/1.png").string(), cv::Mat(4, 4, CV_8U, cv::Scalar(1)));
+  io::write_png((dir_ / "pred/views/room_0.000000/1.png").string(),
+                cv::Mat(4, 4, CV_8U, cv::Scalar(1)));
   e = error();
   EXPECT_NE(e.find("1.png"), std::string::npos) << e;
   // No views at all: --sequences has nothing to do (an error); without it, no

@@ -30,6 +30,7 @@
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/map/build_map.h"
 #include "mvcnet/map/map_scores.h"
+#include "mvcnet/map/memory_estimate.h"
 #include "mvcnet/map/semantic_volume.h"
 
 namespace mvcnet {
@@ -524,6 +525,105 @@ TEST_F(BuildMapTest, BadInputGivesErrorsNamingTheFileOrOption) {
   o.scene = "";
   e = error_of(o);
   EXPECT_NE(e.find(v1_file), std::string::npos) << e;
+}
+
+// Issue 29: a 0.001 m voxel on 3 keyframes ran for minutes or ended in a bare
+// std::bad_alloc. What the map will take is counted from the keyframes first, by the
+// integration's own sampling (here against the built volume's own statistics, at
+// two voxel sizes), and a map above the bound is refused naming the estimate, the
+// bound and the key.
+TEST_F(BuildMapTest, TheMemoryIsCountedBeforeIntegratingAndAMapAboveTheBoundIsRefused) {
+  std::vector<map::DepthView> views;
+  for (const auto& f :
+       data::SequenceDataset::find_sequence_files({(world_ / "scene_000").string()})) {
+    const auto q = io::read_sequence(f);
+    views.push_back({io::read_depth(q.path(q.keyframe_depth), q.depth_scale), q.camera,
+                     Eigen::Isometry3d(*q.T_world_key)});
+  }
+  for (const double voxel : {0.04, 0.02}) {
+    auto o = options("estimate" + std::to_string(int(voxel * 100)));
+    o.evaluate = false;
+    o.map.volume.voxel_size = voxel;
+    map::build_map(o);
+    const auto json = YAML::LoadFile(o.out + "/summary.json");
+    const auto e = map::estimate_map_memory(views, o.map.volume, 13);
+    EXPECT_EQ(e.label_blocks, json["volume"]["label_blocks"].as<int64_t>()) << voxel;
+    EXPECT_EQ(e.tsdf_units, json["volume"]["tsdf_units"].as<int64_t>()) << voxel;
+    EXPECT_EQ(e.bytes, json["volume"]["bytes"].as<int64_t>()) << voxel;
+    // Counting stops at the bound: a lower bound above it.
+    const auto stopped = map::estimate_map_memory(views, o.map.volume, 13, e.bytes / 4);
+    EXPECT_GT(stopped.bytes, e.bytes / 4);
+    EXPECT_LE(stopped.bytes, e.bytes);
+  }
+  // Above the bound: refused before anything is integrated.
+  auto o = options("refused");
+  o.map.volume.voxel_size = 0.001;
+  o.map.max_memory_gb = 0.5;
+  const auto message = error_of(o);
+  EXPECT_NE(message.find("map.voxel_size=0.001"), std::string::npos) << message;
+  EXPECT_NE(message.find("more than the 0.50 GB available (map.max_memory_gb)"), std::string::npos)
+      << message;
+  EXPECT_NE(message.find("or larger would fit"), std::string::npos) << message;
+  EXPECT_FALSE(fs::exists(o.out + "/map.ply"));
+  EXPECT_GT(map::available_memory_bytes(), 0);
+}
+
+// Issue 29: unclear or silent answers on inputs that do not belong together.
+TEST_F(BuildMapTest, MismatchedInputsAreRefusedNamingTheFile) {
+  const auto files = data::SequenceDataset::find_sequence_files({(world_ / "scene_000").string()});
+  // A probabilities "file" that is a folder.
+  auto o = options("folder");
+  const auto npy = dir_ / "fused/probabilities" / (io::sequence_name(files[1]) + ".npy");
+  fs::rename(npy, dir_ / "aside.npy");
+  fs::create_directories(npy);
+  auto e = error_of(o);
+  EXPECT_NE(e.find(npy.string() + ": is not a file"), std::string::npos) << e;
+  fs::remove(npy);
+  fs::rename(dir_ / "aside.npy", npy);
+  // A map of another class count than the true mesh's 13 classes.
+  const fs::path other = dir_ / "fused20/probabilities";
+  fs::create_directories(other);
+  for (const auto& f : files) {
+    const auto q = io::read_sequence(f);
+    io::write_npy((other / (io::sequence_name(f) + ".npy")).string(),
+                  torch::full({20, q.camera.height, q.camera.width}, 1.0 / 20));
+  }
+  o = options("classes");
+  o.fused = (dir_ / "fused20").string();
+  e = error_of(o);
+  EXPECT_NE(e.find("the map has 20 classes"), std::string::npos) << e;
+  EXPECT_NE(e.find("mesh.ply is labelled with mvcnet-synth's 13"), std::string::npos) << e;
+  // A camera 1e7 m away (it was blamed on the probabilities), and a keyframe listed twice.
+  const fs::path far = dir_ / "far/scene_000/sequences";
+  fs::create_directories(far);
+  for (const auto& f : files) {
+    auto q = io::read_sequence(f);
+    if (f == files[1]) (*q.T_world_key)(0, 3) = 1e7;
+    q.dataset = fs::relative(q.dataset_dir, far).string();
+    io::write_sequence((far / fs::path(f).filename()).string(), q);
+  }
+  o = options("far");
+  o.sequences = {(dir_ / "far").string()};
+  e = error_of(o);
+  EXPECT_NE(e.find(fs::path(files[1]).filename().string() +
+                   ": field 'keyframe.T_world_key' puts the camera 10000000"),
+            std::string::npos)
+      << e;
+  fs::copy_file(world_ / "scene_000/sequences" / fs::path(files[0]).filename(),
+                far / "copied.yaml");
+  fs::copy_file(files[1], far / fs::path(files[1]).filename(),
+                fs::copy_options::overwrite_existing);
+  {
+    auto q = io::read_sequence(files[1]);
+    q.dataset = fs::relative(q.dataset_dir, far).string();
+    io::write_sequence((far / fs::path(files[1]).filename()).string(), q);
+    auto c = io::read_sequence(files[0]);
+    c.dataset = fs::relative(c.dataset_dir, far).string();
+    io::write_sequence((far / "copied.yaml").string(), c);
+  }
+  e = error_of(o);
+  EXPECT_NE(e.find("copied.yaml"), std::string::npos) << e;
+  EXPECT_NE(e.find("each keyframe is integrated once"), std::string::npos) << e;
 }
 
 TEST(MapConfigTest, ConfigsMapYamlDocumentsEveryDefaultAndBadValuesNameTheFile) {

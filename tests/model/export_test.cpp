@@ -233,6 +233,113 @@ TEST(ModelCheckpoint, RoundTripAndExportTool) {
   fs::remove_all(dir);
 }
 
+// Runs the export tool; returns its exit status, and its log in `log`.
+int run_export(const std::string& args, const fs::path& dir, std::string* log) {
+  const auto log_file = dir / "export_log.txt";
+  const std::string cmd =
+      std::string(MVCNET_EXPORT_TOOL) + " " + args + " > " + log_file.string() + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  std::ifstream in(log_file);
+  *log = std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return status;
+}
+
+std::string text_of(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// Issue 29: --out replaced any file (a user's, another run's model or last.pt). Only this
+// tool's own earlier export is replaced; nothing is written into a tool's output folder.
+TEST(ModelCheckpoint, ExportWritesOnlyANewFileOrItsOwnEarlierExport) {
+  auto info = info_for(13, 32, 48);
+  torch::manual_seed(5);
+  model::FuseNet net(info.options);
+  const auto dir = fs::temp_directory_path() / "mvcnet_export_out_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir / "run" / "checkpoints");
+  const auto ckpt = dir / "model.ckpt";
+  model::save_model_checkpoint(ckpt.string(), net, info);
+  std::string log;
+  const auto out = dir / "model.pt";
+  ASSERT_EQ(run_export("--checkpoint " + ckpt.string() + " --out " + out.string(), dir, &log), 0)
+      << log;
+  EXPECT_TRUE(model::is_export_written_by(out.string(), "mvcnet-export"));
+  EXPECT_FALSE(model::is_export_written_by(out.string(), "mvcnet-train"));
+  ASSERT_EQ(run_export("--checkpoint " + ckpt.string() + " --out " + out.string(), dir, &log), 0);
+  EXPECT_NE(log.find("replacing this tool's earlier export"), std::string::npos) << log;
+  // A user's file, another tool's model (even outside a run folder) and a folder: refused,
+  // left as they were.
+  std::ofstream(dir / "notes.txt") << "mine";
+  model::save_torchscript(net, info, (dir / "train_model.pt").string(),
+                          model::InferenceGraph::frozen, "mvcnet-train");
+  const auto train_bytes = text_of(dir / "train_model.pt");
+  for (const auto& [target, needle] : std::vector<std::pair<fs::path, std::string>>{
+           {dir / "notes.txt", "was not written by this tool"},
+           {dir / "train_model.pt", "was not written by this tool"},
+           {dir / "run", "is a folder"}}) {
+    EXPECT_NE(run_export("--checkpoint " + ckpt.string() + " --out " + target.string(), dir, &log),
+              0)
+        << target;
+    EXPECT_NE(log.find(needle), std::string::npos) << log;
+  }
+  EXPECT_EQ(text_of(dir / "notes.txt"), "mine");
+  EXPECT_EQ(text_of(dir / "train_model.pt"), train_bytes);
+  // Another run's folder (marked or locked), at any depth: its last.pt stays, nothing new.
+  std::ofstream(dir / "run" / ".mvcnet-output") << "mvcnet-train\n";
+  std::ofstream(dir / "run" / "checkpoints" / "last.pt") << "a run's checkpoint";
+  for (const auto& target : {dir / "run" / "checkpoints" / "last.pt", dir / "run" / "new.pt"}) {
+    EXPECT_NE(run_export("--checkpoint " + ckpt.string() + " --out " + target.string(), dir, &log),
+              0);
+    EXPECT_NE(log.find("the output folder of mvcnet-train"), std::string::npos) << log;
+  }
+  EXPECT_EQ(text_of(dir / "run" / "checkpoints" / "last.pt"), "a run's checkpoint");
+  EXPECT_FALSE(fs::exists(dir / "run" / "new.pt"));
+  fs::remove(dir / "run" / ".mvcnet-output");
+  std::ofstream(dir / "run" / ".lock") << "123\n";
+  EXPECT_NE(run_export("--checkpoint " + ckpt.string() + " --out " + (dir / "run/new.pt").string(),
+                       dir, &log),
+            0);
+  EXPECT_NE(log.find("a running tool"), std::string::npos) << log;
+  fs::remove_all(dir);
+}
+
+// Issue 29: a train.dtype float64 checkpoint could not be exported ("Input type (float)
+// and bias type (double) should be the same"). Exports are float32, frozen and plain.
+TEST(ModelCheckpoint, AFloat64CheckpointExportsAsFloat32) {
+  const int64_t H = 32, W = 48;
+  auto info = info_for(13, H, W);
+  torch::manual_seed(6);
+  model::FuseNet net(info.options);
+  model::move_to(*net, torch::kCPU, torch::kDouble);
+  net->eval();
+  const auto dir = fs::temp_directory_path() / "mvcnet_export_f64_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const auto ckpt = dir / "model.ckpt";
+  model::save_model_checkpoint(ckpt.string(), net, info);
+  // Refused by the library, not converted behind the caller's back.
+  EXPECT_THROW(model::save_torchscript(net, info, (dir / "direct.pt").string()),
+               std::runtime_error);
+  EXPECT_FALSE(fs::exists(dir / "direct.pt"));
+  torch::NoGradGuard no_grad;
+  const auto x = torch::rand({1, 3, H, W}, torch::kDouble);
+  const auto d = smooth_depth(1, H, W).to(torch::kDouble);
+  const auto want = net->forward(x, d).scores.back().to(torch::kFloat);
+  for (const std::string flag : {"", " --plain"}) {
+    const auto out = dir / ("model" + std::to_string(flag.size()) + ".pt");
+    std::string log;
+    ASSERT_EQ(
+        run_export("--checkpoint " + ckpt.string() + " --out " + out.string() + flag, dir, &log), 0)
+        << log;
+    EXPECT_NE(log.find("exported as float32"), std::string::npos) << log;
+    auto module = torch::jit::load(out.string());
+    const auto got = module.forward({x.to(torch::kFloat), d.to(torch::kFloat)}).toTensor();
+    EXPECT_LT((got - want).abs().max().item<double>(), 1e-3) << flag;
+  }
+  fs::remove_all(dir);
+}
+
 // Issue 14, found by the checkpoint fuzz target: LibTorch does not check its records'
 // CRC-32, and one changed byte in a TorchScript source record crashed its parser. Every
 // model file is checked first: a damaged one is refused naming the file and the record.

@@ -1,9 +1,23 @@
 mvcnet_test_suite(mvcnet_ops_tests mvcnet_ops_registered mvcnet_cpu_features)
 # The whole suite once more with CPU tensors on the composite path (the implementation
 # every other device runs): its analytic cases, gradchecks, ATen comparisons and
-# bad-input errors then check that path too.
+# bad-input errors then check that path too. Left out: the tests that choose their
+# paths themselves (MVCNET_SKIP_UNDER_COMPOSITE_SWITCH in every_path.h; they skip there):
+# keep this list and those tests in step.
+string(CONCAT MVCNET_OPS_PATH_CHOOSING_TESTS
+       "ChannelsLast.*:DegenerateSizes.*:SimdPaths.*:*/Composite.*"
+       ":CompositeOps.StochasticLabelPoolGivesTheKernelsLabelsForEverySeed"
+       ":CompositeOps.EmptyBatchesAndNonContiguousInputs")
 gtest_discover_tests(mvcnet_ops_tests TEST_PREFIX composite_on_cpu. DISCOVERY_TIMEOUT 60
+                     TEST_FILTER "-${MVCNET_OPS_PATH_CHOOSING_TESTS}"
                      PROPERTIES TIMEOUT 900 ENVIRONMENT MVCNET_OPS_COMPOSITE=1)
+# One process checks that every test left out does skip there (none passes: a test
+# that stopped skipping would otherwise silently miss the composite run).
+add_test(NAME composite_on_cpu.PathChoosingTestsSkip
+         COMMAND mvcnet_ops_tests "--gtest_filter=${MVCNET_OPS_PATH_CHOOSING_TESTS}")
+set_tests_properties(composite_on_cpu.PathChoosingTestsSkip PROPERTIES
+                     ENVIRONMENT MVCNET_OPS_COMPOSITE=1 TIMEOUT 900
+                     FAIL_REGULAR_EXPRESSION "\\[       OK \\]")
 
 if(MVCNET_PYTHON)
   add_test(NAME python_ops_roundtrip

@@ -25,6 +25,7 @@ void expect_same(const torch::Tensor& got, const torch::Tensor& want, OpsPath pa
 }
 
 TEST(ChannelsLast, WarpBilinearEqualsNchwForwardAndBackward) {
+  MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   on_every_path([](OpsPath path) {
     // 20 channels: one full block of 16 and a partial one (masked loads and stores).
     for (const int64_t C : {3, 16, 20}) {
@@ -63,6 +64,7 @@ torch::Tensor views_nhwc(const torch::Tensor& feats) {
 }
 
 TEST(ChannelsLast, ViewMaxPoolEqualsNchwForwardAndBackward) {
+  MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   on_every_path([](OpsPath path) {
     for (const int64_t C : {2, 20, 64}) {
       SCOPED_TRACE("C = " + std::to_string(C));

@@ -7,6 +7,7 @@
 
 #include <limits>
 
+#include "every_path.h"
 #include "mvcnet_ops/composite_on_cpu.h"
 #include "mvcnet_ops/ops.h"
 #include "test_scenes.h"
@@ -69,6 +70,7 @@ Scene random_scene(int64_t B, int64_t H, int64_t W, int64_t Hs, int64_t Ws, torc
 class Composite : public ::testing::TestWithParam<torch::Dtype> {};
 
 TEST_P(Composite, DepthWarpGridOnRandomScenes) {
+  MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   auto gen = at::detail::createCPUGenerator(11);
   for (int trial = 0; trial < 4; ++trial) {
     const auto s = random_scene(3, 17 + trial, 23, 19, 21 + 2 * trial, GetParam(), gen);
@@ -91,6 +93,7 @@ torch::Tensor random_grid(int64_t B, int64_t H, int64_t W, torch::Generator& gen
 }
 
 TEST_P(Composite, WarpBilinearAndItsGradientsOnRandomGrids) {
+  MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   auto gen = at::detail::createCPUGenerator(12);
   for (auto [Hs, Ws] : {std::pair<int64_t, int64_t>{9, 13}, {1, 7}, {6, 1}}) {
     auto src = torch::randn({2, 5, Hs, Ws}, gen, torch::kDouble).to(GetParam());
@@ -110,6 +113,7 @@ TEST_P(Composite, WarpBilinearAndItsGradientsOnRandomGrids) {
 }
 
 TEST_P(Composite, PoolGridAndItsGradient) {
+  MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   auto gen = at::detail::createCPUGenerator(13);
   for (int64_t factor : {1, 2, 3, 5, 40}) {
     auto grid = random_grid(2, 13, 17, gen, GetParam());
@@ -127,6 +131,7 @@ TEST_P(Composite, PoolGridAndItsGradient) {
 }
 
 TEST_P(Composite, ViewMaxPoolTiesNaNsInfinitiesAndGradient) {
+  MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   auto gen = at::detail::createCPUGenerator(14);
   // Few distinct values, so that ties between views are common.
   auto feats = (torch::randint(0, 4, {4, 2, 3, 9, 10}, gen) - 1.0).to(GetParam());
@@ -158,6 +163,7 @@ INSTANTIATE_TEST_SUITE_P(Float32AndFloat64, Composite,
                          ::testing::Values(torch::kFloat, torch::kDouble));
 
 TEST(CompositeOps, StochasticLabelPoolGivesTheKernelsLabelsForEverySeed) {
+  MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   auto gen = at::detail::createCPUGenerator(15);
   auto labels = torch::randint(0, 6, {3, 29, 31}, gen);
   labels.slice(1, 0, 8).slice(2, 0, 8).zero_();  // all-void blocks
@@ -176,6 +182,7 @@ TEST(CompositeOps, StochasticLabelPoolGivesTheKernelsLabelsForEverySeed) {
 }
 
 TEST(CompositeOps, EmptyBatchesAndNonContiguousInputs) {
+  MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   auto gen = at::detail::createCPUGenerator(16);
   const auto s = random_scene(2, 12, 14, 12, 14, torch::kFloat, gen);
   // Non-contiguous views of the same values: transposed copies, strided slices.

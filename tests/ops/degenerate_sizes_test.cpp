@@ -43,6 +43,7 @@ class Guarded {
 };
 
 TEST(DegenerateSizes, WarpBilinearOnSourcesOfZeroAndOneRowsOrColumns) {
+  MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   for (const auto dtype : {torch::kFloat, torch::kDouble})
     for (const auto& [Hs, Ws] : std::vector<std::pair<int64_t, int64_t>>{
              {0, 5}, {5, 0}, {1, 5}, {5, 1}, {1, 1}, {2, 1}, {1, 2}}) {
@@ -66,6 +67,7 @@ TEST(DegenerateSizes, WarpBilinearOnSourcesOfZeroAndOneRowsOrColumns) {
 }
 
 TEST(DegenerateSizes, PoolingFactorsBeyondAnySizeGiveOneCell) {
+  MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   const int64_t huge = std::numeric_limits<int64_t>::max();
   const auto grid = torch::rand({1, 3, 5, 2}) * 2 - 1;
   const auto valid = torch::ones({1, 3, 5}, torch::kBool);
@@ -82,6 +84,7 @@ TEST(DegenerateSizes, PoolingFactorsBeyondAnySizeGiveOneCell) {
 }
 
 TEST(DegenerateSizes, ViewIndicesOutOfRangeAreRefused) {
+  MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   const auto grad = torch::ones({1, 1, 1, 8});
   for (const int64_t bad : {int64_t(2), int64_t(1) << 32, int64_t(-2)})
     on_every_path([&] {

@@ -32,4 +32,18 @@ void on_every_path(F f) {
   cpu::set_simd_enabled(simd);
 }
 
+// The suite runs twice (tests/ops/CMakeLists.txt): as it is, and with the composite
+// switch on from the start (MVCNET_OPS_COMPOSITE=1), which sends every test that leaves
+// the path alone down the composite path. A test that sets the path itself (on_every_path,
+// kernel_and_composite, or the SIMD switch, which is moot on the composite path) would
+// only repeat the first run there, or compare the composite path with itself: it skips.
+// The second run's ctest registration leaves those tests out by name
+// (MVCNET_OPS_PATH_CHOOSING_TESTS there): keep both lists in step.
+#define MVCNET_SKIP_UNDER_COMPOSITE_SWITCH()                                           \
+  do {                                                                                 \
+    if (::mvcnet::ops::composite_on_cpu())                                             \
+      GTEST_SKIP() << "chooses its paths itself: under the composite switch it would " \
+                      "only repeat the default run";                                   \
+  } while (false)
+
 }  // namespace mvcnet::test

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include "double_backward.h"
 #include "mvcnet_ops/ops.h"
 
 namespace mvcnet::test {
@@ -59,6 +60,21 @@ TEST(PoolGrid, GradientSpreadsEvenlyOverValidBlocks) {
   EXPECT_TRUE(torch::allclose(analytic, expected, 1e-12, 1e-12));
   EXPECT_TRUE(torch::allclose(g.masked_select(v.unsqueeze(-1).expand_as(g)),
                               pooled.masked_select(v.unsqueeze(-1).expand_as(g)), 1e-12, 1e-12));
+}
+
+// pool_grid is linear: its gradient is linear in the coarse gradient, and create_graph
+// records it (border blocks of sizes not divisible by the factor included).
+TEST(PoolGrid, DoubleBackwardMatchesFiniteDifferencesFloat64) {
+  const auto grid = torch::rand({2, 5, 7, 2}, torch::kDouble) * 2 - 1;
+  const auto valid = torch::rand({2, 5, 7}) > 0.1;
+  for (const int64_t factor : {1, 3}) {
+    SCOPED_TRACE("factor " + std::to_string(factor));
+    const OpOfInputs op = [&](const std::vector<torch::Tensor>& x) {
+      return std::get<0>(ops::pool_grid(x[0], valid, factor));
+    };
+    expect_create_graph_gives_the_same_gradients(op, {grid}, torch::randn_like(op({grid})));
+    expect_gradgrad_matches_finite_differences(op, {grid}, 40 + factor);
+  }
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include "../reference/aten_reference.h"
+#include "every_path.h"
 #include "mvcnet_cpu/cpu_features.h"
 #include "mvcnet_ops/ops.h"
 
@@ -33,6 +34,7 @@ WarpResult warp_with_grads(const torch::Tensor& src, const torch::Tensor& grid,
 }
 
 TEST(SimdPaths, WarpBilinearAgreesWithPortablePathAndAten) {
+  MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   if (!cpu::simd_available())
     GTEST_SKIP() << "this CPU has no AVX2: only the portable path exists";
   auto gen = at::detail::createCPUGenerator(21);
@@ -66,6 +68,7 @@ TEST(SimdPaths, WarpBilinearAgreesWithPortablePathAndAten) {
 }
 
 TEST(SimdPaths, ViewMaxPoolAgreesWithPortablePath) {
+  MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   if (!cpu::simd_available())
     GTEST_SKIP() << "this CPU has no AVX2: only the portable path exists";
   auto feats = torch::randn({5, 2, 3, 7, 11});

@@ -2,6 +2,7 @@
 #include <torch/torch.h>
 
 #include "../reference/aten_reference.h"
+#include "double_backward.h"
 #include "mvcnet_ops/ops.h"
 
 namespace mvcnet::test {
@@ -82,6 +83,29 @@ TEST(ViewMaxPool, EmptyAndNonContiguousInputs) {
   auto valid = torch::rand({2, 3, 5, 6}) > 0.5;
   auto a = ops::view_max_pool(feats, valid), b = ops::view_max_pool(feats.contiguous(), valid);
   EXPECT_TRUE(torch::equal(std::get<0>(a), std::get<0>(b)));
+}
+
+// The gradient is linear in the pooled gradient (the winner is piecewise constant in
+// feats, as for ATen's max): create_graph records it, so gradient penalties work.
+TEST(ViewMaxPool, DoubleBackwardMatchesFiniteDifferencesFloat64) {
+  auto feats = torch::randn({3, 2, 2, 3, 4}, torch::kDouble);
+  auto valid = torch::rand({3, 2, 3, 4}) > 0.3;
+  valid.select(3, 0).select(2, 0).fill_(false);  // pixels no view sees
+  const OpOfInputs op = [&](const std::vector<torch::Tensor>& x) {
+    return std::get<0>(ops::view_max_pool(x[0], valid));
+  };
+  expect_create_graph_gives_the_same_gradients(op, {feats},
+                                               torch::randn({2, 2, 3, 4}, torch::kDouble));
+  expect_gradgrad_matches_finite_differences(op, {feats}, 31);
+  // A gradient penalty reaches the parameters upstream of feats.
+  auto scale = torch::ones({}, torch::kDouble).requires_grad_(true);
+  auto x = feats * scale;
+  auto g = torch::autograd::grad({std::get<0>(ops::view_max_pool(x, valid)).square().sum()}, {x},
+                                 {}, true, /*create_graph=*/true)[0];
+  auto d_scale = torch::autograd::grad({g.square().sum()}, {scale})[0];
+  const auto pooled = std::get<0>(ops::view_max_pool(feats, valid));
+  // g = 2 * scale * feats at the winner: d/d scale of sum(g^2) = 8 * sum(pooled^2).
+  EXPECT_NEAR(d_scale.item<double>(), 8 * pooled.square().sum().item<double>(), 1e-9);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 #include <torch/torch.h>
 
 #include "../reference/aten_reference.h"
+#include "double_backward.h"
 #include "mvcnet_ops/ops.h"
 #include "test_scenes.h"
 
@@ -116,6 +117,51 @@ TEST(WarpBilinear, EmptyBatchAndNonContiguousInputs) {
   EXPECT_TRUE(
       torch::equal(ops::warp_bilinear(src, grid, valid),
                    ops::warp_bilinear(src.contiguous(), grid.contiguous(), valid.contiguous())));
+}
+
+// With a grid that does not require grad (a depth_warp_grid output, the usual case), the
+// gradient w.r.t. src is linear in the output gradient and create_graph records it.
+TEST(WarpBilinear, DoubleBackwardWithRespectToSrcMatchesFiniteDifferencesFloat64) {
+  auto gen = at::detail::createCPUGenerator(6);
+  const auto src = torch::randn({2, 2, 4, 5}, gen, torch::kDouble);
+  const auto grid = random_grid(2, 3, 4, gen, torch::kDouble);
+  const auto valid = torch::rand({2, 3, 4}, gen) > 0.2;
+  const OpOfInputs op = [&](const std::vector<torch::Tensor>& x) {
+    return ops::warp_bilinear(x[0], grid, valid);
+  };
+  expect_create_graph_gives_the_same_gradients(op, {src},
+                                               torch::randn({2, 2, 3, 4}, gen, torch::kDouble));
+  expect_gradgrad_matches_finite_differences(op, {src}, 61);
+}
+
+// Through the grid, the second derivatives are not implemented: differentiating either
+// gradient w.r.t. anything that depends on the grid raises, naming the op, instead of
+// silently contributing nothing; first-order gradients under create_graph are unchanged.
+TEST(WarpBilinear, DoubleBackwardThroughTheGridRaisesNamingTheOp) {
+  auto gen = at::detail::createCPUGenerator(7);
+  const auto src = torch::randn({1, 2, 4, 5}, gen, torch::kDouble);
+  const auto grid = random_grid(1, 3, 4, gen, torch::kDouble);
+  const auto valid = torch::rand({1, 3, 4}, gen) > 0.2;
+  const OpOfInputs op = [&](const std::vector<torch::Tensor>& x) {
+    return ops::warp_bilinear(x[0], x[1], valid);
+  };
+  const auto w = torch::randn({1, 2, 3, 4}, gen, torch::kDouble);
+  expect_create_graph_gives_the_same_gradients(op, {src, grid}, w);
+  const std::vector<std::string> message{"mvcnet::warp_bilinear",
+                                         "double backward (create_graph=True) is not supported"};
+  auto s = src.clone().requires_grad_(true), g = grid.clone().requires_grad_(true);
+  auto weight = w.clone().requires_grad_(true);  // stands for whatever precedes the op
+  auto grads = first_order_grads(op, {s, g}, weight, true);
+  // A gradient penalty on either gradient.
+  expect_error_naming([&] { grads[0].square().sum().backward({}, /*retain_graph=*/true); },
+                      message);
+  expect_error_naming([&] { grads[1].square().sum().backward({}, /*retain_graph=*/true); },
+                      message);
+  expect_error_naming(
+      [&] { torch::autograd::grad({grads[0].sum()}, {g}, {}, /*retain_graph=*/true); }, message);
+  // Not through the grid: d grad_src / d grad_out works although grid requires grad.
+  const auto d_weight = torch::autograd::grad({grads[0].sum()}, {weight})[0];
+  EXPECT_TRUE(torch::allclose(d_weight, ops::warp_bilinear(torch::ones_like(src), grid, valid)));
 }
 
 }  // namespace

@@ -70,6 +70,32 @@ def main(library):
     a = ops.stochastic_label_pool(labels, 4, 0, 3)
     assert a.shape == (B, 4, 5) and torch.equal(a, ops.stochastic_label_pool(labels, 4, 0, 3))
 
+    # Double backward (create_graph=True): gradgradcheck where it is implemented, an
+    # error naming the op where it is not (through warp_bilinear's grid).
+    gd, vd = grid[:1, :3, :4].double(), valid[:1, :3, :4]
+    assert torch.autograd.gradgradcheck(
+        lambda s: ops.warp_bilinear(s, gd, vd),
+        (torch.randn(1, 2, 4, 5, dtype=torch.float64, requires_grad=True),),
+    )
+    assert torch.autograd.gradgradcheck(
+        lambda g: ops.pool_grid(g, fvalid[0, :1, :5, :5], 2)[0],
+        (torch.rand(1, 5, 5, 2, dtype=torch.float64, requires_grad=True),),
+    )
+    assert torch.autograd.gradgradcheck(
+        lambda f: ops.view_max_pool(f, fvalid[:, :1, :3, :3])[0],
+        (torch.randn(3, 1, 2, 3, 3, dtype=torch.float64, requires_grad=True),),
+    )
+    s2 = torch.randn(1, 2, 4, 5, dtype=torch.float64, requires_grad=True)
+    g2 = gd.clone().requires_grad_(True)
+    gs, gg = torch.autograd.grad(ops.warp_bilinear(s2, g2, vd).square().sum(), (s2, g2),
+                                 create_graph=True)
+    try:
+        (gs.square().sum() + gg.square().sum()).backward()
+    except RuntimeError as e:
+        assert "mvcnet::warp_bilinear: double backward" in str(e), str(e)
+    else:
+        raise AssertionError("double backward through the grid was accepted")
+
     # Errors surface as RuntimeError naming the argument.
     try:
         ops.warp_bilinear(src, grid.double(), valid)

@@ -109,6 +109,32 @@ TEST(Trainer, ResumeChecksTheConfigAndARunIsNotOverwritten) {
   EXPECT_THROW(run(tiny_config(fresh, "mono", {}, &yaml), yaml, true), std::runtime_error);
 }
 
+// Issue 29: a folder given twice weighed its keyframes double, and labels beyond the
+// class list ended in "median_frequency_weights: no class is present".
+TEST(Trainer, TrainingDataThatRepeatsKeyframesOrOutrunsTheClassesIsRefused) {
+  const auto out = run_dir("repeats");
+  std::string yaml;
+  auto message = [&](const train::TrainConfig& c) {
+    try {
+      run(c, yaml);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("trained");
+  };
+  const std::string world = tiny_world().string();
+  auto twice =
+      message(tiny_config(out, "mono", {"data.train=[" + world + ", " + world + "]"}, &yaml));
+  EXPECT_NE(twice.find("data.train: "), std::string::npos) << twice;
+  EXPECT_NE(twice.find("each keyframe is trained on once"), std::string::npos) << twice;
+  const auto classes = out.parent_path() / "three_classes.txt";
+  std::ofstream(classes) << "bed\nbooks\nceiling\n";
+  auto few =
+      message(tiny_config(run_dir("few"), "mono", {"data.classes=" + classes.string()}, &yaml));
+  EXPECT_NE(few.find("the keyframe's labels reach"), std::string::npos) << few;
+  EXPECT_NE(few.find("has 3 classes"), std::string::npos) << few;
+}
+
 // model.init: a MaxPool run fine-tuned from a Mono run starts from its weights (with a
 // learning rate of 1e-12 one step leaves them within 1e-9), at iteration 1 with a fresh
 // optimiser; a network of another width is refused naming the key and the tensor.

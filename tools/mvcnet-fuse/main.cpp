@@ -12,6 +12,7 @@
 #include "mvcnet/dist/environment.h"
 #include "mvcnet/dist/launcher.h"
 #include "mvcnet/fusion/fuse_sequences.h"
+#include "mvcnet/io/output_paths.h"
 #include "mvcnet/model/device.h"
 #include "mvcnet/model/heap_reuse.h"
 
@@ -66,6 +67,11 @@ int main(int argc, char** argv) {
       l.nproc = nproc;
       l.arguments = mvcnet::dist::arguments_without(argc, argv, "--nproc");
       l.log_dir = (std::filesystem::path(o.out) / "logs").string();
+      // Rank 0's checks of --out, before the launcher writes logs/ into it.
+      std::vector<mvcnet::io::InputPath> inputs;
+      for (const auto& s : o.sequences) inputs.push_back({s, "--sequences"});
+      inputs.push_back({model, "--model"});
+      mvcnet::io::check_output_folder(o.out, "--out", "mvcnet-fuse", inputs, {"logs"});
       return mvcnet::dist::launch_local(l);
     }
     at::set_num_threads(mvcnet::dist::threads_per_process(threads, env));

@@ -68,6 +68,14 @@ int main(int argc, char** argv) {
     l.nproc = nproc;
     l.arguments = mvcnet::dist::arguments_without(argc, argv, "--nproc");
     l.log_dir = (std::filesystem::path(config.output) / "logs").string();
+    l.append_logs = o.resume;
+    try {
+      // The ranks' checks of run.output, before the launcher writes logs/ into it.
+      mvcnet::train::check_run_folder(config, o.resume);
+    } catch (const std::exception& e) {
+      spdlog::error("{}", e.what());
+      return 2;
+    }
     try {
       return mvcnet::dist::launch_local(l);
     } catch (const std::exception& e) {

@@ -26,6 +26,7 @@ constexpr double kDepthScale = 5000;
 struct SceneLists {
   std::map<double, std::string> frames;  // timestamp -> "rgb/x.png depth/x.png"
   std::vector<std::string> keyframes;
+  std::set<double> keyframe_times;
 };
 
 }  // namespace
@@ -49,6 +50,11 @@ PrepareSummary prepare_nyu(const PrepareOptions& o) {
     const std::string raw_name = fs::path(f.raw_rgb).filename().string();
     const double t_key = raw_timestamp(raw_name);
     const std::string kts = data::format_timestamp(t_key);
+    // Two labelled frames of one raw timestamp would write one set of files.
+    if (!lists.keyframe_times.insert(t_key).second)
+      throw std::runtime_error(o.labeled + ": labelled frames of scene " + f.scene +
+                               " share the raw timestamp " + kts + " (frame " + std::to_string(i) +
+                               " and an earlier one): their files would overwrite each other");
     io::write_png((scene_dir / "rgb" / (kts + ".png")).string(), f.rgb);
     io::write_depth_png((scene_dir / "depth" / (kts + ".png")).string(),
                         f.depth_with_holes.empty() ? f.depth : f.depth_with_holes, kDepthScale);

@@ -41,12 +41,46 @@ std::tuple<at::Tensor, at::Tensor> pool_grid_autograd(const at::Tensor& grid,
   return {out[0], out[1]};
 }
 
-// The backward op is not differentiable itself (no double backward). Its Autograd
-// kernel only steps below autograd, as LibTorch's fallthrough does for CPU and CUDA
-// tensors; meta tensors have no such fallthrough and would fail without it.
+// Double backward. The backward is linear in grad_coarse (each fine cell of a valid
+// coarse cell takes its gradient over the cell count; valid is data): its adjoint is the
+// block mean of the incoming fine gradient on valid coarse cells, 0 on the others,
+// computed with pool_grid itself on an all-valid mask (differentiable again: any order
+// works). The derivative w.r.t. the grid is 0: pool_grid is linear.
+class PoolGridBackwardFunction : public torch::autograd::Function<PoolGridBackwardFunction> {
+ public:
+  static at::Tensor forward(AutogradContext* ctx, const at::Tensor& grad_coarse,
+                            const at::Tensor& valid_coarse, int64_t fine_height, int64_t fine_width,
+                            int64_t factor) {
+    ctx->set_materialize_grads(false);
+    ctx->save_for_backward({valid_coarse});
+    ctx->saved_data["factor"] = factor;
+    at::AutoDispatchBelowADInplaceOrView guard;
+    return pool_grid_backward(grad_coarse, valid_coarse, fine_height, fine_width, factor);
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grad_outputs) {
+    const auto& gg = grad_outputs[0];  // [B,H,W,2]
+    variable_list grads(5);
+    if (!gg.defined() || !ctx->needs_input_grad(0)) return grads;
+    const auto valid_coarse = ctx->get_saved_variables()[0];
+    const auto all_valid = at::ones(gg.sizes().slice(0, 3), valid_coarse.options());
+    const auto mean =
+        std::get<0>(mvcnet::ops::pool_grid(gg, all_valid, ctx->saved_data["factor"].toInt()));
+    grads[0] = mean.masked_fill(~valid_coarse.unsqueeze(3), 0);
+    return grads;
+  }
+};
+
+// The backward op's Autograd kernel: differentiable w.r.t. grad_coarse when the graph is
+// being recorded (create_graph=True); otherwise it only steps below autograd, as
+// LibTorch's fallthrough does for CPU and CUDA tensors (meta tensors have no such
+// fallthrough and would fail without it).
 at::Tensor pool_grid_backward_autograd(const at::Tensor& grad_coarse,
                                        const at::Tensor& valid_coarse, int64_t fine_height,
                                        int64_t fine_width, int64_t factor) {
+  if (at::GradMode::is_enabled() && grad_coarse.requires_grad())
+    return PoolGridBackwardFunction::apply(grad_coarse, valid_coarse, fine_height, fine_width,
+                                           factor);
   at::AutoDispatchBelowADInplaceOrView guard;
   return pool_grid_backward(grad_coarse, valid_coarse, fine_height, fine_width, factor);
 }
