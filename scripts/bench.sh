@@ -7,7 +7,8 @@
 # MALLOC_MMAP_THRESHOLD_ raised so freed memory is reused, as a long training run with
 # jemalloc/tcmalloc (or these variables) would. Both peers see the same setting.
 #
-# Usage: bash scripts/bench.sh [ops] [data] [odometry] [fuse] [train] [map] (default: all).
+# Usage: bash scripts/bench.sh [ops] [data] [odometry] [fuse] [train] [map] [dist_float32]
+# (default: all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${BUILD_DIR:-build}"
@@ -110,11 +111,21 @@ bench_map() {
   done
 }
 
+bench_dist_float32() {
+  echo
+  echo "== float32 drift: 2 processes x 3 images vs 1 x 6, and 1 process with 2 threads vs 1 (10 SGD steps; measured, not asserted) =="
+  # The tests assert the float64 equivalence (Variants/TwoRanksOfThree.*); in float32 the
+  # same comparison is limited by float32 itself, which this measures beside its peer.
+  cmake --build "$build" --target mvcnet_bench_dist_drift
+  "$build/bin/mvcnet_bench_dist_drift" --bin "$build/bin" \
+    --json "$build/bench/dist_float32.json"
+}
+
 sections=("$@")
-[[ ${#sections[@]} -gt 0 ]] || sections=(ops data odometry fuse train map)
+[[ ${#sections[@]} -gt 0 ]] || sections=(ops data odometry fuse train map dist_float32)
 for section in "${sections[@]}"; do
   case "$section" in
-    ops | data | odometry | fuse | train | map) "bench_$section" ;;
-    *) echo "scripts/bench.sh: unknown section '$section' (ops data odometry fuse train map)" >&2; exit 2 ;;
+    ops | data | odometry | fuse | train | map | dist_float32) "bench_$section" ;;
+    *) echo "scripts/bench.sh: unknown section '$section' (ops data odometry fuse train map dist_float32)" >&2; exit 2 ;;
   esac
 done

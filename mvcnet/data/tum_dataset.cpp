@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 #include <tuple>
@@ -21,6 +22,7 @@ namespace fs = std::filesystem;
 namespace {
 template <typename Fn>
 void for_each_line(const std::string& path, Fn&& fn) {
+  if (fs::is_directory(path)) throw std::runtime_error(path + ": is a folder, not a list");
   std::ifstream f(path);
   if (!f) throw std::runtime_error(path + ": cannot open");
   std::string line;
@@ -81,11 +83,22 @@ std::vector<std::pair<double, std::string>> read_tum_list(const std::string& pat
   for_each_line(path, [&](std::istringstream& s) {
     double t;
     std::string file;
-    if (!(s >> t >> file)) return false;
+    if (!(s >> t >> file) || !std::isfinite(t)) return false;
     out.emplace_back(t, file);
     return true;
   });
   std::sort(out.begin(), out.end());
+  // One entry per frame: a repeated timestamp (or image) would drop or double a frame.
+  for (size_t i = 1; i < out.size(); ++i)
+    if (out[i].first == out[i - 1].first)
+      throw std::runtime_error(path + ": timestamp " + format_timestamp(out[i].first) +
+                               " is listed twice (" + out[i - 1].second + ", " + out[i].second +
+                               ")");
+  std::map<std::string, double> seen;
+  for (const auto& [t, file] : out)
+    if (const auto [at, fresh] = seen.emplace(file, t); !fresh)
+      throw std::runtime_error(path + ": " + file + " is listed at two timestamps (" +
+                               format_timestamp(at->second) + " and " + format_timestamp(t) + ")");
   return out;
 }
 
@@ -180,6 +193,12 @@ TumDataset read_tum_dataset(const std::string& dir, double max_dt) {
   d.dir = dir;
   if (!fs::is_directory(dir)) throw std::runtime_error(dir + ": dataset folder does not exist");
   const fs::path cam = fs::path(dir) / "camera.yaml";
+  std::error_code ec;
+  if (fs::symlink_status(cam, ec).type() != fs::file_type::not_found &&
+      !fs::is_regular_file(cam, ec))
+    throw std::runtime_error(cam.string() +
+                             ": is not a readable file (a folder or a broken link): fix or "
+                             "remove it (without it the intrinsics come from the name rule)");
   if (fs::is_regular_file(cam)) {
     try {
       const auto y = config::load_yaml_file(cam);

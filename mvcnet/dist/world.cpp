@@ -98,7 +98,10 @@ std::shared_ptr<World> World::join(const Environment& env, const WorldOptions& o
   } catch (const std::exception& e) {
     throw std::runtime_error(me + ": cannot " + std::string(so.isServer ? "serve" : "reach") +
                              " the rendezvous store at " + where + " within " +
-                             seconds(w->timeout_) + ": " + what(e));
+                             seconds(w->timeout_) + ": " + what(e) +
+                             (so.isServer ? " (a second process with RANK=0, or another program on "
+                                            "MASTER_PORT? every process needs its own RANK)"
+                                          : ""));
   }
   // torchrun's agent store outlives a restart of the workers: every attempt gets its own
   // keys, as torch.distributed does.

@@ -5,11 +5,13 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <stdexcept>
 
 #include "mvcnet/config/yaml_file.h"
+#include "mvcnet/io/image_io.h"
 #include "mvcnet/io/json.h"
 #include "mvcnet/io/plot_bars.h"
 
@@ -32,11 +34,18 @@ struct Accumulator {
 struct SetAccumulator {
   Accumulator pixel, cls, iou, consistency;
   void add(const YAML::Node& set, const std::string& file) {
+    auto score = [&](const char* key) {
+      const double v = set[key].as<double>();
+      if (!(v >= 0 && v <= 1))
+        throw std::runtime_error(file + ": score '" + key + "' is " + std::to_string(v) +
+                                 ", not a share in [0, 1]");
+      return v;
+    };
     try {
-      pixel.add(set["pixel_accuracy"].as<double>());
-      cls.add(set["class_accuracy"].as<double>());
-      iou.add(set["mean_iou"].as<double>());
-      if (set["consistency"]) consistency.add(set["consistency"].as<double>());
+      pixel.add(score("pixel_accuracy"));
+      cls.add(score("class_accuracy"));
+      iou.add(score("mean_iou"));
+      if (set["consistency"]) consistency.add(score("consistency"));
     } catch (const YAML::Exception& e) {
       throw std::runtime_error(file + ": a prediction set without its scores (" + e.what() + ")");
     }
@@ -179,6 +188,25 @@ cv::Mat comparison_chart(const std::vector<MethodSummary>& methods) {
   panel("pixel accuracy (%)", &SetSummary::pixel_accuracy);
   panel("multi-view consistency (%)", &SetSummary::consistency);
   return io::plot_bars(panels, std::max(360, 90 * int(methods.size()) + 60));
+}
+
+bool is_comparison_output(const std::string& path) {
+  if (io::png_text(path, "Software") == "mvcnet-eval --compare") return true;
+  std::ifstream in(path, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string mark = kComparisonMark;
+  if (text.size() >= mark.size() && text.compare(text.size() - mark.size(), mark.size(), mark) == 0)
+    return true;
+  try {
+    const auto doc = config::load_yaml_text(text, path);
+    if (!doc.IsSequence() || doc.size() == 0) return false;
+    for (const auto& m : doc)
+      if (!m.IsMap() || m.size() != 4 || !m["method"] || !m["runs"] || !m["single"] || !m["fused"])
+        return false;
+    return true;
+  } catch (const std::exception&) {
+    return false;
+  }
 }
 
 }  // namespace mvcnet::eval

@@ -41,4 +41,11 @@ std::string comparison_json(const std::vector<MethodSummary>& methods);
 // error bars of one standard deviation.
 cv::Mat comparison_chart(const std::vector<MethodSummary>& methods);
 
+// The last line of a table file --compare writes, by which it knows its own file.
+inline constexpr const char* kComparisonMark = "<!-- written by mvcnet-eval --compare -->\n";
+
+// Whether `path` is one of --compare's own outputs: a table ending with kComparisonMark,
+// a chart whose PNG Software text is "mvcnet-eval --compare", or comparison_json's array.
+bool is_comparison_output(const std::string& path);
+
 }  // namespace mvcnet::eval

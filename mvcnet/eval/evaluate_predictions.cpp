@@ -48,44 +48,41 @@ std::map<std::string, std::string> truth_files(const std::string& gt) {
   return files;
 }
 
-// A folder mvcnet-fuse wrote is scored only when the run finished (its summary.json is
-// written last) and holds every keyframe the summary counts: a stopped run's first
-// keyframes are not the test set.
-void check_finished(
-    const std::string& pred,
-    const std::vector<std::pair<std::string, std::map<std::string, std::string>>>& sets) {
-  const fs::path dir(pred), summary = dir / "summary.json";
+}  // namespace
+
+std::vector<std::string> check_fuse_folder(const std::string& folder,
+                                           const std::map<std::string, size_t>& counts) {
+  const fs::path dir(folder), summary = dir / "summary.json";
   std::string owner;
   if (std::ifstream m(dir / ".mvcnet-output"); m) std::getline(m, owner);
   if (!fs::exists(summary)) {
     if (owner == "mvcnet-fuse")
-      throw std::runtime_error(pred + ": an unfinished mvcnet-fuse output (no summary.json, " +
-                               std::to_string(sets.front().second.size()) +
-                               " keyframes so far): the run was stopped; fuse again");
-    return;
+      throw std::runtime_error(
+          folder + ": an unfinished mvcnet-fuse output (no summary.json" +
+          (counts.empty() ? std::string()
+                          : ", " + std::to_string(counts.begin()->second) + " keyframes so far") +
+          "): the run was stopped; fuse again");
+    return {};
   }
-  YAML::Node s;
-  try {
-    s = config::load_yaml_file(summary);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(std::string(e.what()));
-  }
-  if (!s.IsMap() || !s["keyframes"]) return;  // not mvcnet-fuse's summary
+  const YAML::Node s = config::load_yaml_file(summary);
+  if (!s.IsMap() || !s["keyframes"]) return {};  // not mvcnet-fuse's summary
   int64_t keyframes = -1;
+  std::vector<std::string> classes;
   try {
     keyframes = s["keyframes"].as<int64_t>();
+    if (s["classes"]) classes = s["classes"].as<std::vector<std::string>>();
   } catch (const YAML::Exception&) {
-    throw std::runtime_error(summary.string() + ": 'keyframes' must be a count");
+    throw std::runtime_error(summary.string() +
+                             ": 'keyframes' must be a count and 'classes' a list of names");
   }
-  for (const auto& [name, files] : sets)
-    if (int64_t(files.size()) != keyframes)
-      throw std::runtime_error(pred + ": " + name + "/ holds " + std::to_string(files.size()) +
+  for (const auto& [name, n] : counts)
+    if (int64_t(n) != keyframes)
+      throw std::runtime_error(folder + ": " + name + "/ holds " + std::to_string(n) +
                                " predictions, its summary.json counts " +
                                std::to_string(keyframes) +
                                " keyframes: files were added or removed after the run");
+  return classes;
 }
-
-}  // namespace
 
 Evaluation evaluate_predictions(const EvaluateOptions& o) {
   const int64_t K = int64_t(o.class_names.size());
@@ -108,7 +105,16 @@ Evaluation evaluate_predictions(const EvaluateOptions& o) {
       if (!sets[i].second.count(name))
         throw std::runtime_error(o.pred + ": '" + name + "' is in " + sets[0].first +
                                  "/ but not in " + sets[i].first + "/");
-  check_finished(o.pred, sets);
+  std::map<std::string, size_t> counts;
+  for (const auto& [name, files] : sets) counts[name] = files.size();
+  const auto fused_classes = check_fuse_folder(o.pred, counts);
+  if (!fused_classes.empty() && fused_classes != o.class_names)
+    throw std::runtime_error(o.pred + ": its model's " + std::to_string(fused_classes.size()) +
+                             " classes (" + fused_classes.front() +
+                             ", ...; summary.json) are not "
+                             "the " +
+                             std::to_string(o.class_names.size()) + " of --classes (" +
+                             o.class_names.front() + ", ...): give the model's class list");
   const auto truth = truth_files(o.gt);
 
   Evaluation ev;

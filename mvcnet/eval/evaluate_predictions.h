@@ -47,6 +47,13 @@ struct Evaluation {
   std::optional<Consistency> consistency;  // when the predictions have views/
 };
 
+// A folder mvcnet-fuse wrote (its marker) is read only when finished: its summary.json,
+// written last, is there, and each set of `counts` (name -> files) holds as many as it
+// counts keyframes. Returns the model's class names the summary records (empty for
+// another folder, or a summary written before they were recorded).
+std::vector<std::string> check_fuse_folder(const std::string& folder,
+                                           const std::map<std::string, size_t>& counts);
+
 // Errors name the file: a prediction without ground truth, unreadable images, labels
 // above K, prediction sets with different images, views without their sequence file.
 Evaluation evaluate_predictions(const EvaluateOptions& options);

@@ -92,6 +92,7 @@ void write_summary(const FuseOptions& o, const FuseSummary& s, const model::Pred
                                     .set("processes", s.processes)
                                     .set("keyframes", s.keyframes)
                                     .set("labelled_keyframes", labelled)
+                                    .set("classes", info.class_names)
                                     .set("views_per_keyframe", s.views_per_keyframe)
                                     .set("views_requested", o.views)
                                     .set("model_kind", predictor.kind())

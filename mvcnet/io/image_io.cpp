@@ -1,10 +1,13 @@
 #include "mvcnet/io/image_io.h"
 
+#include <zlib.h>
 #include <opencv2/imgcodecs.hpp>
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
+#include <vector>
 
 #include "mvcnet/io/atomic_file.h"
 
@@ -76,6 +79,58 @@ void write_png(const std::string& path, const cv::Mat& image) {
       throw std::runtime_error(path + ": cannot write the PNG (disk full or not writable?)");
     }
   });
+}
+
+namespace {
+void put_be32(std::string& s, uint32_t v) {
+  for (int k = 3; k >= 0; --k) s.push_back(char((v >> (8 * k)) & 0xff));
+}
+uint32_t be32(const std::string& s, size_t at) {
+  uint32_t v = 0;
+  for (int k = 0; k < 4; ++k) v = v << 8 | uint8_t(s[at + k]);
+  return v;
+}
+constexpr size_t kPngSignature = 8;
+}  // namespace
+
+void write_png_with_text(const std::string& path, const cv::Mat& image, const std::string& keyword,
+                         const std::string& text) {
+  std::vector<uchar> encoded;
+  bool ok = false;
+  try {
+    ok = cv::imencode(".png", image, encoded, {cv::IMWRITE_PNG_COMPRESSION, 1});
+  } catch (const cv::Exception&) {
+  }
+  if (!ok || encoded.size() < kPngSignature + 12)
+    throw std::runtime_error(path + ": cannot encode the PNG");
+  std::string bytes(encoded.begin(), encoded.end());
+  // The chunk goes just before IEND, the last 12 bytes.
+  std::string chunk;
+  const std::string data = keyword + std::string(1, '\0') + text;
+  put_be32(chunk, uint32_t(data.size()));
+  const std::string typed = "tEXt" + data;
+  chunk += typed;
+  put_be32(chunk,
+           uint32_t(crc32(0L, reinterpret_cast<const Bytef*>(typed.data()), uInt(typed.size()))));
+  bytes.insert(bytes.size() - 12, chunk);
+  write_bytes_atomically(path, bytes);
+}
+
+std::string png_text(const std::string& path, const std::string& keyword) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "";
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (bytes.size() < kPngSignature || bytes.compare(1, 3, "PNG") != 0) return "";
+  for (size_t at = kPngSignature; at + 12 <= bytes.size();) {
+    const size_t length = be32(bytes, at);
+    if (length > bytes.size() - at - 12) return "";
+    const std::string type = bytes.substr(at + 4, 4), data = bytes.substr(at + 8, length);
+    if (type == "tEXt" && data.compare(0, keyword.size() + 1, keyword + std::string(1, '\0')) == 0)
+      return data.substr(keyword.size() + 1);
+    if (type == "IEND") return "";
+    at += 12 + length;
+  }
+  return "";
 }
 
 void write_depth_png(const std::string& path, const cv::Mat& metres, double depth_scale) {

@@ -64,6 +64,21 @@ std::vector<fs::path> replaced_entries(const std::string& out, const std::string
     throw std::runtime_error(option + " " + out + ": is not empty (" + old.front().string() +
                              ") and was not written by " + tool +
                              "; choose an empty or new folder");
+  // Replacing this tool's earlier output must not take another run with it: a folder
+  // inside it that a tool wrote (mvcnet-eval's default PRED/eval, a map, a training run).
+  for (const auto& p : old) {
+    std::error_code ec;
+    if (!fs::is_directory(p, ec)) continue;
+    std::string inner;
+    if (std::ifstream m(p / kMarker); m) std::getline(m, inner);
+    if (inner.empty() && (fs::exists(p / ".lock", ec) || fs::exists(p / "checkpoints", ec)))
+      inner = "a training run";
+    if (!inner.empty())
+      throw std::runtime_error(option + " " + out + ": holds " + p.string() + ", the output of " +
+                               inner + ", which replacing " + tool +
+                               "'s earlier output would remove: move it out of " + out +
+                               ", or choose another " + option);
+  }
   return old;
 }
 
@@ -101,11 +116,11 @@ bool check_output_file(const std::string& out, const std::string& option,
       if (fs::exists(dir / mark, ec)) {
         std::string owner;
         if (std::ifstream m(dir / kMarker); m) std::getline(m, owner);
-        throw std::runtime_error(
-            option + " " + out + ": lies inside " + dir.string() + ", the output folder of " +
-            (owner.empty() ? std::string("a running tool") : owner) + " (" + mark +
-            "); a tool never writes into another run's folder: choose a file "
-            "outside it");
+        throw std::runtime_error(option + " " + out + ": lies inside " + dir.string() +
+                                 ", the output folder of " +
+                                 (owner.empty() ? std::string("a tool") : owner) + " (its " + mark +
+                                 "); a tool never writes into another run's folder: choose a file "
+                                 "outside it");
       }
     if (dir == dir.root_path()) break;
   }

@@ -38,9 +38,9 @@ FolderLock claim_output_folder(const std::string& out, const std::string& option
                                const std::string& tool, const std::vector<InputPath>& inputs,
                                const std::vector<std::string>& keep = {});
 
-// Checks that `tool` may write the single file `out` (mvcnet-export's model): it is none
+// Checks that a tool may write the single file `out` (mvcnet-export's model): it is none
 // of the inputs; no folder it lies in is a tool's output folder (one with the marker, or
-// the lock of a running tool: another run's files are never replaced); and, when it
+// a tool's lock file: another run's files are never replaced); and, when it
 // exists, `is_own(out)` recognises it as this tool's earlier output. That one is
 // replaced (the return value says so, for a log line); anything else is refused, naming
 // `option` and the path.

@@ -13,6 +13,7 @@
 #include "mvcnet/data/synth/scene.h"
 #include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/eval/class_names.h"
+#include "mvcnet/eval/evaluate_predictions.h"
 #include "mvcnet/eval/evaluation_report.h"
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/image_io.h"
@@ -236,6 +237,9 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
   std::vector<LabelledView> views;
   Eigen::Vector3d up_sum = Eigen::Vector3d::Zero(), eye_sum = Eigen::Vector3d::Zero();
   double integrate_seconds = 0;
+  // A stopped mvcnet-fuse's folder holds some keyframes' probabilities: refused, as
+  // mvcnet-eval refuses it. Its summary names the model's classes.
+  const auto fused_classes = eval::check_fuse_folder(o.fused, {});
   // The keyframes' depth first: what the map will need is known before it is built.
   std::vector<DepthView> depth_views;
   for (const auto& k : keys) {
@@ -268,7 +272,13 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
     const int K = int(probs.shape[0]);
     if (!volume) {
       volume = std::make_unique<SemanticVolume>(o.map.volume, K);
-      class_names = K == 13 ? eval::class_names_from("nyu13") : std::vector<std::string>{};
+      if (!fused_classes.empty() && int(fused_classes.size()) != K)
+        throw std::runtime_error(prob_path + ": " + std::to_string(K) + " classes, the model " +
+                                 o.fused + "/summary.json names had " +
+                                 std::to_string(fused_classes.size()));
+      class_names = !fused_classes.empty() ? fused_classes
+                    : K == 13              ? eval::class_names_from("nyu13")
+                                           : std::vector<std::string>{};
       for (int c = int(class_names.size()); c < K; ++c)
         class_names.push_back("class " + std::to_string(c + 1));
     } else if (K != volume->classes()) {

@@ -80,6 +80,10 @@ std::vector<int> keyframe_indices(const TrackDatasetOptions& o, const data::TumD
     keys.push_back(best);
     previous_line = number;
   }
+  if (keys.empty())
+    throw std::runtime_error(o.keyframes_file +
+                             ": lists no keyframe (lines whose first field is "
+                             "a timestamp; '#' comments)");
   return keys;
 }
 
@@ -157,7 +161,10 @@ io::Json pose_json(const geometry::Pose& T) {
 TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
   const auto d = data::read_tum_dataset(o.dataset);
   if (d.frames.size() < 2)
-    throw std::runtime_error(o.dataset + ": needs at least two associated frames");
+    throw std::runtime_error(o.dataset +
+                             ": needs at least two frames whose rgb.txt and depth.txt "
+                             "entries pair up (within 0.02 s), found " +
+                             std::to_string(d.frames.size()));
   if (!o.evaluate.empty()) {
     // A ground truth that matches no frame would score 0 mm, a perfect score: refused
     // before anything is tracked.
@@ -193,6 +200,10 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
     progress.advance();
   }
   progress.finish();
+  if (s.odometry_failures == s.frames - 1)
+    throw std::runtime_error(o.dataset + ": not one of its " + std::to_string(s.frames - 1) +
+                             " frame pairs could be tracked (no depth? the depth scale or the "
+                             "camera wrong?); nothing written");
   s.ms_per_pair = 1e3 *
                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
                   (s.frames - 1);

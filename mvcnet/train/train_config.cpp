@@ -1,5 +1,7 @@
 #include "mvcnet/train/train_config.h"
 
+#include <algorithm>
+
 #include <cmath>
 
 #include "mvcnet/dist/world.h"
@@ -104,6 +106,9 @@ TrainConfig read_train_config(config::Section root) {
   c.lr_decay = t.number("lr_decay", c.lr_decay, 1e-6, 1);
   c.lr_step = t.integer("lr_step", int(c.lr_step), 1, 1000000000);
   c.scale_weights = t.numbers("scale_weights", c.scale_weights, 0, 1e3);
+  if (std::all_of(c.scale_weights.begin(), c.scale_weights.end(), [](double w) { return w == 0; }))
+    throw config::ConfigError(t.where("scale_weights") +
+                              " are all 0: no scale would be supervised");
   if (c.scale_weights.size() != 5)
     throw config::ConfigError(t.where("scale_weights") + " needs 5 weights (coarse to fine), got " +
                               std::to_string(c.scale_weights.size()));

@@ -69,10 +69,7 @@ torch::Tensor class_weights_of(const data::SequenceDataset& d, int64_t K) {
     for (int64_t k = 1; k <= K; ++k)
       if (c[k] > 0) pixels[k - 1] += double(c[k]), image_pixels[k - 1] += total;
   }
-  if (std::all_of(pixels.begin(), pixels.end(), [](double p) { return p == 0; }))
-    throw std::runtime_error("data.train: the " + std::to_string(d.size()) +
-                             " training keyframes hold no labelled pixel (every label is 0, void)");
-  return model::median_frequency_weights(pixels, image_pixels);
+  return model::median_frequency_weights(pixels, image_pixels);  // load_data: some labelled
 }
 
 // The model's view of the other ranks: sums through the process group.
@@ -364,6 +361,7 @@ void Trainer::load_data() {
   // Every keyframe's labels within the class list, found now rather than at the step
   // that first draws it (hours in, without the file's name).
   const int64_t K = config_.info.options.num_classes;
+  bool any_labelled = false;  // a training pixel that is not void
   for (const auto* set : {train_set_.get(), val_set_.get()})
     for (int64_t i = 0; set && i < set->size(); ++i) {
       const auto& s = set->sequence(i);
@@ -378,7 +376,12 @@ void Trainer::load_data() {
                                  "): the keyframe's labels reach " + std::to_string(int(top)) +
                                  ", the class list (data.classes) has " + std::to_string(K) +
                                  " classes: labels 1.." + std::to_string(K) + " (0 = void)");
+      any_labelled = any_labelled || (set == train_set_.get() && top > 0);
     }
+  if (!any_labelled)
+    throw std::runtime_error("data.train: the " + std::to_string(train_set_->size()) +
+                             " training keyframes hold no labelled pixel (every label is 0, "
+                             "void): nothing to learn from");
   sampler_ = std::make_unique<data::FrameSampler>(*train_set_, config_.sampler);
   if (sampler_->batches_per_epoch() < 1)
     throw std::runtime_error("data: " + std::to_string(train_set_->size()) +

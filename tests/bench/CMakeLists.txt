@@ -30,3 +30,10 @@ target_link_libraries(mvcnet_bench_fuse PRIVATE mvcnet_fusion mvcnet_warnings)
 # mvcnet-map's integration against Open3D's own colour TSDF integrations.
 add_executable(mvcnet_bench_map bench_map.cpp)
 target_link_libraries(mvcnet_bench_map PRIVATE mvcnet_map Open3D::Open3D mvcnet_warnings)
+
+# Float32 drift of 2 processes against 1 and of 2 threads against 1 (README, Several
+# processes): runs mvcnet-train, compares the checkpoints; measured, not asserted.
+add_executable(mvcnet_bench_dist_drift bench_dist_drift.cpp)
+target_link_libraries(mvcnet_bench_dist_drift PRIVATE mvcnet_model mvcnet_warnings)
+target_compile_definitions(mvcnet_bench_dist_drift PRIVATE MVCNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(mvcnet_bench_dist_drift mvcnet-train)

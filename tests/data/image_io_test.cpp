@@ -5,8 +5,10 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <filesystem>
+#include <fstream>
 
 #include "mvcnet/io/image_io.h"
+#include "mvcnet/io/output_paths.h"
 
 namespace mvcnet::test {
 namespace {
@@ -87,6 +89,51 @@ TEST_F(ImageIo, LabelsMustBeOneChannelOf8Bits) {
   std::fclose(f);
   EXPECT_NE(error_of([&] { io::read_labels(corrupt); }).find(corrupt + ": cannot decode"),
             std::string::npos);
+}
+
+// A tool's own PNG is recognised by its tEXt chunk; the image reads back unchanged and a
+// plain PNG (a user's picture) has no such text.
+TEST_F(ImageIo, APngCarriesTheToolThatWroteIt) {
+  cv::Mat m(6, 7, CV_8UC3);
+  cv::randu(m, 0, 255);
+  const auto tagged = (dir_ / "chart.png").string();
+  io::write_png_with_text(tagged, m, "Software", "mvcnet-eval --compare");
+  EXPECT_EQ(io::png_text(tagged, "Software"), "mvcnet-eval --compare");
+  EXPECT_EQ(io::png_text(tagged, "Author"), "");
+  EXPECT_EQ(cv::norm(io::read_color(tagged), m, cv::NORM_INF), 0);
+  const auto plain = (dir_ / "photo.png").string();
+  io::write_png(plain, m);
+  EXPECT_EQ(io::png_text(plain, "Software"), "");
+  std::ofstream(dir_ / "notes.png") << "not a png";
+  EXPECT_EQ(io::png_text((dir_ / "notes.png").string(), "Software"), "");
+}
+
+// Issue 29: rerunning a tool into its own earlier output folder removed what other tools
+// had written inside it (mvcnet-eval's default PRED/eval, a map, a training run).
+TEST_F(ImageIo, ReplacingAnOutputFolderNeverRemovesAnotherRunInsideIt) {
+  const auto out = dir_ / "fused";
+  { const auto lock = io::claim_output_folder(out.string(), "--out", "mvcnet-fuse", {}); }
+  fs::create_directories(out / "fused");
+  fs::create_directories(out / "eval");
+  std::ofstream(out / "eval" / ".mvcnet-output") << "mvcnet-eval\n";
+  std::ofstream(out / "eval" / "report.json") << "{}";
+  try {
+    io::claim_output_folder(out.string(), "--out", "mvcnet-fuse", {});
+    ADD_FAILURE() << "replaced a folder holding mvcnet-eval's output";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("the output of mvcnet-eval"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_TRUE(fs::exists(out / "eval" / "report.json"));
+  EXPECT_THROW(io::check_output_folder(out.string(), "--out", "mvcnet-fuse", {}),
+               std::runtime_error);
+  fs::remove_all(out / "eval");
+  fs::create_directories(out / "run" / "checkpoints");  // a training run
+  EXPECT_THROW(io::claim_output_folder(out.string(), "--out", "mvcnet-fuse", {}),
+               std::runtime_error);
+  fs::remove_all(out / "run");
+  EXPECT_NO_THROW(io::claim_output_folder(out.string(), "--out", "mvcnet-fuse", {}));
+  EXPECT_FALSE(fs::exists(out / "fused"));  // its own old outputs are replaced
 }
 
 }  // namespace

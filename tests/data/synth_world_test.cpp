@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <set>
 #include <sstream>
 
@@ -183,6 +184,29 @@ TEST(SynthWorld, TheSameSeedWritesTheSameBytes) {
     EXPECT_LE(s.frames.size(), 6u);
   }
   fs::remove_all(base);
+}
+
+// Issue 29: NaN passed the command line's range checks (all-black images, an empty test
+// split): every option is refused before anything is written.
+TEST(SynthWorld, NonFiniteOptionsAreRefusedBeforeAnythingIsWritten) {
+  const auto dir = fs::temp_directory_path() / ("mvcnet_nan_world_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  for (const auto& [set, needle] :
+       std::vector<std::pair<std::function<void(data::synth::DatasetOptions&)>, std::string>>{
+           {[](auto& o) { o.sensor.rgb_noise = NAN; }, "--rgb-noise"},
+           {[](auto& o) { o.test_fraction = NAN; }, "test_fraction"},
+           {[](auto& o) { o.val_fraction = NAN; }, "test_fraction"}}) {
+    auto o = world_options(3, 4, 16, 12, /*seed=*/1);
+    o.out = dir.string();
+    set(o);
+    try {
+      write_dataset(o);
+      ADD_FAILURE() << "accepted " << needle;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(fs::exists(dir));
+  }
 }
 
 // --sparse-labels (issue 28, NYUv2's situation): label images for the keyframes only

@@ -121,6 +121,31 @@ TEST(TumDataset, ListsTrajectoriesIntrinsicsAndErrors) {
   std::ofstream(dir / "groundtruth.txt") << "1.0 1 2 3 0 0 0 2\n";
   EXPECT_THROW(data::read_tum_trajectory((dir / "groundtruth.txt").string()), std::runtime_error);
   EXPECT_THROW(data::read_tum_dataset((dir / "nowhere").string()), std::runtime_error);
+  // Issue 29: one entry per frame (a repeated timestamp dropped a frame silently), and a
+  // camera.yaml that cannot be read is an error, not the name rule's intrinsics.
+  auto message = [&] {
+    try {
+      data::read_tum_dataset(dir.string());
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  std::ofstream(dir / "groundtruth.txt") << "1.005 1 2 3 0 0 0 1\n";
+  EXPECT_EQ(message(), "accepted");
+  std::ofstream(dir / "rgb.txt") << "1.00 rgb/1.png\n1.10 rgb/2.png\n1.10 rgb/3.png\n";
+  EXPECT_NE(message().find("rgb.txt: timestamp 1.100000 is listed twice"), std::string::npos)
+      << message();
+  std::ofstream(dir / "rgb.txt") << "1.00 rgb/1.png\n1.10 rgb/1.png\n";
+  EXPECT_NE(message().find("rgb/1.png is listed at two timestamps"), std::string::npos)
+      << message();
+  std::ofstream(dir / "rgb.txt") << "1.00 rgb/1.png\n1.10 rgb/2.png\n";
+  fs::remove(dir / "camera.yaml");
+  fs::create_directories(dir / "camera.yaml");
+  EXPECT_NE(message().find("camera.yaml: is not a readable file"), std::string::npos) << message();
+  fs::remove(dir / "camera.yaml");
+  fs::create_symlink(dir / "none.yaml", dir / "camera.yaml");
+  EXPECT_NE(message().find("camera.yaml: is not a readable file"), std::string::npos) << message();
   fs::remove_all(dir.parent_path());
 }
 

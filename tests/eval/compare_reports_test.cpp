@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "mvcnet/eval/compare_reports.h"
+#include "mvcnet/io/image_io.h"
 
 namespace mvcnet::test {
 namespace {
@@ -46,6 +47,39 @@ TEST(CompareReports, ReportsOfOtherClassSetsOrGivenTwiceAreRefused) {
     }
   }
   EXPECT_EQ(eval::summarize_reports({a, report(dir, "d", "MaxPool", 0.3)})[0].runs, 2);
+  fs::remove_all(dir);
+}
+
+// Issue 29: --compare's --out, --chart and --json replaced any file (a user's notes,
+// a photo). Only its own earlier outputs are recognised as replaceable.
+TEST(CompareReports, ItsOwnOutputsAreRecognisedAndAUsersFilesAreNot) {
+  const auto dir = fs::temp_directory_path() / "mvcnet_compare_outputs_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const auto methods = eval::summarize_reports({report(dir, "a", "MaxPool", 0.1)});
+  const auto write = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir / name) << text;
+    return (dir / name).string();
+  };
+  EXPECT_TRUE(eval::is_comparison_output(
+      write("table.md", eval::comparison_table(methods) + eval::kComparisonMark)));
+  EXPECT_TRUE(eval::is_comparison_output(write("table.json", eval::comparison_json(methods))));
+  io::write_png_with_text((dir / "chart.png").string(), eval::comparison_chart(methods), "Software",
+                          "mvcnet-eval --compare");
+  EXPECT_TRUE(eval::is_comparison_output((dir / "chart.png").string()));
+  EXPECT_FALSE(eval::is_comparison_output(write("notes.md", eval::comparison_table(methods))));
+  EXPECT_FALSE(eval::is_comparison_output(write("other.json", "[{\"method\": 1}]")));
+  EXPECT_FALSE(eval::is_comparison_output(write("mine.json", "{\"a\": 1}")));
+  io::write_png((dir / "photo.png").string(), eval::comparison_chart(methods));
+  EXPECT_FALSE(eval::is_comparison_output((dir / "photo.png").string()));
+  EXPECT_FALSE(eval::is_comparison_output((dir / "none.md").string()));
+  // A score outside [0, 1] is refused, naming it.
+  try {
+    eval::summarize_reports({report(dir, "b", "MaxPool", 5)});
+    ADD_FAILURE() << "accepted a mean IoU of 5";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("score 'mean_iou' is 5"), std::string::npos) << e.what();
+  }
   fs::remove_all(dir);
 }
 

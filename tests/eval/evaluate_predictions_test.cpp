@@ -154,8 +154,7 @@ TEST_F(EvaluateTest, AnUnfinishedOrAlteredFuseFolderIsRefused) {
             std::string::npos)
       << message();
   std::ofstream(dir_ / "pred" / "summary.json") << "{\"keyframes\": 3}\n";
-  EXPECT_NE(message().find("single/ holds 2 predictions, its summary.json counts 3"),
-            std::string::npos)
+  EXPECT_NE(message().find("/ holds 2 predictions, its summary.json counts 3"), std::string::npos)
       << message();
   std::ofstream(dir_ / "pred" / "summary.json") << "{\"keyframes\": 2}\n";
   EXPECT_EQ(message(), "accepted");

@@ -1,11 +1,17 @@
-// The map's file formats: PLY written and read back (by our reader and by Open3D), the
-// .npy reader against the writer, and hostile files.
+// The map's file formats: PLY written and read back (by our reader and by Open3D), .npy
+// files written by us read by numpy.load and written by numpy read by us, and hostile files.
 #include <gtest/gtest.h>
 #include <open3d/geometry/TriangleMesh.h>
 #include <open3d/io/TriangleMeshIO.h>
 
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <sstream>
 
 #include "mvcnet/io/npy.h"
 #include "mvcnet/io/npy_floats.h"
@@ -134,6 +140,120 @@ TEST_F(FormatsTest, NpyReaderReadsWhatTheWriterWrites) {
   const auto back = io::read_npy_floats(file("a.npy"));
   ASSERT_EQ(back.shape, (std::vector<int64_t>{2, 3, 4}));
   for (int64_t i = 0; i < 24; ++i) EXPECT_EQ(back.values[size_t(i)], t.flatten()[i].item<float>());
+}
+
+// A Python interpreter that imports numpy: $MVCNET_PYTHON, else /usr/bin/python3, else the
+// python3 on PATH (a pyenv or venv one often lacks numpy). Empty when none does.
+std::string python_with_numpy() {
+  std::vector<std::string> candidates;
+  if (const char* p = std::getenv("MVCNET_PYTHON"); p && *p) candidates.push_back(p);
+  candidates.push_back("/usr/bin/python3");
+  candidates.push_back("python3");
+  for (const auto& c : candidates)
+    if (std::system(("'" + c + "' -c 'import numpy' > /dev/null 2>&1").c_str()) == 0) return c;
+  return "";
+}
+
+// The standard output of a command, and its exit status.
+std::pair<std::string, int> output_of(const std::string& command) {
+  FILE* p = ::popen(command.c_str(), "r");
+  if (!p) return {"", -1};
+  std::string out;
+  char buffer[4096];
+  for (size_t n; (n = std::fread(buffer, 1, sizeof buffer, p)) > 0;) out.append(buffer, n);
+  const int status = ::pclose(p);
+  return {out, WIFEXITED(status) ? WEXITSTATUS(status) : -1};
+}
+
+// The bytes of a float32 tensor in C order (its logical order), as hex.
+std::string c_order_hex(const torch::Tensor& t) {
+  const auto c = t.to(torch::kFloat).contiguous();
+  const auto* bytes = reinterpret_cast<const unsigned char*>(c.data_ptr<float>());
+  std::string hex;
+  char two[3];
+  for (int64_t i = 0; i < c.numel() * 4; ++i) {
+    std::snprintf(two, sizeof two, "%02x", bytes[i]);
+    hex += two;
+  }
+  return hex;
+}
+
+// Our files read by numpy.load (dtype, shape, order and every value's bits, in C order),
+// and numpy's files, header versions 1.0 to 3.0, read by our reader.
+TEST_F(FormatsTest, NumpyLoadsOurNpyFilesAndWeReadNumpys) {
+  const std::string python = python_with_numpy();
+  if (python.empty())
+    GTEST_SKIP() << "no Python with numpy ($MVCNET_PYTHON, /usr/bin/python3, python3 on PATH): "
+                    "the .npy files are not checked with numpy.load";
+  // Class probabilities as mvcnet-fuse writes them ([K,H,W]), a channels-last view of
+  // them (non-contiguous: written in logical order), special values, 1-D and 0-D.
+  auto probs = torch::rand({13, 5, 7}).softmax(0);
+  auto special = torch::tensor({0.0f, -0.0f, 1e-40f, -3.5f, std::numeric_limits<float>::infinity(),
+                                -std::numeric_limits<float>::infinity(),
+                                std::numeric_limits<float>::quiet_NaN(), 3.4e38f});
+  const std::vector<std::pair<std::string, torch::Tensor>> cases = {
+      {"probs", probs},
+      {"channels_last", probs.unsqueeze(0).contiguous(torch::MemoryFormat::ChannelsLast)[0]},
+      {"transposed", probs.transpose(1, 2)},
+      {"special", special.reshape({2, 4})},
+      {"vector", torch::arange(5, torch::kFloat) / 3},
+      {"scalar", torch::tensor(2.5f)},
+      {"empty", torch::zeros({0, 3})}};
+  std::ofstream script(file("check.py"));
+  script << "import sys, numpy\n"
+            "for path in sys.argv[1:]:\n"
+            "    a = numpy.load(path, allow_pickle=False)\n"
+            "    print(a.dtype.str, 'x'.join(map(str, a.shape)) or '-', "
+            "int(numpy.isfortran(a) and a.ndim > 1), "
+            "numpy.ascontiguousarray(a).tobytes().hex() or '-')\n";
+  script.close();
+  std::string command = "'" + python + "' " + file("check.py");
+  for (const auto& [name, t] : cases) {
+    io::write_npy(file(name + ".npy"), t);
+    command += " " + file(name + ".npy");
+  }
+  const auto [out, code] = output_of(command + " 2>&1");
+  ASSERT_EQ(code, 0) << out;
+  std::istringstream lines(out);
+  for (const auto& [name, t] : cases) {
+    SCOPED_TRACE(name);
+    std::string dtype, shape, fortran, hex;
+    ASSERT_TRUE(lines >> dtype >> shape >> fortran >> hex) << out;
+    std::string want_shape;
+    for (int64_t d = 0; d < t.dim(); ++d) want_shape += (d ? "x" : "") + std::to_string(t.size(d));
+    EXPECT_EQ(dtype, "<f4");
+    EXPECT_EQ(shape, want_shape.empty() ? "-" : want_shape);
+    EXPECT_EQ(fortran, "0");
+    const std::string want = c_order_hex(t);
+    EXPECT_EQ(hex, want.empty() ? "-" : want);
+  }
+  // The check can fail: a writer that dumped the channels-last tensor's memory (its
+  // [H,W,K] order) would not give numpy's bytes.
+  EXPECT_NE(c_order_hex(cases[1].second.permute({1, 2, 0})), c_order_hex(cases[1].second));
+
+  // numpy's own files: format versions 1.0, 2.0 and 3.0, and a Fortran-order array,
+  // which our reader must refuse.
+  std::ofstream writer(file("write.py"));
+  writer << "import sys, numpy\n"
+            "from numpy.lib import format\n"
+            "a = (numpy.arange(2 * 3 * 4, dtype='<f4').reshape(2, 3, 4) - 5) / 7\n"
+            "for v in [(1, 0), (2, 0), (3, 0)]:\n"
+            "    with open(sys.argv[1] + '/numpy_v%d.npy' % v[0], 'wb') as f:\n"
+            "        format.write_array(f, a, version=v)\n"
+            "numpy.save(sys.argv[1] + '/numpy_fortran.npy', numpy.asfortranarray(a))\n";
+  writer.close();
+  const auto [wout, wcode] =
+      output_of("'" + python + "' " + file("write.py") + " " + dir_.string() + " 2>&1");
+  ASSERT_EQ(wcode, 0) << wout;
+  const auto expected = (torch::arange(24, torch::kFloat).reshape({2, 3, 4}) - 5) / 7;
+  for (int v = 1; v <= 3; ++v) {
+    SCOPED_TRACE("numpy format version " + std::to_string(v));
+    const auto back = io::read_npy_floats(file("numpy_v" + std::to_string(v) + ".npy"));
+    ASSERT_EQ(back.shape, (std::vector<int64_t>{2, 3, 4}));
+    for (int64_t i = 0; i < 24; ++i)
+      EXPECT_EQ(back.values[size_t(i)], expected.flatten()[i].item<float>()) << i;
+  }
+  EXPECT_THROW(io::read_npy_floats(file("numpy_fortran.npy")), std::runtime_error);
 }
 
 TEST_F(FormatsTest, BadNpyFilesGiveErrorsNamingTheFile) {

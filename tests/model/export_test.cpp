@@ -300,7 +300,7 @@ TEST(ModelCheckpoint, ExportWritesOnlyANewFileOrItsOwnEarlierExport) {
   EXPECT_NE(run_export("--checkpoint " + ckpt.string() + " --out " + (dir / "run/new.pt").string(),
                        dir, &log),
             0);
-  EXPECT_NE(log.find("a running tool"), std::string::npos) << log;
+  EXPECT_NE(log.find("the output folder of a tool (its .lock)"), std::string::npos) << log;
   fs::remove_all(dir);
 }
 

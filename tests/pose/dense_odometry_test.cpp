@@ -26,6 +26,39 @@ Errors errors(const geometry::Pose& estimate, const geometry::Pose& truth) {
   return {1e3 * d.translation().norm(), Eigen::AngleAxisd(d.rotation()).angle() * 180 / M_PI};
 }
 
+// How far an estimate moves the reference's pixels from where the true motion puts them:
+// the RMS over the pixels with depth of |pi(T_est X) - pi(T_true X)| in the current image,
+// X = Z K^-1 [u v 1]^T. An image-space bound is what the data can support: the descent
+// aligns intensities and depths that are sampled at whole pixels, and stops once its
+// increment is below `precision` (1e-5).
+double reprojection_rms_px(const pose::RgbdFrame& ref, const geometry::Pose& estimate,
+                           const geometry::Pose& truth) {
+  const auto& c = ref.camera;
+  double sum = 0;
+  int64_t n = 0;
+  for (int v = 0; v < ref.depth.rows; ++v)
+    for (int u = 0; u < ref.depth.cols; ++u) {
+      const double Z = ref.depth.at<float>(v, u);
+      if (!(Z > 0)) continue;
+      const Eigen::Vector3d X((u - c.cx) / c.fx * Z, (v - c.cy) / c.fy * Z, Z);
+      const Eigen::Vector3d a = estimate * X, b = truth * X;
+      if (a.z() <= 0 || b.z() <= 0) continue;
+      const double du = c.fx * (a.x() / a.z() - b.x() / b.z()),
+                   dv = c.fy * (a.y() / a.z() - b.y() / b.z());
+      sum += du * du + dv * dv;
+      ++n;
+    }
+  return n ? std::sqrt(sum / double(n)) : std::numeric_limits<double>::infinity();
+}
+
+// Exact synthetic pairs (no noise, exact depth): the estimate must put the reference's
+// pixels within 1/100 px RMS of where the true motion puts them, an image-space bound
+// independent of the scene's depth and of the motion; at these rooms' depths (1-4 m,
+// f = 262 px at 320 px width) it is 0.04-0.15 mm sideways. Measured 0.0011-0.0024 px
+// (0.009-0.021 mm, at most 0.0007 deg) for both objectives; the former bounds, 1 mm and
+// 0.05 deg, allowed about 0.25 px at 1 m.
+constexpr double kExactPairPx = 0.01;
+
 struct SynthPair {
   pose::RgbdFrame ref, cur;
   geometry::Pose T_cur_ref;
@@ -61,14 +94,18 @@ TEST(DenseOdometry, RecoversKnownSyntheticMotions) {
       const auto r = dvo.track(p.cur);
       ASSERT_TRUE(r.success) << pose::describe(r, dvo.options());
       const auto e = errors(r.T_cur_ref, p.T_cur_ref);
+      const double px = reprojection_rms_px(p.ref, r.T_cur_ref, p.T_cur_ref);
       std::printf(
-          "%s, synthetic pair seed %lu (%d -> %d): %.3f mm, %.4f deg, %d iterations, %d "
-          "residuals\n",
-          pose::to_string(objective), (unsigned long)seed, i, j, e.t_mm, e.r_deg, r.iterations,
+          "%s, synthetic pair seed %lu (%d -> %d): %.3f mm, %.4f deg, %.4f px RMS, %d "
+          "iterations, %d residuals\n",
+          pose::to_string(objective), (unsigned long)seed, i, j, e.t_mm, e.r_deg, px, r.iterations,
           r.residuals);
-      EXPECT_LT(e.t_mm, 1.0);
-      EXPECT_LT(e.r_deg, 0.05);
+      EXPECT_LT(px, kExactPairPx);
       EXPECT_GT(r.information.determinant(), 0);
+      // The bound can fail: an estimate 0.5 mm off sideways (half the old bound) breaks it.
+      geometry::Pose off = p.T_cur_ref;
+      off.translation().x() += 0.0005;
+      EXPECT_GT(reprojection_rms_px(p.ref, off, p.T_cur_ref), kExactPairPx);
     }
   }
 }
@@ -87,11 +124,14 @@ TEST(DenseOdometry, GeometricTermsAloneRecoverTheMotionOfTexturelessFrames) {
     ASSERT_TRUE(r.success) << pose::describe(r, odometry.options());
     const auto e = errors(r.T_cur_ref, p.T_cur_ref);
     const auto moved = errors(geometry::Pose::Identity(), p.T_cur_ref);
-    std::printf("%s on textureless frames: %.3f mm, %.4f deg (the motion: %.1f mm, %.2f deg)\n",
-                pose::to_string(objective), e.t_mm, e.r_deg, moved.t_mm, moved.r_deg);
-    EXPECT_GT(moved.t_mm, 5.0);
-    EXPECT_LT(e.t_mm, objective == pose::Objective::kJoint ? 1.0 : 3.0);
-    EXPECT_LT(e.r_deg, objective == pose::Objective::kJoint ? 0.05 : 0.15);
+    const double px = reprojection_rms_px(p.ref, r.T_cur_ref, p.T_cur_ref);
+    const double moved_px = reprojection_rms_px(p.ref, geometry::Pose::Identity(), p.T_cur_ref);
+    std::printf(
+        "%s on textureless frames: %.3f mm, %.4f deg, %.4f px RMS (the motion: %.1f mm, %.2f "
+        "deg, %.2f px)\n",
+        pose::to_string(objective), e.t_mm, e.r_deg, px, moved.t_mm, moved.r_deg, moved_px);
+    EXPECT_GT(moved_px, 1.0);  // a motion the geometry alone must find
+    EXPECT_LT(px, kExactPairPx);
   }
 }
 
@@ -123,19 +163,16 @@ TEST(DenseOdometry, IdentityForIdenticalFramesAndConvergenceFromAPerturbedStart)
   dvo.set_reference(p.ref);
   const auto same = dvo.track(p.ref);
   ASSERT_TRUE(same.success) << pose::describe(same, dvo.options());
-  const auto e0 = errors(same.T_cur_ref, geometry::Pose::Identity());
-  EXPECT_LT(e0.t_mm, 0.05);
-  EXPECT_LT(e0.r_deg, 0.005);
+  EXPECT_LT(reprojection_rms_px(p.ref, same.T_cur_ref, geometry::Pose::Identity()), kExactPairPx);
   // Start 3 cm and 2 degrees away from the truth.
   geometry::Pose start = p.T_cur_ref;
   start.translation() += Eigen::Vector3d(0.02, -0.015, 0.015);
   start.linear() =
       Eigen::AngleAxisd(2 * M_PI / 180, Eigen::Vector3d(0.3, 1, 0.2).normalized()) * start.linear();
+  EXPECT_GT(reprojection_rms_px(p.ref, start, p.T_cur_ref), 10.0);
   const auto r = dvo.track(p.cur, start);
   ASSERT_TRUE(r.success) << pose::describe(r, dvo.options());
-  const auto e = errors(r.T_cur_ref, p.T_cur_ref);
-  EXPECT_LT(e.t_mm, 1.0);
-  EXPECT_LT(e.r_deg, 0.05);
+  EXPECT_LT(reprojection_rms_px(p.ref, r.T_cur_ref, p.T_cur_ref), kExactPairPx);
 }
 
 // The odometry's inner loop has an AVX2 + FMA build and a portable one: the same
@@ -427,8 +464,18 @@ TEST(DenseOdometry, UnrelatedImagesFailWithAReasonAndBadInputIsRefused) {
               r.success ? "tracked" : pose::describe(r, dvo.options()).c_str());
   const auto cam = synthetic_camera(320, 240);
   cv::Mat bgr(240, 320, CV_8UC3, cv::Scalar(50, 50, 50));
-  EXPECT_THROW(pose::RgbdFrame::from_bgr(bgr, cv::Mat(240, 320, CV_32F, cv::Scalar(0)), cam),
-               std::invalid_argument);
+  // A frame without any depth is valid input (mvcnet-track counts it), and tracking
+  // against it fails for want of reference points.
+  {
+    const auto empty =
+        pose::RgbdFrame::from_bgr(bgr, cv::Mat(240, 320, CV_32F, cv::Scalar(0)), cam);
+    EXPECT_EQ(cv::countNonZero(empty.depth), 0);
+    pose::DenseOdometry none;
+    none.set_reference(empty);
+    const auto r0 = none.track(a.cur);
+    EXPECT_FALSE(r0.success);
+    EXPECT_EQ(r0.termination, pose::Termination::kTooFewReferencePoints);
+  }
   EXPECT_THROW(pose::RgbdFrame::from_bgr(bgr, cv::Mat(200, 320, CV_32F, cv::Scalar(1)), cam),
                std::invalid_argument);
   cv::Mat nan_depth(240, 320, CV_32F, cv::Scalar(std::nanf("")));

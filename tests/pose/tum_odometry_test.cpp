@@ -1,13 +1,15 @@
 // Frame-to-frame odometry on the real TUM sequences in ../shared/data, against their
-// ground truth: relative pose error per frame (RMSE), a regression guard with bounds
-// slightly above the measured values (fr1_desk_9: 2.6 mm, 0.27 deg; fr1_rpy_400:
-// 7.1 mm, 0.58 deg at 640x480), and the colour-depth delay compensation's effect.
+// ground truth: relative pose error per frame (RMSE) of the default (joint) objective held
+// to the peers' (README, Pose: below DVO's objective, run here on the same frames, and
+// below the best peer of the benchmark where README claims it), and the colour-depth delay
+// compensation's effect as a ratio.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
 
+#include "../common/shared_data.h"
 #include "mvcnet/data/tum_dataset.h"
 #include "mvcnet/pose/dense_odometry.h"
 #include "mvcnet/pose/track_dataset.h"
@@ -17,20 +19,17 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path shared_data() {
-  const fs::path p = fs::path(MVCNET_SOURCE_DIR) / ".." / "shared" / "data";
-  return fs::is_directory(p) ? fs::canonical(p) : fs::path();
-}
-
 struct Rpe {
   double t_rmse_m, r_rmse_deg;
   int pairs, failures;
 };
 
-Rpe frame_to_frame(const std::string& dir, bool compensate = true) {
+Rpe frame_to_frame(const std::string& dir, bool compensate = true,
+                   pose::Objective objective = pose::Objective::kJoint) {
   const auto d = data::read_tum_dataset(dir);
   pose::OdometryOptions options;
   options.compensate_depth_delay = compensate;
+  options.objective = objective;
   pose::DenseOdometry dvo(options);
   double t2 = 0, r2 = 0;
   int pairs = 0, failures = 0;
@@ -62,26 +61,60 @@ Rpe frame_to_frame(const std::string& dir, bool compensate = true) {
   return {std::sqrt(t2 / std::max(1, pairs)), std::sqrt(r2 / std::max(1, pairs)), pairs, failures};
 }
 
-TEST(TumOdometry, RelativePoseErrorOnRealSequences) {
+// The peers' RPE per frame at 640x480 (mvcnet_bench_odometry, README's Pose table,
+// 2026-12-17, identical in its three runs; default parameters; scripts/bench.sh odometry
+// measures them again): OpenCV's RgbdOdometry, RgbdICPOdometry and FastICPOdometry and
+// Open3D's hybrid RGB-D odometry. The bounds below are the best of them.
+struct PeerRpe {
+  const char* sequence;
+  double best_t_m;     // the lowest translation RPE of the peers
+  const char* best_t;  // whose
+  double best_r_deg;   // the lowest rotation RPE of the peers
+  const char* best_r;
+};
+constexpr PeerRpe kFr1Desk9{"tum_fr1_desk_9", 0.00267, "FastICPOdometry", 0.290, "FastICPOdometry"};
+constexpr PeerRpe kFr1Rpy400{"tum_fr1_rpy_400", 0.00436, "FastICPOdometry", 0.566, "RgbdOdometry"};
+constexpr double kRgbdOdometryRpy400T = 0.00704;  // the photometric peer's translation
+
+TEST(TumOdometry, RelativePoseErrorOnRealSequencesAgainstThePeers) {
   const fs::path data = shared_data();
   if (data.empty())
     GTEST_SKIP() << "../shared/data is not beside this clone: real-data test skipped";
-  for (auto [name, t_bound, r_bound] :
-       {std::tuple<const char*, double, double>{"tum_fr1_desk_9", 0.0027, 0.29},
-        {"tum_fr1_rpy_400", 0.0072, 0.60}}) {
-    const auto e = frame_to_frame((data / name).string());
-    std::printf("%s: RPE per frame %.2f mm, %.3f deg over %d pairs, %d failed\n", name,
-                1e3 * e.t_rmse_m, e.r_rmse_deg, e.pairs, e.failures);
-    EXPECT_EQ(e.failures, 0) << name;
-    EXPECT_LT(e.t_rmse_m, t_bound) << name;
-    EXPECT_LT(e.r_rmse_deg, r_bound) << name;
+  Rpe joint[2], dvo[2];
+  const PeerRpe* peers[2] = {&kFr1Desk9, &kFr1Rpy400};
+  for (int k = 0; k < 2; ++k) {
+    const char* name = peers[k]->sequence;
+    joint[k] = frame_to_frame((data / name).string());
+    dvo[k] = frame_to_frame((data / name).string(), true, pose::Objective::kDvo);
+    std::printf(
+        "%s: RPE per frame %.2f mm, %.3f deg over %d pairs, %d failed (DVO's objective %.2f mm, "
+        "%.3f deg; best peer %.2f mm, %.3f deg)\n",
+        name, 1e3 * joint[k].t_rmse_m, joint[k].r_rmse_deg, joint[k].pairs, joint[k].failures,
+        1e3 * dvo[k].t_rmse_m, dvo[k].r_rmse_deg, 1e3 * peers[k]->best_t_m, peers[k]->best_r_deg);
+    EXPECT_EQ(joint[k].failures, 0) << name;
+    EXPECT_EQ(dvo[k].failures, 0) << name;
+    EXPECT_GT(joint[k].pairs, k == 0 ? 6 : 50) << name;
+    // "Against our DVO objective the joint one has the lower RPE everywhere."
+    EXPECT_LT(joint[k].t_rmse_m, dvo[k].t_rmse_m) << name;
+    EXPECT_LT(joint[k].r_rmse_deg, dvo[k].r_rmse_deg) << name;
   }
+  // fr1_desk_9: below every peer, translation and rotation.
+  EXPECT_LT(joint[0].t_rmse_m, kFr1Desk9.best_t_m) << "behind " << kFr1Desk9.best_t;
+  EXPECT_LT(joint[0].r_rmse_deg, kFr1Desk9.best_r_deg) << "behind " << kFr1Desk9.best_r;
+  // fr1_rpy_400: the best rotation of all; the translation below the photometric peer's
+  // (RgbdOdometry) but not the ICP peers' (README: not met).
+  EXPECT_LT(joint[1].r_rmse_deg, kFr1Rpy400.best_r_deg) << "behind " << kFr1Rpy400.best_r;
+  EXPECT_LT(joint[1].t_rmse_m, kRgbdOdometryRpy400T) << "behind RgbdOdometry";
+  EXPECT_GT(joint[1].t_rmse_m, kFr1Rpy400.best_t_m)
+      << "now below " << kFr1Rpy400.best_t << ": README's 'not met' is out of date";
   // fr1_rpy turns at up to 150 deg/s, with depth 12-20 ms off the colour: unmoved, the
-  // depth pulls the rotation off (measured 0.95 deg against 0.58).
+  // depth pulls the rotation off (README: 0.903 deg against 0.561, a ratio of 0.62).
   const auto plain = frame_to_frame((data / "tum_fr1_rpy_400").string(), false);
-  std::printf("tum_fr1_rpy_400 without delay compensation: %.2f mm, %.3f deg\n",
-              1e3 * plain.t_rmse_m, plain.r_rmse_deg);
-  EXPECT_GT(plain.r_rmse_deg, 0.8);
+  std::printf("tum_fr1_rpy_400 without delay compensation: %.2f mm, %.3f deg (ratio %.2f, %.2f)\n",
+              1e3 * plain.t_rmse_m, plain.r_rmse_deg, joint[1].t_rmse_m / plain.t_rmse_m,
+              joint[1].r_rmse_deg / plain.r_rmse_deg);
+  EXPECT_LT(joint[1].r_rmse_deg, 0.7 * plain.r_rmse_deg);
+  EXPECT_LT(joint[1].t_rmse_m, plain.t_rmse_m);
 }
 
 // The keyframe pose graph on the real sequences (a keyframe every 10 frames; fr1_desk_9

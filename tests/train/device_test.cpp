@@ -125,17 +125,8 @@ TEST(TrainingOnTheCompositePath, GivesTheKernelsLossesForMaxPoolAndBayesian) {
       // Not a constant: the losses change, so agreeing lists mean agreeing training.
       const auto l = losses(kernel);
       EXPECT_NE(l.front(), l.back());
-
-      // The peer needs the AVX2 path; measured in the layout the README's table reports.
-      if (!cpu::simd_available() || format != "contiguous") continue;
-      const auto portable = run_dir(variant + "_portable");
-      train(portable, variant, OpsPath::kPortableKernels, false, 0, format);
-      // Reported, not asserted: the peer's own agreement is what is being measured.
-      const double peer = largest_drift(losses(kernel), losses(portable));
-      std::cout << variant << ": AVX2 vs portable kernels (the peer), largest relative loss "
-                << "difference " << peer << ", leading iterations within " << kRelativeTolerance
-                << ": " << agreeing_iterations(losses(kernel), losses(portable)) << "\n";
-      RecordProperty(variant + "_avx2_vs_portable_drift", std::to_string(peer));
+      // (The AVX2-vs-portable peer of README's drift table asserted nothing and cost a
+      // training per variant: it is no longer run here; the table keeps its commit.)
     }
 }
 

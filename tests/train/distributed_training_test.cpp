@@ -1,16 +1,23 @@
 // mvcnet-train and mvcnet-fuse as several processes on localhost: 2 ranks x 3 images
 // against 1 process x 6, exact resumption after a rank is killed, a dead rank ending
 // the run, and sharded fusion writing one process's bytes.
+#include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <yaml-cpp/yaml.h>
 
 #include <chrono>
 #include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
 
+#include "../common/test_failures.h"
 #include "../common/synthetic_world.h"
 #include "dist_fixture.h"
 #include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/model/model_info.h"
+#include "mvcnet/train/training_checkpoint.h"
 #include "train_fixture.h"
 
 namespace mvcnet::test {
@@ -100,11 +107,47 @@ double largest_relative_difference(const fs::path& a, const fs::path& b, std::st
   return worst;
 }
 
+// The validation records of a metrics.jsonl: iteration -> every val_* score and the
+// best flag (1 or 0).
+std::map<int64_t, std::map<std::string, double>> validations(const std::string& jsonl) {
+  std::map<int64_t, std::map<std::string, double>> out;
+  std::istringstream lines(jsonl);
+  for (std::string line; std::getline(lines, line);) {
+    const auto r = YAML::Load(line);
+    if (!r["val_mean_iou"]) continue;
+    auto& scores = out[r["iteration"].as<int64_t>()];
+    for (const auto& kv : r) {
+      const auto key = kv.first.as<std::string>();
+      if (key.rfind("val_", 0) == 0) scores[key] = kv.second.as<double>();
+      if (key == "best") scores[key] = kv.second.as<bool>() ? 1 : 0;
+    }
+  }
+  return out;
+}
+
+// Every validation of run b scores what run a's does: the same iterations, the same
+// scores (to `tol`), the same best flags.
+void expect_same_validations(const std::string& a, const std::string& b, double tol) {
+  const auto va = validations(a), vb = validations(b);
+  EXPECT_FALSE(va.empty()) << "no validation in " << a;
+  ASSERT_EQ(va.size(), vb.size());
+  for (const auto& [it, scores] : va) {
+    ASSERT_TRUE(vb.count(it)) << "no validation at iteration " << it;
+    const auto& other = vb.at(it);
+    EXPECT_EQ(scores.size(), other.size()) << "iteration " << it;
+    EXPECT_GE(scores.size(), 4u) << "iteration " << it;  // pixel, class, mean IoU, best
+    for (const auto& [key, value] : scores) {
+      ASSERT_TRUE(other.count(key)) << key << " at iteration " << it;
+      EXPECT_NEAR(other.at(key), value, tol) << key << " at iteration " << it;
+    }
+  }
+}
+
 class TwoRanksOfThree : public ::testing::TestWithParam<std::string> {};
 
 // In float64, so that what is compared is the algorithm: float32 rounding (a sum over
-// 3 + 3 images is not the sum over 6) is amplified by training, for the CPU kernels'
-// own thread counts as much (printed alongside: 1 process with 1 thread vs 2 threads).
+// 3 + 3 images is not the sum over 6) is amplified by training, for the CPU kernels' own
+// thread counts as much (measured by `bash scripts/bench.sh dist_float32`, not here).
 TEST_P(TwoRanksOfThree, GiveTheWeightsOfOneProcessOfSix) {
   const std::string variant = GetParam();
   const auto one = fresh(variant + "_one"), two = fresh(variant + "_two");
@@ -120,36 +163,31 @@ TEST_P(TwoRanksOfThree, GiveTheWeightsOfOneProcessOfSix) {
       variant.c_str(), d, where.c_str(), noise);
   EXPECT_LT(d, 1e-5) << where;
   EXPECT_LT(noise, 1e-12);
-  {
-    const auto one32 = fresh(variant + "_one32"), two32 = fresh(variant + "_two32"),
-               peer32 = fresh(variant + "_peer32");
-    ASSERT_EQ(train(config_file(one32, variant, 10), 1), 0);
-    ASSERT_EQ(train(config_file(two32, variant, 10), 2), 0);
-    ASSERT_EQ(train(config_file(peer32, variant, 10, 5, 60, "float32", 2), 1), 0);
-    std::string w1, w2;
-    const double ranks = largest_relative_difference(one32 / "checkpoints/last.pt",
-                                                     two32 / "checkpoints/last.pt", &w1);
-    const double peer = largest_relative_difference(one32 / "checkpoints/last.pt",
-                                                    peer32 / "checkpoints/last.pt", &w2);
-    std::printf(
-        "%s, 10 SGD steps in float32: 2 ranks vs 1 process %.3g (%s); peer, 1 process "
-        "with 2 threads vs 1 thread %.3g (%s)\n",
-        variant.c_str(), ranks, w1.c_str(), peer, w2.c_str());
-  }
   // The run checked its replicas bit-identical at every checkpoint (else it fails), and
   // every rank logged into the run folder.
   EXPECT_TRUE(fs::exists(two / "logs/rank0.log"));
   EXPECT_TRUE(fs::exists(two / "logs/rank1.log"));
   EXPECT_TRUE(fs::exists(two / "model.pt"));
-  // Validation sharded over the ranks scores what one process scores.
+  // Validation sharded over the ranks scores what one process scores: every validation
+  // record (iterations 5 and 10), every score. The weights agree to 1e-5 relative at
+  // most, far below what flips a pixel's class, so the pixel counts and their ratios
+  // agree to the records' printed digits.
   const auto metrics_one = text_of(one / "metrics.jsonl"),
              metrics_two = text_of(two / "metrics.jsonl");
-  auto val = [](const std::string& m) {
-    const auto at = m.find("\"val_mean_iou\"");
-    return at == std::string::npos ? std::string() : m.substr(at, 30);
-  };
-  EXPECT_FALSE(val(metrics_one).empty());
-  EXPECT_EQ(val(metrics_one).substr(0, 20), val(metrics_two).substr(0, 20));
+  expect_same_validations(metrics_one, metrics_two, 1e-9);
+  EXPECT_EQ(validations(metrics_one).size(), 2u);
+  // The check can fail: one class's pixel flipped in one validation (1 / (5 x 64 x 48)
+  // of the pixel accuracy) is found.
+  std::string flipped = metrics_two;
+  const auto at = flipped.find("\"val_pixel_accuracy\": ");
+  ASSERT_NE(at, std::string::npos);
+  const auto begin = at + std::string("\"val_pixel_accuracy\": ").size();
+  const auto end = flipped.find_first_of(",}", begin);
+  flipped.replace(begin, end - begin,
+                  std::to_string(std::stod(flipped.substr(begin, end - begin)) + 1.0 / 15360));
+  const auto failures = failures_of([&] { expect_same_validations(metrics_one, flipped, 1e-9); });
+  ASSERT_EQ(failures.size(), 1u);
+  EXPECT_NE(failures[0].find("val_pixel_accuracy"), std::string::npos) << failures[0];
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, TwoRanksOfThree, ::testing::Values("mono", "maxpool"));
@@ -261,14 +299,49 @@ TEST(DistributedTraining, UnderTorchrunARunEqualsTheLaunchersBitForBit) {
       << where;
 }
 
+// The largest relative difference over the batch norms' running statistics only.
+double largest_running_statistics_difference(const fs::path& a, const fs::path& b,
+                                             std::string* where) {
+  auto [na, ia] = model::load_model_checkpoint(a.string());
+  auto [nb, ib] = model::load_model_checkpoint(b.string());
+  double worst = 0;
+  const auto bb = nb->named_buffers();
+  int compared = 0;
+  for (const auto& p : na->named_buffers()) {
+    if (p.key().find("running_") == std::string::npos) continue;
+    const auto x = p.value().to(torch::kDouble), y = bb[p.key()].to(torch::kDouble);
+    const double d = (x - y).norm().item<double>() / std::max(y.norm().item<double>(), 1e-30);
+    if (d > worst) worst = d, *where = p.key();
+    ++compared;
+  }
+  EXPECT_GT(compared, 10);
+  return worst;
+}
+
 TEST(DistributedTraining, WithoutSynchronisedBatchNormRankZerosBuffersAreEveryRanks) {
   // Each rank's running statistics follow its own images; rank 0's are sent to the others
   // after every step, so the replica check at every checkpoint passes (it fails a run
-  // whose replicas differ in any bit).
-  const auto out = fresh("nosync");
+  // whose replicas differ in any bit: ReplicaCheck.IdenticalReplicasPassAndADifferingBitIsNamed).
+  const auto out = fresh("nosync"), synced = fresh("nosync_peer");
   const auto config = config_file(out, "mono", 4, 2);
   ASSERT_EQ(train(config, 2, {"--set", "model.sync_bn=false"}), 0);
-  EXPECT_NE(text_of(out / "logs/rank0.log").find("2 processes (gloo)"), std::string::npos);
+  const std::string log = text_of(out / "logs/rank0.log");
+  EXPECT_NE(log.find("2 processes (gloo)"), std::string::npos) << log;
+  EXPECT_EQ(log.find("synchronised batch norm"), std::string::npos) << log;
+  // The replicas were compared at both checkpoints (iterations 2 and 4) and agreed.
+  EXPECT_EQ(train::checkpoint_iteration((out / "checkpoints/last.pt").string()), 4);
+  EXPECT_TRUE(fs::exists(out / "model.pt"));
+  // The option took effect: the same run with synchronised batch norm (whose statistics
+  // are those of all 6 images: TwoRanksOfThree) ends with other running statistics, its
+  // buffers being no rank's own.
+  ASSERT_EQ(train(config_file(synced, "mono", 4, 2), 2), 0);
+  EXPECT_NE(text_of(synced / "logs/rank0.log").find("synchronised batch norm"), std::string::npos);
+  std::string where;
+  const double d = largest_running_statistics_difference(out / "checkpoints/last.pt",
+                                                         synced / "checkpoints/last.pt", &where);
+  std::printf("running statistics without / with synchronised batch norm: %.3g relative (%s)\n", d,
+              where.c_str());
+  EXPECT_GT(d, 1e-3) << where;
 }
 
 TEST(DistributedTraining, RanksWithDifferentCommandLinesAreRefusedNamingThem) {

@@ -3,14 +3,18 @@
 // job (training exactly, to the uninterrupted run's weights); a full disk (a file-size
 // limit) and a read-only output folder give errors naming the file and leave earlier
 // results intact.
+#include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <functional>
 #include <random>
 #include <regex>
+#include <sstream>
 
+#include "../common/test_failures.h"
 #include "dist_fixture.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/model/model_checkpoint.h"
@@ -50,23 +54,65 @@ bool is_temporary(const fs::path& p) {
   return std::regex_match(p.filename().string(), temporary);
 }
 
-// Every output file (temporaries aside, which the next run removes) is whole: images
-// decode, YAML/JSON parses, sequence files and checkpoints read back.
+// Every output file (temporaries aside, which the next run removes, and the folder's
+// .lock, which a kill between its creation and its pid's write leaves empty) is whole: not
+// empty; images decode; JSON parses into an object; every line of a .jsonl does, and the
+// file ends with its line's newline; text trajectories have 8 numbers per line; YAML
+// configs parse into a map; sequence files, checkpoints and the export read back; the
+// output folder's marker names its tool. A file of any other kind is reported, so that a
+// new output cannot pass unchecked. Logs (*.log) are the runs' own and not checked.
 void expect_complete_outputs(const fs::path& out) {
   if (!fs::exists(out)) return;
   for (const auto& e : fs::recursive_directory_iterator(out)) {
     if (!e.is_regular_file() || is_temporary(e.path())) continue;
     const auto p = e.path();
     const auto ext = p.extension().string();
+    const auto name = p.filename().string();
+    if (name == ".lock" || ext == ".log") continue;
     SCOPED_TRACE(p.string());
+    const std::string text = text_of(p);
+    if (text.empty()) {
+      ADD_FAILURE() << p << " is empty";
+      continue;
+    }
     if (ext == ".png") {
-      EXPECT_FALSE(cv::imread(p.string(), cv::IMREAD_UNCHANGED).empty());
-    } else if (ext == ".json" || p.filename() == "config.resolved.yaml") {
-      EXPECT_NO_THROW(YAML::LoadFile(p.string()));
+      EXPECT_FALSE(cv::imread(p.string(), cv::IMREAD_UNCHANGED).empty()) << p << " does not decode";
+    } else if (ext == ".json") {
+      YAML::Node n;
+      EXPECT_NO_THROW(n = YAML::Load(text)) << p;
+      EXPECT_TRUE(n.IsMap()) << p << " is not a JSON object";
+    } else if (ext == ".jsonl") {
+      EXPECT_EQ(text.back(), '\n') << p << " ends inside a line";
+      std::istringstream lines(text);
+      int n = 0;
+      for (std::string line; std::getline(lines, line); ++n) {
+        YAML::Node record;
+        EXPECT_NO_THROW(record = YAML::Load(line)) << p << " line " << n + 1;
+        EXPECT_TRUE(record.IsMap()) << p << " line " << n + 1 << " is not a JSON object";
+      }
+    } else if (ext == ".txt") {
+      EXPECT_EQ(text.back(), '\n') << p << " ends inside a line";
+      std::istringstream lines(text);
+      for (std::string line; std::getline(lines, line);) {
+        if (line.empty() || line[0] == '#') continue;
+        std::istringstream f(line);
+        double v;
+        int fields = 0;
+        while (f >> v) ++fields;
+        EXPECT_TRUE(fields == 8 && f.eof()) << p << ": '" << line << "'";
+      }
+    } else if (name == "config.resolved.yaml") {
+      YAML::Node n;
+      EXPECT_NO_THROW(n = YAML::Load(text)) << p;
+      EXPECT_TRUE(n.IsMap()) << p;
     } else if (ext == ".yaml" && p.parent_path().filename() == "sequences") {
-      EXPECT_NO_THROW(io::read_sequence(p.string(), false));
+      EXPECT_NO_THROW(io::read_sequence(p.string(), false)) << p;
     } else if (ext == ".pt") {  // checkpoints and the TorchScript export
-      EXPECT_NO_THROW(model::Predictor::load(p.string()));
+      EXPECT_NO_THROW(model::Predictor::load(p.string())) << p;
+    } else if (name == ".mvcnet-output") {
+      EXPECT_TRUE(text.rfind("mvcnet-", 0) == 0 && text.back() == '\n') << p << ": " << text;
+    } else {
+      ADD_FAILURE() << p << ": no check for this kind of output";
     }
   }
 }
@@ -101,6 +147,41 @@ int train(const std::vector<std::string>& run, const fs::path& log,
   return wait_for(c, 300);
 }
 
+// The check of whole files can fail: an empty JSON file, a cut PNG, a .jsonl cut inside
+// its last line, a trajectory cut inside a line and a file of an unknown kind are each
+// reported; a folder of whole files is not.
+TEST(FaultInjection, TheWholeFileCheckFindsEmptyAndCutFiles) {
+  const auto dir = fresh("whole_file_check");
+  fs::create_directories(dir / "sequences");
+  const auto model = (dir / "model.pt").string();
+  write_tiny_model(model);
+  cv::imwrite((dir / "a.png").string(), cv::Mat(4, 4, CV_8U, cv::Scalar(3)));
+  std::ofstream(dir / "summary.json") << "{\"keyframes\": 2}\n";
+  std::ofstream(dir / "metrics.jsonl") << "{\"iteration\": 1}\n{\"iteration\": 2}\n";
+  std::ofstream(dir / "trajectory.txt") << "# t tx ty tz qx qy qz qw\n1 0 0 0 0 0 0 1\n";
+  std::ofstream(dir / ".mvcnet-output") << "mvcnet-train\n";
+  std::ofstream(dir / ".lock");  // empty, as a kill can leave it
+  expect_complete_outputs(dir);
+  const std::string png = text_of(dir / "a.png");
+  const std::vector<std::pair<std::string, std::string>> broken = {
+      {"summary.json", ""},
+      {"a.png", png.substr(0, png.size() / 2)},
+      {"metrics.jsonl", "{\"iteration\": 1}\n{\"itera"},
+      {"trajectory.txt", "# t tx ty tz qx qy qz qw\n1 0 0 0 0 0"},
+      {"model.pt", text_of(model).substr(0, 1000)},
+      {"notes.bin", "x"}};
+  for (const auto& [name, bytes] : broken) {
+    const auto whole = fs::exists(dir / name) ? text_of(dir / name) : std::string();
+    std::ofstream(dir / name, std::ios::binary) << bytes;
+    EXPECT_FALSE(failures_of([&] { expect_complete_outputs(dir); }).empty()) << name << " passed";
+    if (whole.empty())
+      fs::remove(dir / name);
+    else
+      std::ofstream(dir / name, std::ios::binary) << whole;
+  }
+  EXPECT_TRUE(failures_of([&] { expect_complete_outputs(dir); }).empty());
+}
+
 TEST(FaultInjection, TrainingKilledAtRandomPointsResumesToTheUninterruptedWeights) {
   const auto whole = fresh("train_whole"), killed = fresh("train_killed");
   const auto t0 = std::chrono::steady_clock::now();
@@ -109,32 +190,51 @@ TEST(FaultInjection, TrainingKilledAtRandomPointsResumesToTheUninterruptedWeight
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto config = run_args(killed, 160);
+  const auto last = killed / "checkpoints/last.pt";
   constexpr int kKills = 6;
+  int resumed = 0, after_a_checkpoint = 0;
   for (int k = 0; k < kKills && !fs::exists(killed / "model.pt"); ++k) {
-    const bool resume = fs::exists(killed / "checkpoints/last.pt");
+    const bool resume = fs::exists(last);
+    const int64_t from = resume ? train::checkpoint_iteration(last.string()) : 0;
+    resumed += resume;
     std::vector<std::string> args = config;
     if (resume) args.push_back("--resume");
     auto c =
         spawn("mvcnet-train", args, {}, killed.string() + ".kill" + std::to_string(k) + ".log");
-    const double at = std::min(random_delay(1.0, 2.2), 0.8 * seconds);
+    double at = std::min(random_delay(1.0, 2.2), 0.8 * seconds);
+    if (k == kKills - 1 && after_a_checkpoint == 0) {
+      // None has yet (a slow machine's start-up): this one waits for the run's next
+      // checkpoint and kills it soon after, mid-step or mid-write.
+      const auto t = std::chrono::steady_clock::now();
+      while (std::chrono::steady_clock::now() - t < std::chrono::seconds(120) &&
+             !(fs::exists(last) && train::checkpoint_iteration(last.string()) > from))
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      at = random_delay(0.0, 0.2);
+    }
     kill_after(c, at);
-    const auto last = killed / "checkpoints/last.pt";
+    const bool finished = fs::exists(killed / "model.pt");
+    const int64_t reached = fs::exists(last) ? train::checkpoint_iteration(last.string()) : 0;
+    // The kill came after this run had written a checkpoint of its own and before its end.
+    after_a_checkpoint += !finished && reached > from;
     std::printf(
-        "kill %d after %.2f s: last.pt %s\n", k, at,
-        fs::exists(last)
-            ? ("at iteration " + std::to_string(train::checkpoint_iteration(last.string()))).c_str()
-            : "not written yet");
+        "kill %d after %.2f s: started at iteration %lld, last.pt %s%s\n", k, at,
+        static_cast<long long>(from),
+        fs::exists(last) ? ("at iteration " + std::to_string(reached)).c_str() : "not written yet",
+        finished ? " (the run had finished)" : "");
     SCOPED_TRACE("after kill " + std::to_string(k));
     expect_complete_outputs(killed);
   }
+  EXPECT_GE(after_a_checkpoint, 1) << "no kill landed after a checkpoint: resumption untested";
+  EXPECT_GE(resumed, 1) << "no run resumed from a killed run's checkpoint";
   if (!fs::exists(killed / "model.pt")) {  // else a kill came after the end
-    const bool resume = fs::exists(killed / "checkpoints/last.pt");
+    const bool resume = fs::exists(last);
     ASSERT_EQ(train(config, killed.string() + ".rest.log",
                     resume ? std::vector<std::string>{"--resume"} : std::vector<std::string>{}),
               0)
         << text_of(killed.string() + ".rest.log");
   }
   EXPECT_EQ(temporaries_in(killed), 0);
+  expect_complete_outputs(killed);
   expect_same_weights(whole / "checkpoints/last.pt", killed / "checkpoints/last.pt");
 }
 
@@ -199,7 +299,14 @@ TEST(FaultInjection, AFullDiskStopsTrainingWithAnErrorAndKeepsTheLastCheckpoint)
   EXPECT_EQ(train(config, out.string() + ".rest.log", {"--resume"}), 0);
 }
 
-// Root writes anywhere: the tool then runs as 'nobody', for whom the folder is read-only.
+// Root writes anywhere: as root the tool runs without the two capabilities that override
+// file permissions (setpriv --bounding-set=-dac_override,-dac_read_search), so the folder's
+// mode applies to it as to any user. It keeps root's uid, so it still reaches the build
+// wherever root's checkout lies (a private mktemp -d folder included), which running it as
+// another user ('nobody') cannot: that user may not enter the checkout's parents, and the
+// tool then fails to load its libraries (exit 127) before it gets to the folder. Where
+// even that cannot run the tool (no setpriv, capabilities that cannot be dropped, a checkout
+// root reaches only by overriding its permissions), the test says so and is skipped.
 TEST(FaultInjection, AReadOnlyOutputFolderGivesAnErrorNamingIt) {
   const auto dir = fresh("read_only");
   fs::create_directories(dir / "ro");
@@ -208,13 +315,30 @@ TEST(FaultInjection, AReadOnlyOutputFolderGivesAnErrorNamingIt) {
   fs::permissions(dir / "ro", fs::perms::owner_read | fs::perms::owner_exec |
                                   fs::perms::group_read | fs::perms::group_exec |
                                   fs::perms::others_read | fs::perms::others_exec);
-  fs::permissions(dir, fs::perms::all);
+  const bool root = ::geteuid() == 0;
   const std::string as_user =
-      ::geteuid() == 0 ? "exec setpriv --reuid=65534 --regid=65534 --clear-groups " : "exec ";
+      root ? "exec setpriv --bounding-set=-dac_override,-dac_read_search " : "exec ";
+  const std::string tool = std::string(MVCNET_BIN_DIR) + "/mvcnet-export";
+  {
+    auto probe = spawn("/bin/sh", {"-c", as_user + tool + " --help"}, {}, dir / "probe.log");
+    const int code = wait_for(probe, 60);
+    if (code != 0)
+      GTEST_SKIP() << "cannot run " << tool
+                   << (root ? " as root without CAP_DAC_OVERRIDE (setpriv)" : "") << " (exit "
+                   << code
+                   << "), so no folder can be made read-only for it here: " << text_of(probe.log);
+  }
+  // The tool can write where it may: the case below fails for the folder's mode alone.
+  const auto writable = (dir / "model.pt").string();
+  {
+    auto c =
+        spawn("/bin/sh", {"-c", as_user + tool + " --checkpoint " + model + " --out " + writable},
+              {}, dir / "writable.log");
+    ASSERT_EQ(wait_for(c, 120), 0) << text_of(c.log);
+    ASSERT_TRUE(fs::is_regular_file(writable));
+  }
   const auto target = (dir / "ro/model.pt").string();
-  auto c = spawn("/bin/sh",
-                 {"-c", as_user + std::string(MVCNET_BIN_DIR) + "/mvcnet-export --checkpoint " +
-                            model + " --out " + target},
+  auto c = spawn("/bin/sh", {"-c", as_user + tool + " --checkpoint " + model + " --out " + target},
                  {}, dir / "export.log");
   EXPECT_EQ(wait_for(c, 120), 1);
   const std::string log = text_of(c.log);

@@ -7,6 +7,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "../common/shared_data.h"
 #include "dist_fixture.h"
 #include "mvcnet/config/yaml_file.h"
 #include "mvcnet/io/sequence_file.h"
@@ -16,11 +17,6 @@ namespace mvcnet::test {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path shared_data() {
-  const fs::path p = fs::path(MVCNET_SOURCE_DIR) / ".." / "shared" / "data";
-  return fs::is_directory(p) ? fs::canonical(p) : fs::path();
-}
 
 std::vector<std::string> lines_of(const fs::path& file) {
   std::ifstream in(file);
@@ -186,6 +182,22 @@ TEST(ToolsReliability, TrackLeavesOutAFrameWithoutDepthAndRefusesRepeatedKeyfram
                      dir, &log),
             0);
   EXPECT_NE(log.find("is the frame of line 1 again"), std::string::npos) << log;
+  std::ofstream(dir / "keys.txt") << "# nothing\n";
+  EXPECT_NE(run_tool("mvcnet-track",
+                     {"--tum", tum.string(), "--keyframes", (dir / "keys.txt").string(), "--out",
+                      (dir / "tracked3").string()},
+                     dir, &log),
+            0);
+  EXPECT_NE(log.find("lists no keyframe"), std::string::npos) << log;
+  // A recording without any depth: every pair fails; refused, not written as identity poses.
+  for (const auto& f : depth_files)
+    cv::imwrite((tum / f).string(), cv::Mat(480, 640, CV_16U, cv::Scalar(0)));
+  EXPECT_NE(run_tool("mvcnet-track",
+                     {"--tum", tum.string(), "--keyframe-every", "4", "--out",
+                      (dir / "tracked4").string()},
+                     dir, &log),
+            0);
+  EXPECT_NE(log.find("could be tracked"), std::string::npos) << log;
 }
 
 // Issue 29: mvcnet-fuse refused mvcnet-track's own output for a recording without labels
@@ -244,6 +256,67 @@ TEST(ToolsReliability, AnUnlabelledRecordingGoesThroughTrackFuseAndMap) {
   EXPECT_EQ(map["evaluation"]["against_views"]["vertices_scored"].as<int64_t>(), 0);
   EXPECT_NE(map["evaluation"]["against_surface"].as<std::string>().find("not scored"),
             std::string::npos);
+  // An unfinished fuse folder (summary.json is written last) is refused by the map as by
+  // the evaluation; a rerun of the fuse into its folder refuses to remove the evaluation
+  // inside it.
+  fs::copy(fused, dir / "stopped", fs::copy_options::recursive);
+  fs::remove(dir / "stopped" / "summary.json");
+  EXPECT_NE(run_tool("mvcnet-map",
+                     {"--fused", (dir / "stopped").string(), "--sequences", tracked.string(),
+                      "--out", (dir / "map2").string()},
+                     dir, &log),
+            0);
+  EXPECT_NE(log.find("an unfinished mvcnet-fuse output"), std::string::npos) << log;
+  fs::create_directories(fused / "eval");  // mvcnet-eval's default report folder
+  std::ofstream(fused / "eval" / ".mvcnet-output") << "mvcnet-eval\n";
+  std::ofstream(fused / "eval" / "report.json") << "{}";
+  EXPECT_NE(run_tool("mvcnet-fuse",
+                     {"--model", (dir / "model.pt").string(), "--sequences", tracked.string(),
+                      "--out", fused.string(), "--views", "2"},
+                     dir, &log),
+            0);
+  EXPECT_NE(log.find("the output of mvcnet-eval"), std::string::npos) << log;
+  EXPECT_TRUE(fs::exists(fused / "eval" / "report.json"));
+}
+
+// Issue 29: --compare's --out, --chart and --json replaced a user's files; its own
+// earlier outputs are replaced, a user's are left as they were.
+TEST(ToolsReliability, CompareWritesOnlyNewFilesOrItsOwnEarlierOnes) {
+  const auto dir = fresh_run_dir("mvcnet_tools_reliability", "compare");
+  fs::create_directories(dir);
+  std::ofstream(dir / "a.json") << "{\"method\": \"A\", \"classes\": [\"bed\"], \"sets\": {"
+                                   "\"single\": {\"pixel_accuracy\": 0.5, \"class_accuracy\": "
+                                   "0.5, \"mean_iou\": 0.25}}}\n";
+  const std::vector<std::string> outputs{"--out",   (dir / "table.md").string(),
+                                         "--chart", (dir / "chart.png").string(),
+                                         "--json",  (dir / "table.json").string()};
+  std::vector<std::string> args{"--compare", (dir / "a.json").string()};
+  args.insert(args.end(), outputs.begin(), outputs.end());
+  std::string log;
+  ASSERT_EQ(run_tool("mvcnet-eval", args, dir, &log), 0) << log;
+  ASSERT_EQ(run_tool("mvcnet-eval", args, dir, &log), 0) << log;  // its own: replaced
+  for (const auto& [flag, name] : std::vector<std::pair<std::string, std::string>>{
+           {"--out", "notes.md"}, {"--chart", "photo.png"}, {"--json", "mine.json"}}) {
+    std::ofstream(dir / name) << "the user's";
+    EXPECT_NE(
+        run_tool("mvcnet-eval",
+                 {"--compare", (dir / "a.json").string(), flag, (dir / name).string()}, dir, &log),
+        0)
+        << flag;
+    EXPECT_NE(log.find("was not written by this tool"), std::string::npos) << log;
+    EXPECT_EQ(text_of(dir / name), "the user's");
+  }
+  EXPECT_NE(run_tool("mvcnet-eval",
+                     {"--compare", (dir / "a.json").string(), "--chart", (dir / "x.png").string(),
+                      "--json", (dir / "x.png").string()},
+                     dir, &log),
+            0);
+  EXPECT_NE(
+      run_tool("mvcnet-eval",
+               {"--pred", dir.string(), "--gt", dir.string(), "--chart", (dir / "y.png").string()},
+               dir, &log),
+      0);
+  EXPECT_NE(log.find("outputs of --compare"), std::string::npos) << log;
 }
 
 }  // namespace

@@ -217,6 +217,9 @@ TEST(TrainConfig, InconsistentSettingsAreErrorsNamingTheKey) {
             std::string::npos);
   EXPECT_NE(message("fusenet_sf3.yaml", {"train.scale_weights=[1, 1]"}).find("needs 5 weights"),
             std::string::npos);
+  EXPECT_NE(message("fusenet_sf3.yaml", {"train.scale_weights=[0, 0, 0, 0, 0]"})
+                .find("are all 0: no scale would be supervised"),
+            std::string::npos);
   EXPECT_NE(message("fusenet_sf3.yaml", {"model.variant=resnet"})
                 .find("must be one of mono, augment, bayesian, maxpool"),
             std::string::npos);

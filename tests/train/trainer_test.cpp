@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "mvcnet/io/folder_lock.h"
+#include "mvcnet/io/image_io.h"
 #include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/model/predictor.h"
 #include "mvcnet/train/trainer.h"
@@ -133,6 +134,17 @@ TEST(Trainer, TrainingDataThatRepeatsKeyframesOrOutrunsTheClassesIsRefused) {
       message(tiny_config(run_dir("few"), "mono", {"data.classes=" + classes.string()}, &yaml));
   EXPECT_NE(few.find("the keyframe's labels reach"), std::string::npos) << few;
   EXPECT_NE(few.find("has 3 classes"), std::string::npos) << few;
+  // Every label void: refused, not trained at a loss of 0 and exported.
+  const auto void_world = out.parent_path() / "void_world";
+  fs::remove_all(void_world);
+  fs::copy(tiny_world(), void_world, fs::copy_options::recursive);
+  for (const auto& e : fs::recursive_directory_iterator(void_world))
+    if (e.path().parent_path().filename() == "label")
+      io::write_png(e.path().string(), cv::Mat(48, 64, CV_8U, cv::Scalar(0)));
+  auto none = message(tiny_config(
+      run_dir("void"), "mono",
+      {"data.train=[" + void_world.string() + "]", "data.val=[]", "data.val_split=\"\""}, &yaml));
+  EXPECT_NE(none.find("hold no labelled pixel"), std::string::npos) << none;
 }
 
 // model.init: a MaxPool run fine-tuned from a Mono run starts from its weights (with a

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -43,18 +44,52 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 10.0))
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  for (const unsigned char c : o.method)
+    if (c < 0x20 || c == 0x7f || c == '|') {
+      spdlog::error(
+          "--name '{}': a control character or '|' (the name is a cell of report.md's "
+          "tables)",
+          o.method);
+      return 2;
+    }
+  if (!std::isfinite(o.occlusion_tol)) {
+    spdlog::error("--occlusion-tol must be a finite number in [0, 10]");
+    return 2;
+  }
+  if (compare.empty() && (!chart.empty() || !json.empty())) {
+    spdlog::error("--chart and --json are outputs of --compare, which is not given");
+    return 2;
+  }
   if (!compare.empty()) {
+    if (!o.pred.empty() || !o.gt.empty()) {
+      spdlog::error("--compare summarises reports: --pred and --gt are for evaluating one");
+      return 2;
+    }
     try {
-      for (const auto& report : compare) {
-        if (!o.out.empty()) mvcnet::io::check_not_input(o.out, "--out", {report, "--compare"});
-        if (!chart.empty()) mvcnet::io::check_not_input(chart, "--chart", {report, "--compare"});
-        if (!json.empty()) mvcnet::io::check_not_input(json, "--json", {report, "--compare"});
+      // The three outputs: new files, or this tool's own earlier ones (recognised by their
+      // content), never a user's file or one of the reports.
+      std::vector<mvcnet::io::InputPath> inputs;
+      for (const auto& report : compare) inputs.push_back({report, "--compare"});
+      using mvcnet::eval::is_comparison_output;
+      const std::vector<std::pair<std::string, std::string>> outputs{
+          {o.out, "--out"}, {chart, "--chart"}, {json, "--json"}};
+      for (size_t i = 0; i < outputs.size(); ++i) {
+        if (outputs[i].first.empty()) continue;
+        for (size_t j = 0; j < i; ++j)
+          if (!outputs[j].first.empty())
+            mvcnet::io::check_not_input(outputs[i].first, outputs[i].second,
+                                        {outputs[j].first, outputs[j].second});
+        mvcnet::io::check_output_file(outputs[i].first, outputs[i].second, inputs,
+                                      is_comparison_output);
       }
       const auto methods = mvcnet::eval::summarize_reports(compare);
       const std::string table = mvcnet::eval::comparison_table(methods);
       std::printf("%s", table.c_str());
-      if (!o.out.empty()) mvcnet::io::write_text_atomically(o.out, table);
-      if (!chart.empty()) mvcnet::io::write_png(chart, mvcnet::eval::comparison_chart(methods));
+      if (!o.out.empty())
+        mvcnet::io::write_text_atomically(o.out, table + mvcnet::eval::kComparisonMark);
+      if (!chart.empty())
+        mvcnet::io::write_png_with_text(chart, mvcnet::eval::comparison_chart(methods), "Software",
+                                        "mvcnet-eval --compare");
       if (!json.empty())
         mvcnet::io::write_text_atomically(json, mvcnet::eval::comparison_json(methods));
     } catch (const std::exception& e) {

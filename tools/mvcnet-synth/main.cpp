@@ -16,8 +16,8 @@ int main(int argc, char** argv) {
   bool preview = false, clean = false;
   int threads = 0;
   app.add_option("--out", o.out, "output folder")->required();
-  app.add_option("--scenes", o.scenes, "number of scenes (rooms)")->check(CLI::PositiveNumber);
-  app.add_option("--frames", o.frames, "frames per scene (30 Hz)")->check(CLI::PositiveNumber);
+  app.add_option("--scenes", o.scenes, "number of scenes (rooms)")->check(CLI::Range(1, 1000000));
+  app.add_option("--frames", o.frames, "frames per scene (30 Hz)")->check(CLI::Range(1, 1000000));
   app.add_option("--width", o.width, "image width")->check(CLI::Range(8, 4096));
   app.add_option("--height", o.height, "image height")->check(CLI::Range(8, 4096));
   app.add_option("--seed", o.seed, "random seed: the same seed gives the same bytes");

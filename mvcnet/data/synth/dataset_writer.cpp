@@ -45,7 +45,10 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
     throw std::invalid_argument(
         "mvcnet-synth: scenes and frames must be >= 1, the image at least 8x8, "
         "keyframe_every >= 1 and radius >= 0");
-  if (o.test_fraction < 0 || o.val_fraction < 0 || o.test_fraction + o.val_fraction >= 1)
+  if (!std::isfinite(o.sensor.rgb_noise) || o.sensor.rgb_noise < 0)
+    throw std::invalid_argument("mvcnet-synth: --rgb-noise must be a finite level >= 0, got " +
+                                std::to_string(o.sensor.rgb_noise));
+  if (!(o.test_fraction >= 0) || !(o.val_fraction >= 0) || !(o.test_fraction + o.val_fraction < 1))
     throw std::invalid_argument(
         "mvcnet-synth: test_fraction and val_fraction must be >= 0 and leave training scenes "
         "(their sum below 1)");
