@@ -44,7 +44,8 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::IsMember({"frozen", "plain"}));
   app.add_option("--threads", threads,
-                 "CPU threads per process (default: the cores, shared among the processes)");
+                 "CPU threads per process (default: the cores, shared among the processes)")
+      ->check(CLI::Range(0, 4096));
   int nproc = 1;
   double timeout_s = 300;
   app.add_option("--nproc", nproc,

@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   app.add_option("--set", overrides, "override a config key, e.g. map.voxel_size=0.01");
   int threads = 0;
-  app.add_option("--threads", threads, "CPU threads (default: all)");
+  app.add_option("--threads", threads, "CPU threads (default: all)")->check(CLI::Range(0, 4096));
   CLI11_PARSE(app, argc, argv);
   if (threads > 0) omp_set_num_threads(threads);
   try {

@@ -20,7 +20,14 @@ int main(int argc, char** argv) {
   app.add_option("--frames", o.frames, "frames per scene (30 Hz)")->check(CLI::Range(1, 1000000));
   app.add_option("--width", o.width, "image width")->check(CLI::Range(8, 4096));
   app.add_option("--height", o.height, "image height")->check(CLI::Range(8, 4096));
-  app.add_option("--seed", o.seed, "random seed: the same seed gives the same bytes");
+  app.add_option("--seed", o.seed, "random seed: the same seed gives the same bytes")
+      ->check([](const std::string& s) -> std::string {
+        // CLI11 would wrap -1 to 2^64-1 and clamp 2^70: two seeds giving one world.
+        const bool digits = !s.empty() && s.find_first_not_of("0123456789") == std::string::npos;
+        if (digits && (s.size() < 20 || (s.size() == 20 && s <= "18446744073709551615")))
+          return "";
+        return "must be a whole number from 0 to 18446744073709551615, got '" + s + "'";
+      });
   app.add_option("--keyframe-every", o.keyframe_every, "sequence files: a keyframe every K frames")
       ->check(CLI::PositiveNumber);
   app.add_option("--radius", o.radius, "sequence files: frames up to N away from the keyframe")
@@ -37,7 +44,7 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--blur", o.sensor.blur, "blur the colour images slightly");
   app.add_flag("--preview", preview, "also write DIR/preview.png: RGB | depth | labels of scene 0");
-  app.add_option("--threads", threads, "CPU threads (default: all)");
+  app.add_option("--threads", threads, "CPU threads (default: all)")->check(CLI::Range(0, 4096));
   CLI11_PARSE(app, argc, argv);
   // ATen's default may count physical cores only; use every hardware thread.
   at::set_num_threads(threads > 0 ? threads

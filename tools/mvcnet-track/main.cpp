@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
   app.add_option("--out", o.out, "output folder")->required();
   app.add_option("--evaluate", o.evaluate, "ground truth (TUM format): RPE, ATE and a plot")
       ->check(CLI::ExistingFile);
-  app.add_option("--threads", threads, "CPU threads (default: all)");
+  app.add_option("--threads", threads, "CPU threads (default: all)")->check(CLI::Range(0, 4096));
   CLI11_PARSE(app, argc, argv);
   at::set_num_threads(threads > 0 ? threads
                                   : int(std::max(1u, std::thread::hardware_concurrency())));
