@@ -24,8 +24,7 @@ int main(int argc, char** argv) {
       ->check([](const std::string& s) -> std::string {
         // CLI11 would wrap -1 to 2^64-1 and clamp 2^70: two seeds giving one world.
         const bool digits = !s.empty() && s.find_first_not_of("0123456789") == std::string::npos;
-        if (digits && (s.size() < 20 || (s.size() == 20 && s <= "18446744073709551615")))
-          return "";
+        if (digits && (s.size() < 20 || (s.size() == 20 && s <= "18446744073709551615"))) return "";
         return "must be a whole number from 0 to 18446744073709551615, got '" + s + "'";
       });
   app.add_option("--keyframe-every", o.keyframe_every, "sequence files: a keyframe every K frames")
