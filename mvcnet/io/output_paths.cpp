@@ -107,6 +107,11 @@ bool check_output_file(const std::string& out, const std::string& option,
                        const std::function<bool(const std::string&)>& is_own) {
   for (const auto& input : inputs) check_not_input(out, option, input);
   std::error_code ec;
+  // A link would be replaced by a file (and what it points to left as it was).
+  if (fs::is_symlink(out, ec))
+    throw std::runtime_error(option + " " + out + ": is a symbolic link (to " +
+                             fs::read_symlink(out, ec).string() +
+                             "); give the file itself, or a new name");
   const fs::path file = fs::weakly_canonical(fs::absolute(out), ec);
   if (fs::is_directory(file, ec))
     throw std::runtime_error(option + " " + out + ": is a folder; give a file name (e.g. " +

@@ -284,6 +284,13 @@ TEST(ModelCheckpoint, ExportWritesOnlyANewFileOrItsOwnEarlierExport) {
     EXPECT_NE(log.find(needle), std::string::npos) << log;
   }
   EXPECT_EQ(text_of(dir / "notes.txt"), "mine");
+  // A link (even to this tool's own export) would become a file: refused, left a link.
+  fs::create_symlink(out, dir / "link.pt");
+  EXPECT_NE(run_export("--checkpoint " + ckpt.string() + " --out " + (dir / "link.pt").string(),
+                       dir, &log),
+            0);
+  EXPECT_NE(log.find("is a symbolic link"), std::string::npos) << log;
+  EXPECT_TRUE(fs::is_symlink(dir / "link.pt"));
   EXPECT_EQ(text_of(dir / "train_model.pt"), train_bytes);
   // Another run's folder (marked or locked), at any depth: its last.pt stays, nothing new.
   std::ofstream(dir / "run" / ".mvcnet-output") << "mvcnet-train\n";

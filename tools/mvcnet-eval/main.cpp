@@ -75,10 +75,15 @@ int main(int argc, char** argv) {
           {o.out, "--out"}, {chart, "--chart"}, {json, "--json"}};
       for (size_t i = 0; i < outputs.size(); ++i) {
         if (outputs[i].first.empty()) continue;
-        for (size_t j = 0; j < i; ++j)
-          if (!outputs[j].first.empty())
-            mvcnet::io::check_not_input(outputs[i].first, outputs[i].second,
-                                        {outputs[j].first, outputs[j].second});
+        for (size_t j = 0; j < i; ++j) {
+          std::error_code ec;
+          if (!outputs[j].first.empty() &&
+              std::filesystem::weakly_canonical(std::filesystem::absolute(outputs[i].first), ec) ==
+                  std::filesystem::weakly_canonical(std::filesystem::absolute(outputs[j].first), ec))
+            throw std::runtime_error(outputs[i].second + " and " + outputs[j].second +
+                                     " are one file (" + outputs[i].first +
+                                     "): one output would replace the other");
+        }
         mvcnet::io::check_output_file(outputs[i].first, outputs[i].second, inputs,
                                       is_comparison_output);
       }
