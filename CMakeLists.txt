@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(mvcnet LANGUAGES C CXX)  # C: FindHDF5 probes its C library
+project(mvcnet VERSION 0.9.0 LANGUAGES C CXX)  # C: FindHDF5 probes its C library
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -13,9 +13,27 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 
+# Build time (docs/testing.md, "Build time"): every translation unit that sees LibTorch
+# pays for loading its precompiled headers and instantiating its templates, so each
+# target's sources are compiled as unity files of up to MVCNET_UNITY_BATCH sources
+# (-DMVCNET_UNITY_BUILD=OFF for one file per unit, e.g. while editing one file). ccache is
+# used when installed (never required), with the sloppiness precompiled headers need.
+option(MVCNET_UNITY_BUILD "Compile each target's sources as a few unity files" ON)
+set(MVCNET_UNITY_BATCH 8 CACHE STRING "Sources per unity file")
+if(MVCNET_UNITY_BUILD)
+  set(CMAKE_UNITY_BUILD ON)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE ${MVCNET_UNITY_BATCH})
+endif()
+find_program(MVCNET_CCACHE ccache)
+if(MVCNET_CCACHE)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env
+      CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime
+      ${MVCNET_CCACHE})
+endif()
+
 option(MVCNET_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MVCNET_BUILD_BENCH "Build the benchmarks under tests/bench" ON)
-# Checking builds (README "Reliability"; scripts/test.sh --sanitize, scripts/fuzz.sh):
+# Checking builds (docs/testing.md, "Sanitizers and fuzzing"; scripts/test.sh --sanitize, scripts/fuzz.sh):
 # MVCNET_SANITIZE=address,undefined instruments everything built here; MVCNET_FUZZ adds
 # libFuzzer coverage and the fuzz targets of tests/fuzz (clang only).
 set(MVCNET_SANITIZE "" CACHE STRING "Sanitizers for -fsanitize= (empty: none)")

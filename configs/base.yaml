@@ -10,7 +10,7 @@ model:
   width: 1.0                  # channel multiplier (1 = VGG16)
   fused_blocks: 3             # depth blocks fused into the RGB branch ("SF3")
   dropout: 0.5
-  sync_bn: auto               # several processes: batch norm over all their images (auto: on; README, Several processes)
+  sync_bn: auto               # several processes: batch norm over all their images (auto: on; docs/distributed.md)
   batch_norm: batch           # batch: each batch's statistics | frozen: the running ones the weights came with (fine-tuning)
   keyframe_loss: false        # bayesian, maxpool: also supervise the keyframe's own scores (docs/study.md)
   depth_normalization: scale  # scale: depth / max_depth; minmax: per image to [0, 1]
@@ -54,9 +54,9 @@ train:
   checkpoint_every: 1000
   early_stop_patience: 0      # stop after this many validations without an improvement (0: run all iterations, the cap)
   early_stop_min_delta: 0.0   # ... of more than this validation mIoU (fraction: 0.005 = half a point)
-  device: cpu                 # any LibTorch device: cpu, cuda, cuda:1, mps, xpu (README, Training on a GPU)
+  device: cpu                 # any LibTorch device: cpu, cuda, cuda:1, mps, xpu (docs/nyu_gpu.md)
   dtype: float32              # float32 | float64 (exactness checks: about 2x slower; exports are float32)
-  memory_format: contiguous   # contiguous | channels_last: the convolutions' layout (README, Benchmarks: NCHW is faster at full width)
+  memory_format: contiguous   # contiguous | channels_last: the convolutions' layout (docs/benchmarks.md: NCHW is faster at full width)
   threads: 0                  # 0 = all cores (several processes on a machine: shared among them)
   dist_backend: auto          # several processes: gloo (CPU tensors) | nccl (CUDA, where built) | auto
   dist_timeout_s: 300         # several processes: a rank that is gone or stuck ends the run after this

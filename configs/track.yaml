@@ -5,7 +5,7 @@ tracker:
   min_valid_ratio: 0.3    # overlap with the keyframe below this ends a direction
   odometry:
     objective: joint      # dvo: photometric + depth difference (Kerl et al. 2013); joint:
-                          # photometric + point-to-plane (README, Pose: chosen by measurement)
+                          # photometric + point-to-plane (docs/design.md, Pose: chosen by measurement)
     geometric_weight: 1.0 # joint: the point-to-plane term's weight (1: the t-distribution's alone)
     levels: 5             # pyramid levels, level 0 = input resolution (640x480 -> 40x30)
     max_iterations: [4, 20, 20, 20, 20]  # per level used, finest first (the last repeats)

@@ -6,7 +6,7 @@ target_include_directories(mvcnet_cpu_features PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(mvcnet_cpu_features PRIVATE mvcnet_warnings mvcnet_no_undefined)
 
 # libmvcnet_ops: the custom ops. Depends on LibTorch only. A backend is a folder of
-# kernels beside cpu/ and composite/ (src/backend.h, README "Custom ops").
+# kernels beside cpu/ and composite/ (src/backend.h, docs/design.md, "Ops").
 file(GLOB MVCNET_OPS_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/src/cpu/*.cpp

@@ -5,7 +5,7 @@
 # of a 2-process step spent averaging gradients (all-reduce), with synchronised batch
 # norm and without (`_nosync`: each process normalises its own 3 images). Each case runs REPS times
 # (default 2; the machine is shared: the table gives the range). Results:
-# build/bench/dist.json and the printed table (README, Several processes).
+# build/bench/dist.json and the printed table (docs/distributed.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${BUILD_DIR:-build}"

@@ -11,7 +11,7 @@
 # map of the first test room from each fine-tuned model's single-view and fused
 # probabilities (tracked poses, and the true ones for MVCNet-MaxPool's fused map), score
 # the maps and print their table. Everything goes to runs/demo/ (replaced on every run).
-# About 25 minutes on 2 CPU cores after the build; scripts/study.sh runs the full
+# 629 s on 2 CPU cores after the build (2026-12-18, ba73fb4); scripts/study.sh runs the full
 # comparison.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -68,8 +68,7 @@ for model in start fusenet_sf3 mvcnet_maxpool; do
 done
 
 stamp "results (test keyframes of the 32 unseen rooms, 13 classes, %)"
-"$bin/mvcnet-eval" --compare "${reports[@]}" --out "$out/results.md" --json "$out/results.json" \
-  --chart "$out/results.png"
+"$bin/mvcnet-eval" --compare "${reports[@]}" --out "$out/results"
 room=$(sed -n 's/^test: \[\([^],]*\).*/\1/p' "$out/synth/splits.yaml")
 [ -n "$room" ] || { echo "demo: no test room in $out/synth/splits.yaml" >&2; exit 1; }
 stamp "the semantic 3D map of test room $room (mvcnet-map, configs/map.yaml)"
@@ -104,9 +103,9 @@ cat <<EOT
 
 Pictures: $out/synth/preview.png (the data), $out/<model>/curves.png (training),
 $out/<model>/fused/color/ (single-view, fused and ground-truth labels in the paper's
-colours), $out/<model>/eval/errors/ and confusion_*.png, $out/results.png (the table),
+colours), $out/<model>/eval/errors/ and confusion_*.png, $out/results/comparison.png (the table),
 $out/<model>/map_{single,fused}/map.png (the 3D map; map.ply opens in MeshLab/Open3D);
-tables: $out/results.md, $out/map_results.md and $out/<model>/eval/report.md. Consistency: the share of
+tables: $out/results/comparison.md, $out/map_results.md and $out/<model>/eval/report.md. Consistency: the share of
 keyframe pixels labelled as the network labels the same surface point in the fused views.
 Total: $(( $(date +%s) - start )) s.
 EOT

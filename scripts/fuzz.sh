@@ -4,7 +4,7 @@
 # Each target starts from its seed corpus (tests/fuzz/corpus/<name>, read only) and
 # keeps what it learns in build-sanitize/fuzz/<name>/corpus; a crash or finding is
 # written to build-sanitize/fuzz/<name>/ (crash-*, leak-*, timeout-*) and fails the
-# script. Usage: scripts/fuzz.sh [SECONDS] [TARGET...]   (README "Reliability")
+# script. Usage: scripts/fuzz.sh [SECONDS] [TARGET...]   (docs/testing.md, "Sanitizers and fuzzing")
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-60}"

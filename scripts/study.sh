@@ -290,8 +290,8 @@ for run in "$out/start" "${variants[@]/#/$out/}"; do
     [ -f "$r" ] && chart_reports+=("$r")
   done
 done
-"$bin/mvcnet-eval" --compare "${chart_reports[@]}" --out "$out/chart_table.md" \
-  --json "$out/chart_table.json" --chart "$out/results.png" >/dev/null
+"$bin/mvcnet-eval" --compare "${chart_reports[@]}" --out "$out/chart" >/dev/null
+cp "$out/chart/comparison.png" "$out/results.png"
 worked=1
 end
 cat "$out/results.md"

@@ -51,11 +51,13 @@ Summing the matrices only needs, per class, the diagonal, the row sum and the co
 so each keyframe is reduced to 3K integers once and a replicate sums those.
 """
 import argparse
+import hashlib
 import json
 import math
 import os
 import random
 import re
+import shlex
 import statistics
 import sys
 import tempfile
@@ -718,10 +720,18 @@ def build(args):
         load_run(run)
     check_same_test_set(runs, args.manifest)
     claims, secondary, ablations = evaluate_claims(runs, args.bootstrap, args.seed)
-    results = {"protocol": protocol, "world": world, "commit": args.commit, "date": args.date,
+    # Where these numbers came from (each run's report.json carries the tools' own).
+    with open(args.manifest, "rb") as f:
+        manifest_hash = hashlib.sha256(f.read()).hexdigest()
+    provenance = {"commit": args.commit or "unknown",
+                  "command_line": shlex.join([os.path.basename(sys.argv[0])] + list(args.argv)),
+                  "manifest_sha256": manifest_hash}
+    results = {"provenance": provenance,
+               "protocol": protocol, "world": world, "commit": args.commit, "date": args.date,
                "runs": [run_object(r) for r in runs], "summary": summaries(runs),
                "ablations": ablations}
     claims_doc = {
+        "provenance": provenance,
         "protocol": protocol, "world": world, "commit": args.commit, "date": args.date,
         "score": "mean over seeds of each run's mIoU (its confusions summed over the test "
                  "keyframes); differences in percentage points",
@@ -745,6 +755,7 @@ def parse_args(argv):
     p.add_argument("--commit", default=None, help="commit of the code that ran the study")
     p.add_argument("--date", default=None, help="date of the study, YYYY-MM-DD")
     args = p.parse_args(argv)
+    args.argv = sys.argv[1:] if argv is None else list(argv)
     if args.bootstrap < 1:
         p.error("--bootstrap must be at least 1")
     if args.date is not None and not re.fullmatch(r"\d{4}-\d{2}-\d{2}", args.date):

@@ -4,7 +4,7 @@
 #
 # --sanitize (or SANITIZE=address,undefined): the same suite built with clang, ASan and
 # UBSan (and libFuzzer coverage, so scripts/fuzz.sh shares the build) in build-sanitize,
-# plus each fuzz target replaying its seed corpus. README "Reliability".
+# plus each fuzz target replaying its seed corpus. docs/testing.md, "Sanitizers and fuzzing".
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sanitize="${SANITIZE:-}"

@@ -43,7 +43,7 @@ for scene in "$data"/*/; do
   if [ -f "$scene/keyframes.txt" ] && [[ " $* " != *" --keyframe-every "* && " $* " != *" --keyframe-every="* && " $* " != *" --keyframes "* ]]; then
     args+=(--keyframes "$scene/keyframes.txt")
   fi
-  [ -f "$scene/groundtruth.txt" ] && args+=(--evaluate "$scene/groundtruth.txt")
+  [ -f "$scene/groundtruth.txt" ] && args+=(--evaluate)
   while [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do wait -n || true; done
   ( rc=0; "$track" "${args[@]}" "${per_job[@]}" "$@" >"$logs/$name.log" 2>&1 || rc=$?
     echo "$rc" >"$logs/$name.rc" ) &

@@ -2,13 +2,18 @@
 find_package(CLI11 CONFIG REQUIRED)
 find_package(spdlog REQUIRED)
 
+# What every tool shares (tools/common): --version, --threads, --no-progress, exit codes.
+add_library(mvcnet_cli STATIC ${CMAKE_CURRENT_SOURCE_DIR}/common/tool_cli.cpp)
+target_include_directories(mvcnet_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
+target_link_libraries(mvcnet_cli PUBLIC CLI11::CLI11 mvcnet_io mvcnet_config PRIVATE mvcnet_warnings)
+
 # A tool whose main() reaches all of <torch/torch.h> through its layer's headers (train,
 # fuse, export) reuses the layers' precompiled header, and so is compiled with the
 # layers' flags (-fPIC and their one export symbol); for the others it would cost more
 # than it saves.
 function(mvcnet_tool name layer)
   add_executable(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}/main.cpp)
-  target_link_libraries(${name} PRIVATE ${layer} CLI11::CLI11 spdlog::spdlog mvcnet_warnings)
+  target_link_libraries(${name} PRIVATE ${layer} mvcnet_cli spdlog::spdlog mvcnet_warnings)
   if(name MATCHES "mvcnet-(train|fuse|export)")
     target_compile_options(${name} PRIVATE -fPIC)
     target_compile_definitions(${name} PRIVATE MVCNET_BUILDING_LIBRARY)

@@ -1,4 +1,4 @@
-# What makes the demo and the study train in minutes on 2 CPU cores (README, The demo),
+# What makes the demo and the study train in minutes on 2 CPU cores (docs/results.md),
 # chosen on the development world (mvcnet-synth --seed 0, now the starting network's
 # world): a quarter-width network at 96x72; Adam (72.4 against SGD's 64.9 % pixel
 # accuracy after 1200 iterations from scratch); median-frequency class weights (mIoU 23.0

@@ -14,7 +14,7 @@ std::string key_text(const YAML::Node& key) {
   return e.c_str();
 }
 
-std::string join(const std::string& path, const std::string& key) {
+std::string key_path(const std::string& path, const std::string& key) {
   return path.empty() ? key : path + "." + key;
 }
 
@@ -31,11 +31,11 @@ void check(const YAML::Node& node, const std::string& path, const std::string& o
     const int line = kv.first.Mark().line + 1;
     const auto [it, fresh] = seen.emplace(key, line);
     if (!fresh)
-      throw YamlError(origin + ": key '" + join(path, key) + "' is given twice (lines " +
+      throw YamlError(origin + ": key '" + key_path(path, key) + "' is given twice (lines " +
                       std::to_string(it->second) + " and " + std::to_string(line) +
                       "); remove one");
-    check(kv.first, join(path, key), origin);
-    check(kv.second, join(path, key), origin);
+    check(kv.first, key_path(path, key), origin);
+    check(kv.second, key_path(path, key), origin);
   }
 }
 

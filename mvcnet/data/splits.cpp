@@ -4,10 +4,12 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <set>
 #include <stdexcept>
 
 #include "mvcnet/config/yaml_file.h"
 #include "mvcnet/data/sequence_dataset.h"
+#include "mvcnet/io/sequence_file.h"
 
 namespace mvcnet::data {
 
@@ -42,6 +44,29 @@ std::vector<std::string> split_sequence_files(const std::vector<std::string>& in
   }
   std::sort(files.begin(), files.end());
   return files;
+}
+
+std::vector<std::string> scene_sequence_files(const std::vector<std::string>& files,
+                                              const std::string& scene, const std::string& option) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> kept;
+  std::set<std::string> scenes;
+  for (const auto& f : files) {
+    std::error_code ec;
+    const auto name =
+        fs::weakly_canonical(io::read_sequence(f, /*check_files=*/false).dataset_dir, ec)
+            .filename()
+            .string();
+    scenes.insert(name);
+    if (name == scene) kept.push_back(f);
+  }
+  if (kept.empty()) {
+    std::string names;
+    for (const auto& n : scenes) names += " " + n;
+    throw std::runtime_error(option + " " + scene + ": not among the sequences' scenes:" +
+                             (names.empty() ? std::string(" (none)") : names));
+  }
+  return kept;
 }
 
 }  // namespace mvcnet::data

@@ -14,4 +14,10 @@ namespace mvcnet::data {
 std::vector<std::string> split_sequence_files(const std::vector<std::string>& inputs,
                                               const std::string& split);
 
+// The files among `files` whose keyframe lies in scene `scene` (the name of the dataset
+// folder its sequence file names, as mvcnet-map groups them). Throws naming `option`
+// and the scenes there are when none does.
+std::vector<std::string> scene_sequence_files(const std::vector<std::string>& files,
+                                              const std::string& scene, const std::string& option);
+
 }  // namespace mvcnet::data

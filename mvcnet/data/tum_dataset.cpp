@@ -188,37 +188,55 @@ std::vector<std::pair<size_t, size_t>> associate(
   return pairs;
 }
 
-TumDataset read_tum_dataset(const std::string& dir, double max_dt) {
+namespace {
+
+// camera.yaml's keys: fx, fy, cx, cy, width, height and depth_scale (optional, 5000).
+void read_camera_file(const fs::path& cam, TumDataset& d) {
+  try {
+    const auto y = config::load_yaml_file(cam);
+    for (const auto& kv : y) {
+      const auto k = kv.first.as<std::string>();
+      if (k != "fx" && k != "fy" && k != "cx" && k != "cy" && k != "width" && k != "height" &&
+          k != "depth_scale")
+        throw std::runtime_error(cam.string() + ": unknown key '" + k + "'");
+    }
+    d.camera = {y["fx"].as<double>(), y["fy"].as<double>(),     y["cx"].as<double>(),
+                y["cy"].as<double>(), y["width"].as<int64_t>(), y["height"].as<int64_t>()};
+    d.depth_scale = y["depth_scale"] ? y["depth_scale"].as<double>() : 5000.0;
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(cam.string() + ": needs fx, fy, cx, cy, width, height (" + e.what() +
+                             ")");
+  }
+  d.camera.validate(cam.string());
+  if (!(d.depth_scale > 0 && std::isfinite(d.depth_scale)))
+    throw std::runtime_error(cam.string() + ": depth_scale must be positive and finite, got " +
+                             std::to_string(d.depth_scale));
+}
+
+}  // namespace
+
+bool camera_assumed(const TumDataset& d) {
+  return d.intrinsics_source == "fr1" || d.intrinsics_source == "fr2" ||
+         d.intrinsics_source == "fr3" || d.intrinsics_source == "default";
+}
+
+TumDataset read_tum_dataset(const std::string& dir, double max_dt, const std::string& camera_file) {
   TumDataset d;
   d.dir = dir;
   if (!fs::is_directory(dir)) throw std::runtime_error(dir + ": dataset folder does not exist");
-  const fs::path cam = fs::path(dir) / "camera.yaml";
   std::error_code ec;
-  if (fs::symlink_status(cam, ec).type() != fs::file_type::not_found &&
-      !fs::is_regular_file(cam, ec))
-    throw std::runtime_error(cam.string() +
-                             ": is not a readable file (a folder or a broken link): fix or "
-                             "remove it (without it the intrinsics come from the name rule)");
-  if (fs::is_regular_file(cam)) {
-    try {
-      const auto y = config::load_yaml_file(cam);
-      for (const auto& kv : y) {
-        const auto k = kv.first.as<std::string>();
-        if (k != "fx" && k != "fy" && k != "cx" && k != "cy" && k != "width" && k != "height" &&
-            k != "depth_scale")
-          throw std::runtime_error(cam.string() + ": unknown key '" + k + "'");
-      }
-      d.camera = {y["fx"].as<double>(), y["fy"].as<double>(),     y["cx"].as<double>(),
-                  y["cy"].as<double>(), y["width"].as<int64_t>(), y["height"].as<int64_t>()};
-      d.depth_scale = y["depth_scale"] ? y["depth_scale"].as<double>() : 5000.0;
-    } catch (const YAML::Exception& e) {
-      throw std::runtime_error(cam.string() + ": needs fx, fy, cx, cy, width, height (" + e.what() +
-                               ")");
-    }
-    d.camera.validate(cam.string());
-    if (!(d.depth_scale > 0 && std::isfinite(d.depth_scale)))
-      throw std::runtime_error(cam.string() + ": depth_scale must be positive and finite, got " +
-                               std::to_string(d.depth_scale));
+  if (!camera_file.empty()) {
+    if (!fs::is_regular_file(camera_file, ec))
+      throw std::runtime_error(camera_file + ": camera file does not exist or is not a file");
+    read_camera_file(camera_file, d);
+    d.intrinsics_source = camera_file;
+  } else if (const fs::path cam = fs::path(dir) / "camera.yaml";
+             fs::symlink_status(cam, ec).type() != fs::file_type::not_found) {
+    if (!fs::is_regular_file(cam, ec))
+      throw std::runtime_error(cam.string() +
+                               ": is not a readable file (a folder or a broken link): fix or "
+                               "remove it (without it the intrinsics come from the name rule)");
+    read_camera_file(cam, d);
     d.intrinsics_source = "camera.yaml";
   } else {
     d.camera = tum_intrinsics(fs::absolute(dir).lexically_normal().string(), &d.intrinsics_source);

@@ -22,8 +22,10 @@ struct TumDataset {
   std::string dir;
   geometry::Pinhole camera;
   double depth_scale = 5000;
-  std::string intrinsics_source;  // "camera.yaml", "fr1", "fr2", "fr3" or "default"
-  std::vector<TumFrame> frames;   // in time order
+  // "camera.yaml", the camera file given (--camera), or assumed: "fr1", "fr2", "fr3"
+  // (the TUM benchmark's published values) or "default" (525 px, 640x480).
+  std::string intrinsics_source;
+  std::vector<TumFrame> frames;  // in time order
 };
 
 using io::format_timestamp;  // "%.6f" seconds, as the TUM lists and file names write it
@@ -49,10 +51,16 @@ std::vector<std::pair<size_t, size_t>> associate(
     const std::vector<std::pair<double, std::string>>& rgb,
     const std::vector<std::pair<double, std::string>>& depth, double max_dt);
 
-// Reads a folder: camera.yaml beside the lists wins over the name rule; pairs rgb and
+// Whether the intrinsics and depth scale were assumed (no camera file): a recording
+// from another sensor would be read with TUM's 5000 units per metre and 525 px.
+bool camera_assumed(const TumDataset& dataset);
+
+// Reads a folder: `camera_file` when given (a camera.yaml elsewhere, mvcnet-track's
+// --camera), else camera.yaml beside the lists, else the name rule; pairs rgb and
 // depth frames with associate() (unpaired frames are dropped); adds
 // ground truth (interpolated between the poses around the colour timestamp, each
 // within max_dt; else the nearest within max_dt) where groundtruth.txt exists.
-TumDataset read_tum_dataset(const std::string& dir, double max_dt = 0.02);
+TumDataset read_tum_dataset(const std::string& dir, double max_dt = 0.02,
+                            const std::string& camera_file = "");
 
 }  // namespace mvcnet::data

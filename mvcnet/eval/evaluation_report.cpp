@@ -9,6 +9,7 @@
 
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/image_io.h"
+#include "mvcnet/io/provenance.h"
 
 namespace mvcnet::eval {
 namespace {
@@ -96,6 +97,7 @@ void write_report(const Evaluation& ev, const EvaluateOptions& o) {
     sets.set(s.name, j);
   }
   io::Json report = io::Json::object()
+                        .set("provenance", io::provenance_json())
                         .set("method", o.method)
                         .set("predictions", o.pred)
                         .set("ground_truth", o.gt)

@@ -8,7 +8,7 @@
 // accepts any bilinear neighbour and missing depth). Consistency is the share of counted
 // pairs whose labels agree, averaged over the (keyframe, view) pairs, each weighing the
 // same. Fused labels contain the views they are compared with: their score is partly
-// circular (README, mvcnet-eval).
+// circular (docs/design.md, Evaluation).
 #pragma once
 
 #include <Eigen/Core>

@@ -20,6 +20,7 @@
 #include "mvcnet/io/json.h"
 #include "mvcnet/io/output_paths.h"
 #include "mvcnet/io/progress.h"
+#include "mvcnet/io/provenance.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/model/bayesian_fusion.h"
 #include "mvcnet/model/device.h"
@@ -89,6 +90,7 @@ void write_summary(const FuseOptions& o, const FuseSummary& s, const model::Pred
               std::filesystem::absolute(d.file(i)).string());
   io::write_text_atomically((std::filesystem::path(o.out) / "summary.json").string(),
                             io::Json::object()
+                                    .set("provenance", io::provenance_json())
                                     .set("processes", s.processes)
                                     .set("keyframes", s.keyframes)
                                     .set("labelled_keyframes", labelled)
@@ -132,8 +134,9 @@ FuseSummary fuse_sequences(model::Predictor& predictor, const FuseOptions& o) {
     throw std::invalid_argument("fuse_sequences: views must be >= 0 and batch >= 1");
   const auto& info = predictor.info();
   const torch::Device device = predictor.device();
-  const auto files = data::split_sequence_files(o.sequences, o.split);
+  auto files = data::split_sequence_files(o.sequences, o.split);
   if (files.empty()) throw std::runtime_error("no sequence files found in the given --sequences");
+  if (!o.scene.empty()) files = data::scene_sequence_files(files, o.scene, "--scene");
   const data::SequenceDataset d(files, info.width, info.height);
   // One keyframe is fused once: two files of one keyframe name (a copied or linked
   // sequence file, or two worlds' scenes of one name) would write one output twice.

@@ -17,6 +17,7 @@ namespace mvcnet::fusion {
 
 struct FuseOptions {
   std::vector<std::string> sequences;  // folders of */sequences/*.yaml, or sequence files
+  std::string scene;                   // only this scene's keyframes (its dataset folder's name)
   std::string split;                   // with splits.yaml in those folders: that split's scenes
   // Written whole: an earlier mvcnet-fuse output there is replaced, any other content
   // refused (io::claim_output_folder); the folder is locked while fusing.

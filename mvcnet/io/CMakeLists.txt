@@ -15,3 +15,18 @@ target_link_libraries(mvcnet_io PUBLIC mvcnet_geometry mvcnet_config ${OpenCV_LI
 find_package(ZLIB REQUIRED)  # CRC-32 of model archives (zip_integrity)
 target_link_libraries(mvcnet_io PRIVATE ZLIB::ZLIB)
 target_include_directories(mvcnet_io PUBLIC ${OpenCV_INCLUDE_DIRS})
+
+# The version and commit every tool's --version and every output's provenance name:
+# regenerated on each build (a new commit rewrites one small file; nothing else rebuilds).
+set(version_info ${PROJECT_BINARY_DIR}/generated/version_info.cpp)
+add_custom_target(mvcnet_version_info ALL
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${version_info}
+          -DVERSION=${PROJECT_VERSION} -P ${CMAKE_CURRENT_SOURCE_DIR}/version_info.cmake
+  BYPRODUCTS ${version_info}
+  COMMENT "version and commit for --version and provenance"
+  VERBATIM)
+target_sources(mvcnet_io PRIVATE ${version_info})
+# Outside the unity files: a new commit recompiles this one small file only.
+set_source_files_properties(${version_info} PROPERTIES SKIP_PRECOMPILE_HEADERS ON
+                            SKIP_UNITY_BUILD_INCLUSION ON)
+add_dependencies(mvcnet_io mvcnet_version_info)

@@ -1,5 +1,7 @@
 #include "mvcnet/io/output_paths.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -97,7 +99,11 @@ FolderLock claim_output_folder(const std::string& out, const std::string& option
   replaced_entries(out, option, tool, inputs, keep);  // refused before anything is created
   FolderLock lock(out, option);
   const fs::path marker = fs::path(out) / kMarker;
-  for (const auto& p : replaced_entries(out, option, tool, inputs, keep)) fs::remove_all(p);
+  const auto old = replaced_entries(out, option, tool, inputs, keep);
+  if (!old.empty())
+    spdlog::info("{} {}: replacing the earlier outputs of {} there ({} entries)", option, out, tool,
+                 old.size());
+  for (const auto& p : old) fs::remove_all(p);
   write_text_atomically(marker.string(), tool + "\n");
   return lock;
 }

@@ -10,10 +10,10 @@
 namespace mvcnet::io {
 namespace {
 
-const cv::Scalar kColors[] = {{180, 130, 70}, {40, 130, 240}, {60, 160, 60}, {50, 50, 200}};
+const cv::Scalar kBarColors[] = {{180, 130, 70}, {40, 130, 240}, {60, 160, 60}, {50, 50, 200}};
 
-void text(cv::Mat& img, const std::string& s, cv::Point p, double scale = 0.38,
-          cv::Scalar color = {60, 60, 60}) {
+void bar_text(cv::Mat& img, const std::string& s, cv::Point p, double scale = 0.38,
+              cv::Scalar color = {60, 60, 60}) {
   cv::putText(img, s, p, cv::FONT_HERSHEY_SIMPLEX, scale, color, 1, cv::LINE_AA);
 }
 
@@ -52,14 +52,14 @@ cv::Mat plot_bars(const std::vector<BarPanel>& panels, int panel_width, int heig
       cv::line(img, {area.x, y}, {area.x + area.width, y}, cv::Scalar(235, 235, 235), 1);
       char b[32];
       std::snprintf(b, sizeof b, "%.1f", v);
-      text(img, b, {ox + 4, y + 4}, 0.33);
+      bar_text(img, b, {ox + 4, y + 4}, 0.33);
     }
-    text(img, p.title, {area.x, 16}, 0.45, {0, 0, 0});
+    bar_text(img, p.title, {area.x, 16}, 0.45, {0, 0, 0});
     for (size_t s = 0; s < p.series.size(); ++s) {
-      const cv::Scalar color = kColors[s % (sizeof kColors / sizeof kColors[0])];
+      const cv::Scalar color = kBarColors[s % (sizeof kBarColors / sizeof kBarColors[0])];
       const int lx = area.x + 4 + int(s) * 110;
       cv::rectangle(img, cv::Rect(lx, 24, 10, 10), color, cv::FILLED);
-      text(img, p.series[s], {lx + 14, 33}, 0.35);
+      bar_text(img, p.series[s], {lx + 14, 33}, 0.35);
     }
     const int groups = std::max<int>(1, int(p.categories.size()));
     const double group_w = double(area.width) / groups;
@@ -72,7 +72,7 @@ cv::Mat plot_bars(const std::vector<BarPanel>& panels, int panel_width, int heig
         if (!std::isfinite(v)) continue;
         const int x0 = int(std::lround(gx + s * bar_w)),
                   x1 = int(std::lround(gx + (s + 1) * bar_w)) - 2;
-        const cv::Scalar color = kColors[s % (sizeof kColors / sizeof kColors[0])];
+        const cv::Scalar color = kBarColors[s % (sizeof kBarColors / sizeof kBarColors[0])];
         cv::rectangle(img, cv::Point(x0, to_y(std::max(v, y0))), cv::Point(x1, to_y(y0)), color,
                       cv::FILLED);
         const double e = s < p.error[c].size() ? p.error[c][s] : 0;
@@ -88,10 +88,10 @@ cv::Mat plot_bars(const std::vector<BarPanel>& panels, int panel_width, int heig
       const auto dash = name.find('-');
       const int tx = int(std::lround(gx));
       if (dash != std::string::npos && name.size() > 10) {
-        text(img, name.substr(0, dash + 1), {tx, area.y + area.height + 16}, 0.33);
-        text(img, name.substr(dash + 1), {tx, area.y + area.height + 30}, 0.33);
+        bar_text(img, name.substr(0, dash + 1), {tx, area.y + area.height + 16}, 0.33);
+        bar_text(img, name.substr(dash + 1), {tx, area.y + area.height + 30}, 0.33);
       } else {
-        text(img, name, {tx, area.y + area.height + 16}, 0.33);
+        bar_text(img, name, {tx, area.y + area.height + 16}, 0.33);
       }
     }
   }

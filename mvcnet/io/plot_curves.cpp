@@ -10,17 +10,17 @@
 namespace mvcnet::io {
 namespace {
 
-const cv::Scalar kColors[] = {{180, 90, 30},  {40, 130, 240}, {60, 160, 60},  {50, 50, 200},
-                              {160, 80, 150}, {40, 160, 190}, {120, 120, 120}};
+const cv::Scalar kCurveColors[] = {{180, 90, 30},  {40, 130, 240}, {60, 160, 60},  {50, 50, 200},
+                                   {160, 80, 150}, {40, 160, 190}, {120, 120, 120}};
 
-std::string number(double v) {
+std::string tick_number(double v) {
   char b[32];
   std::snprintf(b, sizeof b, std::abs(v) >= 1000 || v == std::floor(v) ? "%.0f" : "%.3g", v);
   return b;
 }
 
-void text(cv::Mat& img, const std::string& s, cv::Point p, double scale = 0.4,
-          cv::Scalar color = {60, 60, 60}) {
+void curve_text(cv::Mat& img, const std::string& s, cv::Point p, double scale = 0.4,
+                cv::Scalar color = {60, 60, 60}) {
   cv::putText(img, s, p, cv::FONT_HERSHEY_SIMPLEX, scale, color, 1, cv::LINE_AA);
 }
 
@@ -53,15 +53,15 @@ cv::Mat plot_panels(const std::vector<Panel>& panels, const std::string& x_label
       const double yv = y0 + (y1 - y0) * k / 4;
       const int yy = area.y + area.height - int(area.height * k / 4.0);
       cv::line(img, {area.x, yy}, {area.x + area.width, yy}, cv::Scalar(235, 235, 235), 1);
-      text(img, number(yv), {4, yy + 4}, 0.35);
+      curve_text(img, tick_number(yv), {4, yy + 4}, 0.35);
       const double xv = x0 + (x1 - x0) * k / 4;
       const int xx = area.x + int(area.width * k / 4.0);
-      text(img, number(xv), {xx - 10, area.y + area.height + 14}, 0.35);
+      curve_text(img, tick_number(xv), {xx - 10, area.y + area.height + 14}, 0.35);
     }
-    text(img, p.title, {area.x, oy + 16}, 0.5, {0, 0, 0});
+    curve_text(img, p.title, {area.x, oy + 16}, 0.5, {0, 0, 0});
     for (size_t ci = 0; ci < p.curves.size(); ++ci) {
       const auto& c = p.curves[ci];
-      const cv::Scalar color = kColors[ci % (sizeof kColors / sizeof kColors[0])];
+      const cv::Scalar color = kCurveColors[ci % (sizeof kCurveColors / sizeof kCurveColors[0])];
       auto to_px = [&](double x, double y) {
         return cv::Point(
             area.x + int(std::lround((x - x0) / (x1 - x0) * area.width)),
@@ -74,10 +74,10 @@ cv::Mat plot_panels(const std::vector<Panel>& panels, const std::string& x_label
       if (line.size() > 1) cv::polylines(img, line, false, color, 2, cv::LINE_AA);
       const int ly = oy + top + 14 + 16 * int(ci);
       cv::line(img, {width - right + 10, ly - 4}, {width - right + 30, ly - 4}, color, 2);
-      text(img, c.name, {width - right + 36, ly}, 0.4);
+      curve_text(img, c.name, {width - right + 36, ly}, 0.4);
     }
   }
-  text(img, x_label, {width / 2 - 30, img.rows - 4}, 0.4);
+  curve_text(img, x_label, {width / 2 - 30, img.rows - 4}, 0.4);
   return img;
 }
 

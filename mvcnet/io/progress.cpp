@@ -2,9 +2,16 @@
 
 #include <unistd.h>
 
+#include <atomic>
 #include <cstdio>
 
 namespace mvcnet::io {
+namespace {
+std::atomic<bool>& enabled_by_tool() {
+  static std::atomic<bool> enabled{true};
+  return enabled;
+}
+}  // namespace
 
 Progress::Progress(std::string what, int64_t total, std::string unit, bool enabled)
     : what_(std::move(what)),
@@ -13,7 +20,9 @@ Progress::Progress(std::string what, int64_t total, std::string unit, bool enabl
       start_(std::chrono::steady_clock::now()),
       last_draw_(start_),
       tty_(isatty(2)),
-      enabled_(enabled) {}
+      enabled_(enabled && enabled_by_tool().load()) {}
+
+void Progress::set_enabled(bool enabled) { enabled_by_tool() = enabled; }
 
 Progress::~Progress() { finish(); }
 

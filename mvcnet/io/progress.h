@@ -11,6 +11,9 @@ namespace mvcnet::io {
 class Progress {
  public:
   Progress(std::string what, int64_t total, std::string unit, bool enabled = true);
+  // The process-wide switch behind every tool's --no-progress: false makes every bar
+  // (enabled or not) a disabled one.
+  static void set_enabled(bool enabled);
   void advance(int64_t n = 1, const std::string& note = "");
   void finish();
   double rate() const;  // units per second so far

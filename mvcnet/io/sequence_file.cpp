@@ -268,7 +268,7 @@ void write_sequence(const std::string& path, const Sequence& s) {
   out << YAML::EndSeq << YAML::EndMap;
   write_atomically(path, [&](const std::string& tmp) {
     std::ofstream f(tmp);
-    f << "# mvcnet sequence file: a labelled keyframe and the frames tracked to it (README: "
+    f << "# mvcnet sequence file: a labelled keyframe and the frames tracked to it (docs/design.md, "
          "Sequence files)\n"
       << out.c_str() << "\n";
     f.close();  // the last buffer is written here: a full disk shows only now

@@ -1,6 +1,6 @@
 // Sequence files: one labelled keyframe and the frames tracked to it, with their poses
 // T_key_frame and a tracking-quality record. YAML, versioned; every field is
-// documented in the README ("Sequence files").
+// documented in docs/design.md ("Sequence files").
 #pragma once
 
 #include <Eigen/Core>

@@ -20,6 +20,7 @@
 #include "mvcnet/io/json.h"
 #include "mvcnet/io/npy_floats.h"
 #include "mvcnet/io/progress.h"
+#include "mvcnet/io/provenance.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/map/map_scores.h"
 #include "mvcnet/map/memory_estimate.h"
@@ -42,8 +43,11 @@ struct Keyframe {
 
 // The sequences of one scene (the dataset folder their images are in).
 std::vector<Keyframe> scene_keyframes(const BuildMapOptions& o, std::string& scene) {
-  const auto files = data::split_sequence_files(o.sequences, "");  // every scene's
-  if (files.empty()) throw std::runtime_error("--sequences: no sequence files found");
+  const auto files = data::split_sequence_files(o.sequences, o.split);
+  if (files.empty())
+    throw std::runtime_error(o.split.empty() ? "--sequences: no sequence files found"
+                                             : "--sequences: no sequence files of --split " +
+                                                   o.split + " found");
   // Scenes by their dataset folder (its full path: two worlds may both have a scene_000),
   // named by the folder's name.
   std::map<std::string, std::vector<Keyframe>> by_scene;
@@ -77,9 +81,9 @@ std::vector<Keyframe> scene_keyframes(const BuildMapOptions& o, std::string& sce
   if (by_scene.size() > 1) {
     std::string names;
     for (const auto& [n, _] : by_scene) names += " " + n;
-    throw std::runtime_error("--sequences: the sequence files come from " +
-                             std::to_string(by_scene.size()) +
-                             " scenes, each its own world frame; name one with --scene:" + names);
+    throw std::runtime_error(
+        "--sequences: the sequence files come from " + std::to_string(by_scene.size()) +
+        " scenes, each its own world frame (mvcnet-map maps one): name one with --scene:" + names);
   }
   scene = by_scene.begin()->first;
   return by_scene.begin()->second;
@@ -354,6 +358,7 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
   auto json =
       io::Json::object()
           .set("tool", "mvcnet-map")
+          .set("provenance", io::provenance_json())
           .set("scene", summary.scene)
           .set("source", o.map.source)
           .set("fused", o.fused)

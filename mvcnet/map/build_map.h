@@ -18,6 +18,7 @@ namespace mvcnet::map {
 struct BuildMapOptions {
   std::string fused;                   // mvcnet-fuse's output folder (probabilities/)
   std::vector<std::string> sequences;  // folders of */sequences/*.yaml, or sequence files
+  std::string split;                   // only the scenes of this split of splits.yaml
   std::string scene;                   // the scene to map when the sequences hold several
   std::string out;
   bool evaluate = false;

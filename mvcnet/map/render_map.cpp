@@ -29,7 +29,7 @@ struct Camera {
   bool cull_back = false;
 };
 
-int triangle_label(const io::LabelledMesh& m, const Eigen::Vector3i& t) {
+int face_label(const io::LabelledMesh& m, const Eigen::Vector3i& t) {
   const int a = m.labels[size_t(t[0])], b = m.labels[size_t(t[1])], c = m.labels[size_t(t[2])];
   return (b == c) ? b : a;  // the majority, else the first vertex's
 }
@@ -63,7 +63,7 @@ void rasterise(const io::LabelledMesh& m, const Camera& cam, const std::vector<c
     const Eigen::Vector3d to_eye = cam.orthographic ? Eigen::Vector3d(-cam.R.row(2).transpose())
                                                     : Eigen::Vector3d(cam.eye - pa);
     if (cam.cull_back && n.dot(to_eye) < 0) continue;
-    const int label = triangle_label(m, t);
+    const int label = face_label(m, t);
     const cv::Vec3b rgb = label >= 0 && label < int(palette.size()) ? palette[size_t(label)]
                                                                     : cv::Vec3b(128, 128, 128);
     const double shade = kAmbient + (1 - kAmbient) * std::abs(n.normalized().dot(light));

@@ -1,7 +1,7 @@
 // Keeps freed tensor memory in the process heap. glibc serves every allocation above its
 // mmap threshold (32 MiB at most) with fresh pages and returns them on free, so each
 // forward pass pays the kernel zeroing its activations' pages again (what that costs a
-// training step and a fusion forward pass: README, Benchmarks). jemalloc and tcmalloc
+// training step and a fusion forward pass: docs/benchmarks.md). jemalloc and tcmalloc
 // reuse freed memory by design; this sets glibc to do the same.
 #pragma once
 

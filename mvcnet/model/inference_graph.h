@@ -3,7 +3,7 @@
 // (the four coarser heads) removed. On this project's machine it runs FuseNet-SF3 1.2x
 // faster than the plain traced graph, and faster than torch.jit.optimize_for_inference's
 // oneDNN-layout graph, whose constants LibTorch 1.13 also cannot load back once saved
-// (README, Benchmarks).
+// (docs/benchmarks.md).
 #pragma once
 
 #include <torch/script.h>

@@ -1,7 +1,7 @@
 // Fine-tuning's starting point (train config model.init): a network's weights and
 // buffers from a trained model file, checked tensor by tensor against the network being
 // trained. Weights only: the optimiser and the schedule start afresh. The stand-in for
-// the paper's ImageNet initialisation, which every variant shares (README, The study).
+// the paper's ImageNet initialisation, which every variant shares (docs/study.md).
 #pragma once
 
 #include <string>

@@ -33,7 +33,7 @@ constexpr float kAboveAnyDepth = 1e30f;  // metres: the start of a search for th
 constexpr double kSmoothDepthStepRatio = 0.1;
 // finest_level = -1 stops at the first level at most this wide: dvo_slam aligns 640x480
 // frames down to its level 1 (DenseTracker::Config LastLevel = 1), i.e. 320x240, and
-// here finer levels cost 4x and gained nothing on the TUM frames (README, Pose).
+// here finer levels cost 4x and gained nothing on the TUM frames (docs/design.md, Pose).
 constexpr int kFinestLevelMaxWidth = 320;
 // The t-distribution's scale matrix before any estimate: 0.1^2 on the diagonal for both
 // residuals (intensity in [0, 1], depth in metres). This project's choice; it stays only

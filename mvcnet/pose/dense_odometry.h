@@ -67,7 +67,7 @@ struct OdometryOptions {
   int finest_level = -1;
   // One pixel in k is used, spread evenly (2: a checkerboard, 1: all), per level used from
   // the finest (the last entry repeats). The two finest levels dominate the time: 4 and
-  // 2 cost no accuracy on the TUM and synthetic sequences (README, Pose) and more than
+  // 2 cost no accuracy on the TUM and synthetic sequences (docs/design.md, Pose) and more than
   // halved the time.
   std::vector<int> subsample{4, 2, 1};
   // Kinect v1 colour and depth streams are not synchronised (TUM fr1: depth 12-20 ms

@@ -21,7 +21,7 @@ struct GraphOptions {
   // Consecutive keyframes: aligned directly (true), or joined by the chained odometry
   // with its information propagated along the chain (false, the default: on fr1_rpy_400
   // and fr1_desk_9 the direct alignment of keyframes 3-20 frames apart gave the worse
-  // ATE; README, Pose).
+  // ATE; docs/design.md, Pose).
   bool align_consecutive = false;
   // The alignment the other way round must agree within this (metres, degrees).
   double max_disagreement = 0.005, max_disagreement_deg = 0.25;
@@ -33,7 +33,7 @@ struct GraphOptions {
   // Only keyframes at least this much earlier are loop candidates: nearer ones are the
   // odometry's (chained) business, as loop detection in SLAM systems skips recent
   // keyframes. Measured on the shared TUM sequences (no revisits): with 0, the loop
-  // edges between keyframes 6-20 frames apart made ATE slightly worse (README, Pose).
+  // edges between keyframes 6-20 frames apart made ATE slightly worse (docs/design.md, Pose).
   double loop_min_seconds = 2.0;
   int max_iterations = 100;
 };

@@ -15,6 +15,7 @@
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/json.h"
 #include "mvcnet/io/progress.h"
+#include "mvcnet/io/provenance.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/pose/trajectory_metrics.h"
 
@@ -159,7 +160,16 @@ io::Json pose_json(const geometry::Pose& T) {
 }  // namespace
 
 TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
-  const auto d = data::read_tum_dataset(o.dataset);
+  const auto d = data::read_tum_dataset(o.dataset, 0.02, o.camera_file);
+  if (data::camera_assumed(d))
+    spdlog::warn(
+        "{}: no camera.yaml (and no --camera): assuming depth_scale {} (units per metre, TUM's) "
+        "and fx {} fy {} cx {} cy {} at {}x{} ({}); a recording from another sensor (RealSense, "
+        "Azure Kinect: usually 1000 units per metre) needs its own camera.yaml "
+        "(docs/own_data.md)",
+        o.dataset, d.depth_scale, d.camera.fx, d.camera.fy, d.camera.cx, d.camera.cy,
+        d.camera.width, d.camera.height,
+        d.intrinsics_source == "default" ? "the default" : "TUM " + d.intrinsics_source + "'s");
   if (d.frames.size() < 2)
     throw std::runtime_error(o.dataset +
                              ": needs at least two frames whose rgb.txt and depth.txt "
@@ -354,7 +364,18 @@ TrackDatasetSummary track_dataset(const TrackDatasetOptions& o) {
   kprogress.finish();
 
   auto summary = io::Json::object()
+                     .set("provenance", io::provenance_json())
                      .set("dataset", o.dataset)
+                     .set("camera", io::Json::object()
+                                        .set("fx", d.camera.fx)
+                                        .set("fy", d.camera.fy)
+                                        .set("cx", d.camera.cx)
+                                        .set("cy", d.camera.cy)
+                                        .set("width", d.camera.width)
+                                        .set("height", d.camera.height)
+                                        .set("depth_scale", d.depth_scale)
+                                        .set("source", d.intrinsics_source)
+                                        .set("assumed", data::camera_assumed(d)))
                      .set("frames", int64_t(s.frames))
                      .set("keyframes", int64_t(s.keyframes))
                      .set("frames_tracked", int64_t(s.tracked))

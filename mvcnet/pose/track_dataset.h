@@ -15,6 +15,7 @@ struct TrackDatasetOptions {
   std::string dataset;         // folder with rgb.txt, depth.txt (camera.yaml or a TUM name)
   std::string keyframes_file;  // lines whose first field is a keyframe timestamp ('#' comments)
   int keyframe_every = 30;     // when no keyframes file: every K frames, from K/2
+  std::string camera_file;     // a camera.yaml to use instead of the folder's (--camera)
   std::string out;
   std::string evaluate;  // ground-truth trajectory (TUM format), optional
   TrackerOptions tracker;

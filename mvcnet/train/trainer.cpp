@@ -23,6 +23,7 @@
 #include "mvcnet/io/json.h"
 #include "mvcnet/io/output_paths.h"
 #include "mvcnet/io/progress.h"
+#include "mvcnet/io/provenance.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet/model/device.h"
 #include "mvcnet/model/model_checkpoint.h"
@@ -323,8 +324,12 @@ void Trainer::prepare_run_folder() {
     for (const auto& name : io::remove_stale_temporaries(folder.string()))
       spdlog::info("removed {}, left by a run that was stopped while writing it",
                    (folder / name).string());
-  for (const auto& p : check_run_folder(config_, options_.resume, /*check_lock=*/false))
-    fs::remove_all(p);
+  const auto old = check_run_folder(config_, options_.resume, /*check_lock=*/false);
+  if (!old.empty())
+    spdlog::info("run.output {}: replacing the {} files of a run stopped before its first "
+                 "checkpoint",
+                 out_, old.size());
+  for (const auto& p : old) fs::remove_all(p);
   fs::create_directories(checkpoints);
   // A validated run's best.pt is what it exports at the end: a damaged one is found now,
   // not after the remaining iterations.
@@ -658,6 +663,7 @@ void Trainer::export_model() {
   io::write_text_atomically(
       (out / "summary.json").string(),
       io::Json::object()
+              .set("provenance", io::provenance_json())
               .set("name", config_.name)
               .set("variant", config_.info.variant)
               .set("iterations", p.iteration)

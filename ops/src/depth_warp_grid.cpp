@@ -64,7 +64,7 @@ void check_depth_warp_grid_devices(const at::Tensor& depth_key, const at::Tensor
 
 namespace {
 
-constexpr const char* kOp = "mvcnet::depth_warp_grid";
+constexpr const char* kDepthWarpGridOp = "mvcnet::depth_warp_grid";
 
 using Mat3 = std::array<double, 9>;
 
@@ -76,12 +76,14 @@ bool all_finite(const double* m, int n) {
 
 // Checks K ([3,3] row-major at p) and returns its closed-form inverse.
 Mat3 inverse_intrinsics(const double* K, int64_t b, const char* name) {
-  TORCH_CHECK(all_finite(K, 9), kOp, ": argument '", name, "' has non-finite entries at batch ", b);
-  TORCH_CHECK(K[6] == 0 && K[7] == 0 && K[8] == 1, kOp, ": argument '", name, "' at batch ", b,
-              " must have last row [0, 0, 1], got [", K[6], ", ", K[7], ", ", K[8], "]");
+  TORCH_CHECK(all_finite(K, 9), kDepthWarpGridOp, ": argument '", name,
+              "' has non-finite entries at batch ", b);
+  TORCH_CHECK(K[6] == 0 && K[7] == 0 && K[8] == 1, kDepthWarpGridOp, ": argument '", name,
+              "' at batch ", b, " must have last row [0, 0, 1], got [", K[6], ", ", K[7], ", ",
+              K[8], "]");
   const double det = K[0] * K[4] - K[1] * K[3];
-  TORCH_CHECK(det != 0 && std::isfinite(1 / det), kOp, ": argument '", name, "' at batch ", b,
-              " is singular");
+  TORCH_CHECK(det != 0 && std::isfinite(1 / det), kDepthWarpGridOp, ": argument '", name,
+              "' at batch ", b, " is singular");
   // Inverse of [[a b c] [d e f] [0 0 1]].
   Mat3 inv{};
   inv[0] = K[4] / det;
@@ -95,8 +97,9 @@ Mat3 inverse_intrinsics(const double* K, int64_t b, const char* name) {
 }
 
 Projection projection(const double* T, const double* K_key, const double* K_src, int64_t b) {
-  TORCH_CHECK(all_finite(T, 16), kOp, ": argument 'T_src_key' has non-finite entries at batch ", b);
-  TORCH_CHECK(T[12] == 0 && T[13] == 0 && T[14] == 0 && T[15] == 1, kOp,
+  TORCH_CHECK(all_finite(T, 16), kDepthWarpGridOp,
+              ": argument 'T_src_key' has non-finite entries at batch ", b);
+  TORCH_CHECK(T[12] == 0 && T[13] == 0 && T[14] == 0 && T[15] == 1, kDepthWarpGridOp,
               ": argument 'T_src_key' at batch ", b, " must have last row [0, 0, 0, 1], got [",
               T[12], ", ", T[13], ", ", T[14], ", ", T[15], "]");
   const Mat3 Kinv = inverse_intrinsics(K_key, b, "K_key");

@@ -31,7 +31,7 @@ target_link_libraries(mvcnet_bench_fuse PRIVATE mvcnet_fusion mvcnet_warnings)
 add_executable(mvcnet_bench_map bench_map.cpp)
 target_link_libraries(mvcnet_bench_map PRIVATE mvcnet_map Open3D::Open3D mvcnet_warnings)
 
-# Float32 drift of 2 processes against 1 and of 2 threads against 1 (README, Several
+# Float32 drift of 2 processes against 1 and of 2 threads against 1 (docs/distributed.md,
 # processes): runs mvcnet-train, compares the checkpoints; measured, not asserted.
 add_executable(mvcnet_bench_dist_drift bench_dist_drift.cpp)
 target_link_libraries(mvcnet_bench_dist_drift PRIVATE mvcnet_model mvcnet_warnings)

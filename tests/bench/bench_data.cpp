@@ -15,7 +15,7 @@
 
 int main(int argc, char** argv) {
   int threads = 2;
-  double step_seconds = 16.0;  // measured full-width multi-view step (README, training benchmark)
+  double step_seconds = 16.0;  // measured full-width multi-view step (docs/benchmarks.md, Training step)
   std::string json;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--threads"))

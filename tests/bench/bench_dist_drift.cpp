@@ -1,4 +1,4 @@
-// Float32 drift of data-parallel training (README, Several processes): 10 SGD steps of
+// Float32 drift of data-parallel training (docs/distributed.md): 10 SGD steps of
 // 2 processes x 3 images against 1 process x 6 images, in float32, beside the peer that
 // shows what float32 alone does, 1 process with 2 threads against 1 thread. Measured,
 // not asserted (the tests assert the float64 equivalence, Variants/TwoRanksOfThree.*):

@@ -4,7 +4,7 @@ batch's class scores warped into the keyframe with its depth and poses, F.grid_s
 occlusion test, summed), with the FuseNet-SF3 of fusenet_pytorch.py in eval mode.
 Modes: "eager" (a PyTorch user's default: nn.Module, contiguous), "frozen"
 (torch.jit.trace + torch.jit.freeze, channels_last model and inputs: the best settings
-measured for this network, README) and "onednn" (torch.jit.optimize_for_inference of the
+measured for this network, docs/benchmarks.md) and "onednn" (torch.jit.optimize_for_inference of the
 frozen NCHW trace: oneDNN blocked layouts, the alternative measured and not taken). The
 allocator is whatever the environment sets.
 Prints one JSON line. Usage: fusion_pytorch.py WIDTH MODE THREADS [KEYFRAMES]"""

@@ -1,8 +1,8 @@
-# libFuzzer targets (README "Reliability"): one program per parser of outside input and
+# libFuzzer targets (docs/testing.md, "Sanitizers and fuzzing"): one program per parser of outside input and
 # one for the ops, each linked to the layer it reads with. Built only with MVCNET_FUZZ
 # (clang: scripts/test.sh --sanitize, scripts/fuzz.sh). Each also runs as a test over
 # its seed corpus (corpus/<name>/), so every finding kept there is replayed by the
-# sanitized suite (its regression test in the ordinary suite is named in README).
+# sanitized suite (its regression test in the ordinary suite is named in docs/reliability.md).
 function(mvcnet_fuzz_target name)
   add_executable(${name}_fuzz ${name}_fuzz.cpp)
   target_link_libraries(${name}_fuzz PRIVATE ${ARGN} mvcnet_warnings)

@@ -149,7 +149,7 @@ TEST_F(BoxRoomTest, ExactDepthGivesGeometryWithinHalfAVoxelAndTheRightLabels) {
   o.truncation = 0.06;
   // Surfaces farther than 3 m are seen at grazing angles from these places, where the
   // projective TSDF's nearest-pixel depth is off by up to half a pixel's depth change
-  // (about a voxel at 320x240; measured in the README).
+  // (about a voxel at 320x240; measured in docs/benchmarks.md).
   o.depth_max = 3.0;
   map::SemanticVolume volume(o, data::synth::kNumClasses);
   std::vector<map::LabelledView> views;

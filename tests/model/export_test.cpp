@@ -194,11 +194,11 @@ TEST(ModelCheckpoint, RoundTripAndExportTool) {
   EXPECT_TRUE(torch::equal(net->forward(x, d).scores.back(), loaded->forward(x, d).scores.back()));
 
   // The command-line tool, on the same checkpoint.
-  const auto out = dir / "model.pt";
+  const auto out = dir / "export";
   const std::string cmd = std::string(MVCNET_EXPORT_TOOL) + " --checkpoint " + ckpt.string() +
                           " --out " + out.string() + " > " + (dir / "log.txt").string() + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
-  auto module = torch::jit::load(out.string());
+  auto module = torch::jit::load((out / "model.pt").string());
   EXPECT_TRUE(torch::allclose(module.forward({x, d}).toTensor(), net->forward(x, d).scores.back(),
                               1e-5, 1e-5));
   // Missing and corrupt checkpoints: errors name the file; nothing is written.
@@ -210,7 +210,7 @@ TEST(ModelCheckpoint, RoundTripAndExportTool) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("corrupt.ckpt"), std::string::npos);
   }
-  const auto none = dir / "none.pt";
+  const auto none = dir / "none";
   const std::string bad_cmd = std::string(MVCNET_EXPORT_TOOL) + " --checkpoint " + bad.string() +
                               " --out " + none.string() + " > /dev/null 2>&1";
   EXPECT_NE(std::system(bad_cmd.c_str()), 0);
@@ -249,9 +249,10 @@ std::string text_of(const fs::path& p) {
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
-// Issue 29: --out replaced any file (a user's, another run's model or last.pt). Only this
-// tool's own earlier export is replaced; nothing is written into a tool's output folder.
-TEST(ModelCheckpoint, ExportWritesOnlyANewFileOrItsOwnEarlierExport) {
+// --out is the export's folder (OUT/model.pt, OUT/summary.json), by the output-folder
+// rule: its own earlier export is replaced, a user's folder or another tool's run folder
+// (with its last.pt) is refused and left as it was, and so is a file or the checkpoint.
+TEST(ModelCheckpoint, ExportWritesIntoItsOwnOutputFolder) {
   auto info = info_for(13, 32, 48);
   torch::manual_seed(5);
   model::FuseNet net(info.options);
@@ -261,53 +262,37 @@ TEST(ModelCheckpoint, ExportWritesOnlyANewFileOrItsOwnEarlierExport) {
   const auto ckpt = dir / "model.ckpt";
   model::save_model_checkpoint(ckpt.string(), net, info);
   std::string log;
-  const auto out = dir / "model.pt";
+  const auto out = dir / "export";
   ASSERT_EQ(run_export("--checkpoint " + ckpt.string() + " --out " + out.string(), dir, &log), 0)
       << log;
-  EXPECT_TRUE(model::is_export_written_by(out.string(), "mvcnet-export"));
-  EXPECT_FALSE(model::is_export_written_by(out.string(), "mvcnet-train"));
+  EXPECT_TRUE(model::is_export_written_by((out / "model.pt").string(), "mvcnet-export"));
+  EXPECT_FALSE(model::is_export_written_by((out / "model.pt").string(), "mvcnet-train"));
+  const std::string summary = text_of(out / "summary.json");
+  EXPECT_NE(summary.find("\"provenance\""), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"variant\": \"" + info.variant + "\""), std::string::npos) << summary;
   ASSERT_EQ(run_export("--checkpoint " + ckpt.string() + " --out " + out.string(), dir, &log), 0);
-  EXPECT_NE(log.find("replacing this tool's earlier export"), std::string::npos) << log;
-  // A user's file, another tool's model (even outside a run folder) and a folder: refused,
-  // left as they were.
-  std::ofstream(dir / "notes.txt") << "mine";
-  model::save_torchscript(net, info, (dir / "train_model.pt").string(),
-                          model::InferenceGraph::frozen, "mvcnet-train");
-  const auto train_bytes = text_of(dir / "train_model.pt");
+  EXPECT_NE(log.find("replacing the earlier outputs of mvcnet-export"), std::string::npos) << log;
+  // A user's folder, another tool's run folder, a file and the checkpoint: refused.
+  fs::create_directories(dir / "notes");
+  std::ofstream(dir / "notes" / "mine.txt") << "mine";
+  std::ofstream(dir / "run" / ".mvcnet-output") << "mvcnet-train\n";
+  std::ofstream(dir / "run" / "checkpoints" / "last.pt") << "a run's checkpoint";
+  std::ofstream(dir / "file.pt") << "a file";
   for (const auto& [target, needle] : std::vector<std::pair<fs::path, std::string>>{
-           {dir / "notes.txt", "was not written by this tool"},
-           {dir / "train_model.pt", "was not written by this tool"},
-           {dir / "run", "is a folder"}}) {
-    EXPECT_NE(run_export("--checkpoint " + ckpt.string() + " --out " + target.string(), dir, &log),
-              0)
+           {dir / "notes", "was not written by mvcnet-export"},
+           {dir / "run", "was not written by mvcnet-export"},
+           {dir / "file.pt", "exists and is not a folder"},
+           {ckpt, "is --checkpoint"},
+           {dir, "holds --checkpoint"}}) {
+    EXPECT_EQ(run_export("--checkpoint " + ckpt.string() + " --out " + target.string(), dir, &log),
+              1 << 8)
         << target;
     EXPECT_NE(log.find(needle), std::string::npos) << log;
   }
-  EXPECT_EQ(text_of(dir / "notes.txt"), "mine");
-  // A link (even to this tool's own export) would become a file: refused, left a link.
-  fs::create_symlink(out, dir / "link.pt");
-  EXPECT_NE(run_export("--checkpoint " + ckpt.string() + " --out " + (dir / "link.pt").string(),
-                       dir, &log),
-            0);
-  EXPECT_NE(log.find("is a symbolic link"), std::string::npos) << log;
-  EXPECT_TRUE(fs::is_symlink(dir / "link.pt"));
-  EXPECT_EQ(text_of(dir / "train_model.pt"), train_bytes);
-  // Another run's folder (marked or locked), at any depth: its last.pt stays, nothing new.
-  std::ofstream(dir / "run" / ".mvcnet-output") << "mvcnet-train\n";
-  std::ofstream(dir / "run" / "checkpoints" / "last.pt") << "a run's checkpoint";
-  for (const auto& target : {dir / "run" / "checkpoints" / "last.pt", dir / "run" / "new.pt"}) {
-    EXPECT_NE(run_export("--checkpoint " + ckpt.string() + " --out " + target.string(), dir, &log),
-              0);
-    EXPECT_NE(log.find("the output folder of mvcnet-train"), std::string::npos) << log;
-  }
+  EXPECT_EQ(text_of(dir / "notes" / "mine.txt"), "mine");
   EXPECT_EQ(text_of(dir / "run" / "checkpoints" / "last.pt"), "a run's checkpoint");
-  EXPECT_FALSE(fs::exists(dir / "run" / "new.pt"));
-  fs::remove(dir / "run" / ".mvcnet-output");
-  std::ofstream(dir / "run" / ".lock") << "123\n";
-  EXPECT_NE(run_export("--checkpoint " + ckpt.string() + " --out " + (dir / "run/new.pt").string(),
-                       dir, &log),
-            0);
-  EXPECT_NE(log.find("the output folder of a tool (its .lock)"), std::string::npos) << log;
+  EXPECT_EQ(text_of(dir / "file.pt"), "a file");
+  EXPECT_NO_THROW(model::load_model_checkpoint(ckpt.string()));
   fs::remove_all(dir);
 }
 
@@ -334,13 +319,13 @@ TEST(ModelCheckpoint, AFloat64CheckpointExportsAsFloat32) {
   const auto d = smooth_depth(1, H, W).to(torch::kDouble);
   const auto want = net->forward(x, d).scores.back().to(torch::kFloat);
   for (const std::string flag : {"", " --plain"}) {
-    const auto out = dir / ("model" + std::to_string(flag.size()) + ".pt");
+    const auto out = dir / ("export" + std::to_string(flag.size()));
     std::string log;
     ASSERT_EQ(
         run_export("--checkpoint " + ckpt.string() + " --out " + out.string() + flag, dir, &log), 0)
         << log;
     EXPECT_NE(log.find("exported as float32"), std::string::npos) << log;
-    auto module = torch::jit::load(out.string());
+    auto module = torch::jit::load((out / "model.pt").string());
     const auto got = module.forward({x.to(torch::kFloat), d.to(torch::kFloat)}).toTensor();
     EXPECT_LT((got - want).abs().max().item<double>(), 1e-3) << flag;
   }

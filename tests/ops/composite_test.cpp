@@ -86,8 +86,8 @@ TEST_P(Composite, DepthWarpGridOnRandomScenes) {
   }
 }
 
-torch::Tensor random_grid(int64_t B, int64_t H, int64_t W, torch::Generator& gen,
-                          torch::Dtype dtype) {
+torch::Tensor composite_random_grid(int64_t B, int64_t H, int64_t W, torch::Generator& gen,
+                                    torch::Dtype dtype) {
   // Beyond [-1, 1], so that border taps and points outside are exercised.
   return (torch::rand({B, H, W, 2}, gen, torch::kDouble) * 2.4 - 1.2).to(dtype);
 }
@@ -97,7 +97,7 @@ TEST_P(Composite, WarpBilinearAndItsGradientsOnRandomGrids) {
   auto gen = at::detail::createCPUGenerator(12);
   for (auto [Hs, Ws] : {std::pair<int64_t, int64_t>{9, 13}, {1, 7}, {6, 1}}) {
     auto src = torch::randn({2, 5, Hs, Ws}, gen, torch::kDouble).to(GetParam());
-    auto grid = random_grid(2, 11, 8, gen, GetParam());
+    auto grid = composite_random_grid(2, 11, 8, gen, GetParam());
     auto valid = torch::rand({2, 11, 8}, gen, torch::kDouble) > 0.2;
     auto grad_out = torch::randn({2, 5, 11, 8}, gen, torch::kDouble).to(GetParam());
     auto [k, c] = kernel_and_composite([&] {
@@ -116,7 +116,7 @@ TEST_P(Composite, PoolGridAndItsGradient) {
   MVCNET_SKIP_UNDER_COMPOSITE_SWITCH();
   auto gen = at::detail::createCPUGenerator(13);
   for (int64_t factor : {1, 2, 3, 5, 40}) {
-    auto grid = random_grid(2, 13, 17, gen, GetParam());
+    auto grid = composite_random_grid(2, 13, 17, gen, GetParam());
     auto valid = torch::rand({2, 13, 17}, gen, torch::kDouble) > 0.05;
     auto [k, c] = kernel_and_composite([&] {
       auto g = grid.clone().requires_grad_(true);

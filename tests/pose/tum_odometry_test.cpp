@@ -1,7 +1,7 @@
 // Frame-to-frame odometry on the real TUM sequences in ../shared/data, against their
 // ground truth: relative pose error per frame (RMSE) of the default (joint) objective held
-// to the peers' (README, Pose: below DVO's objective, run here on the same frames, and
-// below the best peer of the benchmark where README claims it), and the colour-depth delay
+// to the peers' (docs/benchmarks.md, Odometry: below DVO's objective, run here on the same frames, and
+// below the best peer of the benchmark where docs/benchmarks.md claims it), and the colour-depth delay
 // compensation's effect as a ratio.
 #include <gtest/gtest.h>
 
@@ -61,7 +61,7 @@ Rpe frame_to_frame(const std::string& dir, bool compensate = true,
   return {std::sqrt(t2 / std::max(1, pairs)), std::sqrt(r2 / std::max(1, pairs)), pairs, failures};
 }
 
-// The peers' RPE per frame at 640x480 (mvcnet_bench_odometry, README's Pose table,
+// The peers' RPE per frame at 640x480 (mvcnet_bench_odometry, docs/benchmarks.md's Odometry table,
 // 2026-12-17, identical in its three runs; default parameters; scripts/bench.sh odometry
 // measures them again): OpenCV's RgbdOdometry, RgbdICPOdometry and FastICPOdometry and
 // Open3D's hybrid RGB-D odometry. The bounds below are the best of them.
@@ -102,13 +102,13 @@ TEST(TumOdometry, RelativePoseErrorOnRealSequencesAgainstThePeers) {
   EXPECT_LT(joint[0].t_rmse_m, kFr1Desk9.best_t_m) << "behind " << kFr1Desk9.best_t;
   EXPECT_LT(joint[0].r_rmse_deg, kFr1Desk9.best_r_deg) << "behind " << kFr1Desk9.best_r;
   // fr1_rpy_400: the best rotation of all; the translation below the photometric peer's
-  // (RgbdOdometry) but not the ICP peers' (README: not met).
+  // (RgbdOdometry) but not the ICP peers' (docs/benchmarks.md: not met).
   EXPECT_LT(joint[1].r_rmse_deg, kFr1Rpy400.best_r_deg) << "behind " << kFr1Rpy400.best_r;
   EXPECT_LT(joint[1].t_rmse_m, kRgbdOdometryRpy400T) << "behind RgbdOdometry";
   EXPECT_GT(joint[1].t_rmse_m, kFr1Rpy400.best_t_m)
-      << "now below " << kFr1Rpy400.best_t << ": README's 'not met' is out of date";
+      << "now below " << kFr1Rpy400.best_t << ": docs/benchmarks.md's 'not met' is out of date";
   // fr1_rpy turns at up to 150 deg/s, with depth 12-20 ms off the colour: unmoved, the
-  // depth pulls the rotation off (README: 0.903 deg against 0.561, a ratio of 0.62).
+  // depth pulls the rotation off (docs/benchmarks.md: 0.903 deg against 0.561, a ratio of 0.62).
   const auto plain = frame_to_frame((data / "tum_fr1_rpy_400").string(), false);
   std::printf("tum_fr1_rpy_400 without delay compensation: %.2f mm, %.3f deg (ratio %.2f, %.2f)\n",
               1e3 * plain.t_rmse_m, plain.r_rmse_deg, joint[1].t_rmse_m / plain.t_rmse_m,
@@ -121,7 +121,7 @@ TEST(TumOdometry, RelativePoseErrorOnRealSequencesAgainstThePeers) {
 // every 3). Neither revisits a place, so by default there is no loop edge and the graph
 // keeps the chain; with loops allowed between nearby keyframes (loop_min_seconds 0) the
 // direct alignments join in and the result must stay within 25% of the chain's ATE
-// (measured: +2% and +14%, README, Pose).
+// (measured: +2% and +14%, docs/design.md, Pose).
 TEST(TumOdometry, PoseGraphKeepsTheChainWithoutRevisitsAndBoundsNearbyLoops) {
   const fs::path data = shared_data();
   if (data.empty())

@@ -252,7 +252,11 @@ class Claims(unittest.TestCase):
             rc, err = run_script(manifest, f"{out}{n}", "--seed", seed)
             self.assertEqual(rc, 0, err)
             with open(os.path.join(f"{out}{n}", "claims.json"), "rb") as f:
-                outputs.append(f.read())
+                doc = json.loads(f.read())
+            # The command line names each run's own --out; everything else must repeat.
+            self.assertIn(f"--out {out}{n}", doc["provenance"]["command_line"])
+            del doc["provenance"]["command_line"]
+            outputs.append(json.dumps(doc))
         self.assertEqual(outputs[0], outputs[1])
         self.assertNotEqual(outputs[0], outputs[2])
 

@@ -7,7 +7,7 @@
 // gradients and the update). After that, any two implementations that round float32
 // differently drift apart by a few per cent: the CPU kernels' own AVX2 and portable
 // paths do so as much as kernels and composite do, and sooner (agreeing for 2 iterations) (measured
-// below, side by side, and in README "Training on a GPU"), so float32 rounding differences of ~1e-7
+// below, side by side, and in docs/nyu_gpu.md), so float32 rounding differences of ~1e-7
 // per op are amplified by training itself, not by the composite ops. The tests assert the
 // iterations that agree and report the drift of both pairs, each run with the same data,
 // seed and thread count.
@@ -37,7 +37,7 @@ constexpr int kIterations = 20;
 // portable path, or the composite implementation.
 enum class OpsPath { kKernels, kPortableKernels, kComposite };
 
-fs::path run_dir(const std::string& name) {
+fs::path device_run_dir(const std::string& name) {
   const auto d = fs::temp_directory_path() / "mvcnet_device_test" / name;
   fs::remove_all(d);
   return d;
@@ -54,8 +54,9 @@ std::vector<double> losses(const fs::path& run) {
   return out;
 }
 
-void train(const fs::path& out, const std::string& variant, OpsPath path, bool resume = false,
-           int64_t stop_after = 0, const std::string& memory_format = "contiguous") {
+void train_on_device(const fs::path& out, const std::string& variant, OpsPath path,
+                     bool resume = false, int64_t stop_after = 0,
+                     const std::string& memory_format = "contiguous") {
   std::string yaml;
   const auto c =
       tiny_config(out, variant,
@@ -112,9 +113,10 @@ TEST(TrainingOnTheCompositePath, GivesTheKernelsLossesForMaxPoolAndBayesian) {
   for (const std::string format : {"contiguous", "channels_last"})
     for (const std::string variant : {"maxpool", "bayesian"}) {
       SCOPED_TRACE(variant + ", " + format);
-      const auto kernel = run_dir(variant + "_kernel"), composite = run_dir(variant + "_composite");
-      train(kernel, variant, OpsPath::kKernels, false, 0, format);
-      train(composite, variant, OpsPath::kComposite, false, 0, format);
+      const auto kernel = device_run_dir(variant + "_kernel"),
+                 composite = device_run_dir(variant + "_composite");
+      train_on_device(kernel, variant, OpsPath::kKernels, false, 0, format);
+      train_on_device(composite, variant, OpsPath::kComposite, false, 0, format);
       const double drift = expect_agreement(losses(kernel), losses(composite), 0,
                                             format == "contiguous" ? kAgreeingIterations : 2);
       std::cout << variant << " (" << format
@@ -125,16 +127,16 @@ TEST(TrainingOnTheCompositePath, GivesTheKernelsLossesForMaxPoolAndBayesian) {
       // Not a constant: the losses change, so agreeing lists mean agreeing training.
       const auto l = losses(kernel);
       EXPECT_NE(l.front(), l.back());
-      // (The AVX2-vs-portable peer of README's drift table asserted nothing and cost a
+      // (The AVX2-vs-portable peer of docs/distributed.md's drift table asserted nothing and cost a
       // training per variant: it is no longer run here; the table keeps its commit.)
     }
 }
 
 TEST(TrainingOnTheCompositePath, ACheckpointOfTheKernelsResumesOnTheCompositePath) {
-  const auto straight = run_dir("straight"), switched = run_dir("switched");
-  train(straight, "maxpool", OpsPath::kKernels);
-  train(switched, "maxpool", OpsPath::kKernels, false, /*stop_after=*/kIterations / 2);
-  train(switched, "maxpool", OpsPath::kComposite, /*resume=*/true);
+  const auto straight = device_run_dir("straight"), switched = device_run_dir("switched");
+  train_on_device(straight, "maxpool", OpsPath::kKernels);
+  train_on_device(switched, "maxpool", OpsPath::kKernels, false, /*stop_after=*/kIterations / 2);
+  train_on_device(switched, "maxpool", OpsPath::kComposite, /*resume=*/true);
   expect_agreement(losses(straight), losses(switched), kIterations / 2);
 }
 

@@ -12,8 +12,8 @@
 #include <map>
 #include <sstream>
 
-#include "../common/test_failures.h"
 #include "../common/synthetic_world.h"
+#include "../common/test_failures.h"
 #include "dist_fixture.h"
 #include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/model/model_info.h"
@@ -34,7 +34,7 @@ const fs::path& dist_world() {
   return synthetic_world("dist_test_world", o);
 }
 
-fs::path fresh(const std::string& name) {
+fs::path dist_fresh(const std::string& name) {
   const auto d =
       fs::temp_directory_path() / ("mvcnet_dist_test_" + std::to_string(::getpid())) / name;
   fs::remove_all(d);
@@ -66,8 +66,8 @@ fs::path config_file(const fs::path& out, const std::string& variant, int iterat
   return file;
 }
 
-int train(const fs::path& config, int nproc, const std::vector<std::string>& extra = {},
-          double timeout_s = 600) {
+int train_processes(const fs::path& config, int nproc, const std::vector<std::string>& extra = {},
+                    double timeout_s = 600) {
   std::vector<std::string> args{"--config", config.string(), "--no-progress"};
   if (nproc > 1) args.insert(args.end(), {"--nproc", std::to_string(nproc)});
   args.insert(args.end(), extra.begin(), extra.end());
@@ -150,9 +150,9 @@ class TwoRanksOfThree : public ::testing::TestWithParam<std::string> {};
 // thread counts as much (measured by `bash scripts/bench.sh dist_float32`, not here).
 TEST_P(TwoRanksOfThree, GiveTheWeightsOfOneProcessOfSix) {
   const std::string variant = GetParam();
-  const auto one = fresh(variant + "_one"), two = fresh(variant + "_two");
-  ASSERT_EQ(train(config_file(one, variant, 10, 5, 60, "float64"), 1), 0);
-  ASSERT_EQ(train(config_file(two, variant, 10, 5, 60, "float64"), 2), 0);
+  const auto one = dist_fresh(variant + "_one"), two = dist_fresh(variant + "_two");
+  ASSERT_EQ(train_processes(config_file(one, variant, 10, 5, 60, "float64"), 1), 0);
+  ASSERT_EQ(train_processes(config_file(two, variant, 10, 5, 60, "float64"), 2), 0);
   std::string where;
   double noise = 0;
   const double d = largest_relative_difference(one / "checkpoints/last.pt",
@@ -220,8 +220,8 @@ bool wait_for_file(const fs::path& f, double seconds) {
 }
 
 TEST(DistributedTraining, ARunWhoseRankIsKilledResumesToTheUninterruptedRunsWeights) {
-  const auto whole = fresh("whole"), killed = fresh("killed");
-  ASSERT_EQ(train(config_file(whole, "maxpool", 12, 2), 2), 0);
+  const auto whole = dist_fresh("whole"), killed = dist_fresh("killed");
+  ASSERT_EQ(train_processes(config_file(whole, "maxpool", 12, 2), 2), 0);
 
   const auto config = config_file(killed, "maxpool", 12, 2);
   auto launcher =
@@ -238,7 +238,7 @@ TEST(DistributedTraining, ARunWhoseRankIsKilledResumesToTheUninterruptedRunsWeig
   EXPECT_NE(log.find("was killed by signal 9"), std::string::npos) << log;
   ASSERT_FALSE(fs::exists(killed / "model.pt")) << "the run ended before the kill";
 
-  ASSERT_EQ(train(config, 2, {"--resume"}), 0);
+  ASSERT_EQ(train_processes(config, 2, {"--resume"}), 0);
   expect_same_weights(whole / "checkpoints/last.pt", killed / "checkpoints/last.pt");
 
   // Another number of processes cannot continue the run exactly: refused, naming both.
@@ -253,7 +253,7 @@ TEST(DistributedTraining, ARunWhoseRankIsKilledResumesToTheUninterruptedRunsWeig
 }
 
 TEST(DistributedTraining, ARankKilledMidRunEndsTheOtherWithAMessageWithinTheTimeout) {
-  const auto out = fresh("dead_rank");
+  const auto out = dist_fresh("dead_rank");
   const double timeout_s = 20;
   const auto config = config_file(out, "mono", 100000, 2, timeout_s);
   const std::string port = std::to_string(free_port());
@@ -283,9 +283,9 @@ TEST(DistributedTraining, ARankKilledMidRunEndsTheOtherWithAMessageWithinTheTime
 TEST(DistributedTraining, UnderTorchrunARunEqualsTheLaunchersBitForBit) {
   if (std::system("/usr/bin/python3 -c 'import torch.distributed.run' > /dev/null 2>&1") != 0)
     GTEST_SKIP() << "no torchrun here (/usr/bin/python3 cannot import torch.distributed.run)";
-  const auto ours = fresh("ours"), theirs = fresh("torchrun");
-  ASSERT_EQ(train(config_file(ours, "mono", 4), 2), 0);
-  // Debian's torchrun (1.13) on Python 3.11 needs --redirects=1 --tee=1 (README).
+  const auto ours = dist_fresh("ours"), theirs = dist_fresh("torchrun");
+  ASSERT_EQ(train_processes(config_file(ours, "mono", 4), 2), 0);
+  // Debian's torchrun (1.13) on Python 3.11 needs --redirects=1 --tee=1 (docs/distributed.md).
   auto c = spawn("/usr/bin/python3",
                  {"-m", "torch.distributed.run", "--redirects=1", "--tee=1", "--nproc_per_node",
                   "2", "--no_python", std::string(MVCNET_BIN_DIR) + "/mvcnet-train", "--config",
@@ -322,9 +322,9 @@ TEST(DistributedTraining, WithoutSynchronisedBatchNormRankZerosBuffersAreEveryRa
   // Each rank's running statistics follow its own images; rank 0's are sent to the others
   // after every step, so the replica check at every checkpoint passes (it fails a run
   // whose replicas differ in any bit: ReplicaCheck.IdenticalReplicasPassAndADifferingBitIsNamed).
-  const auto out = fresh("nosync"), synced = fresh("nosync_peer");
+  const auto out = dist_fresh("nosync"), synced = dist_fresh("nosync_peer");
   const auto config = config_file(out, "mono", 4, 2);
-  ASSERT_EQ(train(config, 2, {"--set", "model.sync_bn=false"}), 0);
+  ASSERT_EQ(train_processes(config, 2, {"--set", "model.sync_bn=false"}), 0);
   const std::string log = text_of(out / "logs/rank0.log");
   EXPECT_NE(log.find("2 processes (gloo)"), std::string::npos) << log;
   EXPECT_EQ(log.find("synchronised batch norm"), std::string::npos) << log;
@@ -334,7 +334,7 @@ TEST(DistributedTraining, WithoutSynchronisedBatchNormRankZerosBuffersAreEveryRa
   // The option took effect: the same run with synchronised batch norm (whose statistics
   // are those of all 6 images: TwoRanksOfThree) ends with other running statistics, its
   // buffers being no rank's own.
-  ASSERT_EQ(train(config_file(synced, "mono", 4, 2), 2), 0);
+  ASSERT_EQ(train_processes(config_file(synced, "mono", 4, 2), 2), 0);
   EXPECT_NE(text_of(synced / "logs/rank0.log").find("synchronised batch norm"), std::string::npos);
   std::string where;
   const double d = largest_running_statistics_difference(out / "checkpoints/last.pt",
@@ -345,7 +345,7 @@ TEST(DistributedTraining, WithoutSynchronisedBatchNormRankZerosBuffersAreEveryRa
 }
 
 TEST(DistributedTraining, RanksWithDifferentCommandLinesAreRefusedNamingThem) {
-  const auto out = fresh("mixed");
+  const auto out = dist_fresh("mixed");
   const auto config = config_file(out, "mono", 4, 2, 30);
   const std::string port = std::to_string(free_port());
   std::vector<Child> ranks;
@@ -368,7 +368,7 @@ TEST(DistributedTraining, RanksWithDifferentCommandLinesAreRefusedNamingThem) {
 }
 
 TEST(DistributedTraining, ASignalToTheLauncherStopsEveryRank) {
-  const auto out = fresh("signalled");
+  const auto out = dist_fresh("signalled");
   auto launcher = spawn(
       "mvcnet-train",
       {"--config", config_file(out, "mono", 100000, 2).string(), "--no-progress", "--nproc", "2"},
@@ -383,7 +383,7 @@ TEST(DistributedTraining, ASignalToTheLauncherStopsEveryRank) {
 }
 
 TEST(ShardedFusion, TwoRanksWriteTheBytesOfOneProcess) {
-  const auto dir = fresh("fuse");
+  const auto dir = dist_fresh("fuse");
   fs::create_directories(dir);
   const auto ckpt = (dir / "model.pt").string();
   write_tiny_model(ckpt);

@@ -74,7 +74,7 @@ TEST(StoppingRule, ReasonsRoundTripAndAnUnknownOneIsNamed) {
   }
 }
 
-fs::path run_dir(const std::string& name) {
+fs::path stopping_run_dir(const std::string& name) {
   return fresh_run_dir("mvcnet_early_stopping_test", name);
 }
 
@@ -88,7 +88,7 @@ const std::vector<std::string> kPlateau = {
 TEST(TrainToConvergence, StopsOnAPlateauAndExportsTheBestCheckpoint) {
   for (const std::string variant : {"mono", "maxpool"}) {
     SCOPED_TRACE(variant);
-    const auto out = run_dir("plateau_" + variant);
+    const auto out = stopping_run_dir("plateau_" + variant);
     std::string yaml;
     const auto r = run(tiny_config(out, variant, kPlateau, &yaml), yaml);
     EXPECT_TRUE(r.finished);
@@ -139,14 +139,14 @@ TEST(TrainToConvergence, StopsOnAPlateauAndExportsTheBestCheckpoint) {
 
 TEST(TrainToConvergence, TheCapEndsARunThatKeepsImprovingAndFixedRunsSayFixed) {
   std::string yaml;
-  const auto capped = run_dir("cap");
+  const auto capped = stopping_run_dir("cap");
   // Patience 100 is never spent in 6 iterations: the cap (train.iterations) ends the run.
   auto r = run(tiny_config(capped, "mono", {"train.early_stop_patience=100"}, &yaml), yaml);
   EXPECT_EQ(r.iteration, 6);
   EXPECT_EQ(r.stop_reason, "cap");
   EXPECT_EQ(YAML::LoadFile((capped / "summary.json").string())["stop_reason"].as<std::string>(),
             "cap");
-  const auto fixed = run_dir("fixed");
+  const auto fixed = stopping_run_dir("fixed");
   r = run(tiny_config(fixed, "mono", {}, &yaml), yaml);
   EXPECT_EQ(r.iteration, 6);
   EXPECT_EQ(r.stop_reason, "fixed");
@@ -158,7 +158,7 @@ TEST(TrainToConvergence, TheCapEndsARunThatKeepsImprovingAndFixedRunsSayFixed) {
 }
 
 TEST(TrainToConvergence, AStopInTheMiddleOfThePatienceResumesExactly) {
-  const auto straight = run_dir("straight"), stopped = run_dir("stopped");
+  const auto straight = stopping_run_dir("straight"), stopped = stopping_run_dir("stopped");
   std::string y1, y2;
   const auto a = run(tiny_config(straight, "maxpool", kPlateau, &y1), y1);
   const auto c2 = tiny_config(stopped, "maxpool", kPlateau, &y2);
@@ -183,13 +183,13 @@ TEST(TrainToConvergence, AStopInTheMiddleOfThePatienceResumesExactly) {
 }
 
 TEST(TrainToConvergence, FrozenBatchNormKeepsTheStartingStatisticsAndLearnsTheRest) {
-  const auto init = (run_dir("bn_init") / "init.pt");
+  const auto init = (stopping_run_dir("bn_init") / "init.pt");
   fs::create_directories(init.parent_path());
   write_tiny_model(init.string());
   auto [start, info] = model::load_model_checkpoint(init.string());
   for (const std::string mode : {"frozen", "batch"}) {
     SCOPED_TRACE(mode);
-    const auto out = run_dir("bn_" + mode);
+    const auto out = stopping_run_dir("bn_" + mode);
     std::string yaml;
     run(tiny_config(
             out, "maxpool",

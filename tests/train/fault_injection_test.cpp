@@ -27,7 +27,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path fresh(const std::string& name) {
+fs::path fault_fresh(const std::string& name) {
   const auto d = fs::temp_directory_path() / "mvcnet_fault_test" / name;
   fs::remove_all(d);
   fs::create_directories(d.parent_path());
@@ -139,8 +139,8 @@ std::vector<std::string> run_args(const fs::path& out, int iterations) {
           "train.val_every=4"};
 }
 
-int train(const std::vector<std::string>& run, const fs::path& log,
-          std::vector<std::string> extra = {}) {
+int run_train(const std::vector<std::string>& run, const fs::path& log,
+              std::vector<std::string> extra = {}) {
   std::vector<std::string> args = run;
   args.insert(args.end(), extra.begin(), extra.end());
   auto c = spawn("mvcnet-train", args, {}, log);
@@ -151,7 +151,7 @@ int train(const std::vector<std::string>& run, const fs::path& log,
 // its last line, a trajectory cut inside a line and a file of an unknown kind are each
 // reported; a folder of whole files is not.
 TEST(FaultInjection, TheWholeFileCheckFindsEmptyAndCutFiles) {
-  const auto dir = fresh("whole_file_check");
+  const auto dir = fault_fresh("whole_file_check");
   fs::create_directories(dir / "sequences");
   const auto model = (dir / "model.pt").string();
   write_tiny_model(model);
@@ -183,9 +183,9 @@ TEST(FaultInjection, TheWholeFileCheckFindsEmptyAndCutFiles) {
 }
 
 TEST(FaultInjection, TrainingKilledAtRandomPointsResumesToTheUninterruptedWeights) {
-  const auto whole = fresh("train_whole"), killed = fresh("train_killed");
+  const auto whole = fault_fresh("train_whole"), killed = fault_fresh("train_killed");
   const auto t0 = std::chrono::steady_clock::now();
-  ASSERT_EQ(train(run_args(whole, 160), whole.string() + ".log"), 0);
+  ASSERT_EQ(run_train(run_args(whole, 160), whole.string() + ".log"), 0);
   // Kills spread over the run's length (start-up, steps, checkpoint writes).
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -228,8 +228,8 @@ TEST(FaultInjection, TrainingKilledAtRandomPointsResumesToTheUninterruptedWeight
   EXPECT_GE(resumed, 1) << "no run resumed from a killed run's checkpoint";
   if (!fs::exists(killed / "model.pt")) {  // else a kill came after the end
     const bool resume = fs::exists(last);
-    ASSERT_EQ(train(config, killed.string() + ".rest.log",
-                    resume ? std::vector<std::string>{"--resume"} : std::vector<std::string>{}),
+    ASSERT_EQ(run_train(config, killed.string() + ".rest.log",
+                        resume ? std::vector<std::string>{"--resume"} : std::vector<std::string>{}),
               0)
         << text_of(killed.string() + ".rest.log");
   }
@@ -239,7 +239,7 @@ TEST(FaultInjection, TrainingKilledAtRandomPointsResumesToTheUninterruptedWeight
 }
 
 TEST(FaultInjection, FusionAndTrackingKilledLeaveOnlyWholeFilesAndARerunFinishes) {
-  const auto dir = fresh("fuse_track");
+  const auto dir = fault_fresh("fuse_track");
   fs::create_directories(dir);
   const auto model = (dir / "model.ckpt").string();
   write_tiny_model(model);
@@ -281,9 +281,9 @@ TEST(FaultInjection, FusionAndTrackingKilledLeaveOnlyWholeFilesAndARerunFinishes
 // ignored, so the write returns an error): a clear error naming the file, exit 1, and
 // the earlier checkpoint intact and resumable.
 TEST(FaultInjection, AFullDiskStopsTrainingWithAnErrorAndKeepsTheLastCheckpoint) {
-  const auto out = fresh("full_disk");
+  const auto out = fault_fresh("full_disk");
   const auto config = run_args(out, 6);
-  ASSERT_EQ(train(config, out.string() + ".first.log", {"--stop-after", "2"}), 0);
+  ASSERT_EQ(run_train(config, out.string() + ".first.log", {"--stop-after", "2"}), 0);
   const auto last = (out / "checkpoints/last.pt").string();
   ASSERT_EQ(train::checkpoint_iteration(last), 2);
   std::string limited =
@@ -296,7 +296,7 @@ TEST(FaultInjection, AFullDiskStopsTrainingWithAnErrorAndKeepsTheLastCheckpoint)
   EXPECT_NE(log.find("checkpoints/"), std::string::npos) << log;
   EXPECT_EQ(train::checkpoint_iteration(last), 2);
   EXPECT_EQ(temporaries_in(out), 0);
-  EXPECT_EQ(train(config, out.string() + ".rest.log", {"--resume"}), 0);
+  EXPECT_EQ(run_train(config, out.string() + ".rest.log", {"--resume"}), 0);
 }
 
 // Root writes anywhere: as root the tool runs without the two capabilities that override
@@ -308,7 +308,7 @@ TEST(FaultInjection, AFullDiskStopsTrainingWithAnErrorAndKeepsTheLastCheckpoint)
 // even that cannot run the tool (no setpriv, capabilities that cannot be dropped, a checkout
 // root reaches only by overriding its permissions), the test says so and is skipped.
 TEST(FaultInjection, AReadOnlyOutputFolderGivesAnErrorNamingIt) {
-  const auto dir = fresh("read_only");
+  const auto dir = fault_fresh("read_only");
   fs::create_directories(dir / "ro");
   const auto model = (dir / "model.ckpt").string();
   write_tiny_model(model);
@@ -329,21 +329,20 @@ TEST(FaultInjection, AReadOnlyOutputFolderGivesAnErrorNamingIt) {
                    << "), so no folder can be made read-only for it here: " << text_of(probe.log);
   }
   // The tool can write where it may: the case below fails for the folder's mode alone.
-  const auto writable = (dir / "model.pt").string();
+  const auto writable = (dir / "export").string();
   {
     auto c =
         spawn("/bin/sh", {"-c", as_user + tool + " --checkpoint " + model + " --out " + writable},
               {}, dir / "writable.log");
     ASSERT_EQ(wait_for(c, 120), 0) << text_of(c.log);
-    ASSERT_TRUE(fs::is_regular_file(writable));
+    ASSERT_TRUE(fs::is_regular_file(dir / "export" / "model.pt"));
   }
-  const auto target = (dir / "ro/model.pt").string();
+  const auto target = (dir / "ro").string();
   auto c = spawn("/bin/sh", {"-c", as_user + tool + " --checkpoint " + model + " --out " + target},
                  {}, dir / "export.log");
   EXPECT_EQ(wait_for(c, 120), 1);
   const std::string log = text_of(c.log);
   EXPECT_NE(log.find(target), std::string::npos) << log;
-  EXPECT_FALSE(fs::exists(target));
   EXPECT_TRUE(fs::is_empty(dir / "ro"));
   EXPECT_NO_THROW(model::load_model_checkpoint(model));
 }

@@ -1,7 +1,7 @@
 // mvcnet-fuse: the fused keyframe scores equal an independent computation of Bayesian
 // fusion at the sequences' real poses (the views' scores warped with stock grid_sample,
 // the warp, its invalid pixels and its occlusion test written here in stock ATen from the
-// rule in README's "Custom ops" and docs/conventions.md, summed), the single-view output
+// rule in docs/design.md's "Ops" and docs/conventions.md, summed), the single-view output
 // is the keyframe's own prediction, and the files.
 #include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>

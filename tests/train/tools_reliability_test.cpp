@@ -18,7 +18,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::vector<std::string> lines_of(const fs::path& file) {
+std::vector<std::string> lines_in(const fs::path& file) {
   std::ifstream in(file);
   std::vector<std::string> lines;
   for (std::string line; std::getline(in, line);) lines.push_back(line);
@@ -147,7 +147,7 @@ TEST(ToolsReliability, TrackLeavesOutAFrameWithoutDepthAndRefusesRepeatedKeyfram
   fs::create_directories(dir);
   const auto tum = tum_copy(dir);
   // Frame 4's depth is all zero: left out and counted, the run goes on.
-  const auto depth_list = lines_of(tum / "depth.txt");
+  const auto depth_list = lines_in(tum / "depth.txt");
   std::vector<std::string> depth_files;
   for (const auto& line : depth_list)
     if (!line.empty() && line[0] != '#') depth_files.push_back(line.substr(line.find(' ') + 1));
@@ -163,7 +163,7 @@ TEST(ToolsReliability, TrackLeavesOutAFrameWithoutDepthAndRefusesRepeatedKeyfram
   const auto summary = config::load_yaml_file(dir / "tracked" / "summary.json");
   EXPECT_GE(summary["odometry_failures"].as<int>() + summary["frames_failed"].as<int>(), 1) << log;
   // A timestamp given twice (or out of order) in --keyframes: refused, naming the lines.
-  const auto rgb = lines_of(tum / "rgb.txt");
+  const auto rgb = lines_in(tum / "rgb.txt");
   std::vector<std::string> times;
   for (const auto& line : rgb)
     if (!line.empty() && line[0] != '#') times.push_back(line.substr(0, line.find(' ')));
@@ -218,14 +218,14 @@ TEST(ToolsReliability, AnUnlabelledRecordingGoesThroughTrackFuseAndMap) {
   const auto model_ckpt = dir / "model.ckpt";
   write_tiny_model(model_ckpt.string());
   ASSERT_EQ(run_tool("mvcnet-export",
-                     {"--checkpoint", model_ckpt.string(), "--out", (dir / "model.pt").string()},
-                     dir, &log),
+                     {"--checkpoint", model_ckpt.string(), "--out", (dir / "export").string()}, dir,
+                     &log),
             0)
       << log;
   const auto fused = dir / "fused";
   ASSERT_EQ(run_tool("mvcnet-fuse",
-                     {"--model", (dir / "model.pt").string(), "--sequences", tracked.string(),
-                      "--out", fused.string(), "--views", "2", "--probabilities"},
+                     {"--model", (dir / "export" / "model.pt").string(), "--sequences",
+                      tracked.string(), "--out", fused.string(), "--views", "2", "--probabilities"},
                      dir, &log),
             0)
       << log;
@@ -271,52 +271,59 @@ TEST(ToolsReliability, AnUnlabelledRecordingGoesThroughTrackFuseAndMap) {
   std::ofstream(fused / "eval" / ".mvcnet-output") << "mvcnet-eval\n";
   std::ofstream(fused / "eval" / "report.json") << "{}";
   EXPECT_NE(run_tool("mvcnet-fuse",
-                     {"--model", (dir / "model.pt").string(), "--sequences", tracked.string(),
-                      "--out", fused.string(), "--views", "2"},
+                     {"--model", (dir / "export" / "model.pt").string(), "--sequences",
+                      tracked.string(), "--out", fused.string(), "--views", "2"},
                      dir, &log),
             0);
   EXPECT_NE(log.find("the output of mvcnet-eval"), std::string::npos) << log;
   EXPECT_TRUE(fs::exists(fused / "eval" / "report.json"));
 }
 
-// Issue 29: --compare's --out, --chart and --json replaced a user's files; its own
-// earlier outputs are replaced, a user's are left as they were.
-TEST(ToolsReliability, CompareWritesOnlyNewFilesOrItsOwnEarlierOnes) {
+// --compare writes its table, chart and numbers into the --out folder, by the
+// output-folder rule: its own earlier folder is replaced (and the log says so), a user's
+// folder and the reports' own folder are refused and left as they were.
+TEST(ToolsReliability, CompareWritesItsThreeOutputsIntoTheOutFolder) {
   const auto dir = fresh_run_dir("mvcnet_tools_reliability", "compare");
-  fs::create_directories(dir);
-  std::ofstream(dir / "a.json") << "{\"method\": \"A\", \"classes\": [\"bed\"], \"sets\": {"
-                                   "\"single\": {\"pixel_accuracy\": 0.5, \"class_accuracy\": "
-                                   "0.5, \"mean_iou\": 0.25}}}\n";
-  const std::vector<std::string> outputs{"--out",   (dir / "table.md").string(),
-                                         "--chart", (dir / "chart.png").string(),
-                                         "--json",  (dir / "table.json").string()};
-  std::vector<std::string> args{"--compare", (dir / "a.json").string()};
-  args.insert(args.end(), outputs.begin(), outputs.end());
+  fs::create_directories(dir / "reports");
+  const auto report = dir / "reports" / "a.json";
+  std::ofstream(report) << "{\"method\": \"A\", \"classes\": [\"bed\"], \"sets\": {"
+                           "\"single\": {\"pixel_accuracy\": 0.5, \"class_accuracy\": "
+                           "0.5, \"mean_iou\": 0.25}}}\n";
+  const auto out = dir / "table";
   std::string log;
-  ASSERT_EQ(run_tool("mvcnet-eval", args, dir, &log), 0) << log;
-  ASSERT_EQ(run_tool("mvcnet-eval", args, dir, &log), 0) << log;  // its own: replaced
-  for (const auto& [flag, name] : std::vector<std::pair<std::string, std::string>>{
-           {"--out", "notes.md"}, {"--chart", "photo.png"}, {"--json", "mine.json"}}) {
-    std::ofstream(dir / name) << "the user's";
-    EXPECT_NE(
-        run_tool("mvcnet-eval",
-                 {"--compare", (dir / "a.json").string(), flag, (dir / name).string()}, dir, &log),
-        0)
-        << flag;
-    EXPECT_NE(log.find("was not written by this tool"), std::string::npos) << log;
-    EXPECT_EQ(text_of(dir / name), "the user's");
-  }
-  EXPECT_NE(run_tool("mvcnet-eval",
-                     {"--compare", (dir / "a.json").string(), "--chart", (dir / "x.png").string(),
-                      "--json", (dir / "x.png").string()},
-                     dir, &log),
-            0);
-  EXPECT_NE(
-      run_tool("mvcnet-eval",
-               {"--pred", dir.string(), "--gt", dir.string(), "--chart", (dir / "y.png").string()},
+  ASSERT_EQ(
+      run_tool("mvcnet-eval", {"--compare", report.string(), "--out", out.string()}, dir, &log), 0)
+      << log;
+  for (const char* f : {"comparison.md", "comparison.png", "comparison.json"})
+    EXPECT_TRUE(fs::is_regular_file(out / f)) << f;
+  EXPECT_NE(text_of(out / "comparison.md").find("| A |"), std::string::npos)
+      << text_of(out / "comparison.md");
+  const auto numbers = config::load_yaml_file(out / "comparison.json");
+  EXPECT_EQ(numbers["methods"][0]["method"].as<std::string>(), "A");
+  EXPECT_NE(numbers["provenance"]["command_line"].as<std::string>().find("--compare"),
+            std::string::npos);
+  ASSERT_EQ(
+      run_tool("mvcnet-eval", {"--compare", report.string(), "--out", out.string()}, dir, &log), 0)
+      << log;
+  EXPECT_NE(log.find("replacing the earlier outputs of mvcnet-eval --compare"), std::string::npos)
+      << log;
+  fs::create_directories(dir / "notes");
+  std::ofstream(dir / "notes" / "mine.md") << "the user's";
+  EXPECT_EQ(run_tool("mvcnet-eval",
+                     {"--compare", report.string(), "--out", (dir / "notes").string()}, dir, &log),
+            1);
+  EXPECT_NE(log.find("was not written by mvcnet-eval --compare"), std::string::npos) << log;
+  EXPECT_EQ(text_of(dir / "notes" / "mine.md"), "the user's");
+  EXPECT_EQ(
+      run_tool("mvcnet-eval", {"--compare", report.string(), "--out", (dir / "reports").string()},
                dir, &log),
-      0);
-  EXPECT_NE(log.find("outputs of --compare"), std::string::npos) << log;
+      1);
+  EXPECT_TRUE(fs::is_regular_file(report));
+  // The old flags are gone: a usage error.
+  EXPECT_EQ(
+      run_tool("mvcnet-eval", {"--compare", report.string(), "--chart", (dir / "x.png").string()},
+               dir, &log),
+      2);
 }
 
 }  // namespace

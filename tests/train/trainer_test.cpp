@@ -23,7 +23,7 @@ namespace fs = std::filesystem;
 
 fs::path run_dir(const std::string& name) { return fresh_run_dir("mvcnet_trainer_test", name); }
 
-int lines_of(const fs::path& f) {
+int count_lines(const fs::path& f) {
   std::ifstream in(f);
   int n = 0;
   for (std::string l; std::getline(in, l);) {
@@ -44,7 +44,7 @@ TEST(Trainer, RunFolderHoldsEverythingAndTheExportMatchesTheBestCheckpoint) {
                         "metrics.jsonl", "curves.png", "model.pt", "summary.json"})
     EXPECT_TRUE(fs::is_regular_file(out / f)) << f;
   // 3 training log lines (every 2 iterations) + 2 validations (3 and 6).
-  EXPECT_EQ(lines_of(out / "metrics.jsonl"), 5);
+  EXPECT_EQ(count_lines(out / "metrics.jsonl"), 5);
   EXPECT_EQ(YAML::LoadFile((out / "config.resolved.yaml").string())["train"]["lr"].as<double>(),
             0.01);
   // model.pt (frozen) is the best checkpoint (run as the C++ module), exported.
@@ -80,7 +80,7 @@ TEST(Trainer, ResumingAfterAStopGivesTheWeightsOfAnUninterruptedRun) {
     EXPECT_TRUE(rest.finished);
     expect_same_weights(straight / "checkpoints/last.pt", stopped / "checkpoints/last.pt");
     expect_same_weights(straight / "checkpoints/best.pt", stopped / "checkpoints/best.pt");
-    EXPECT_EQ(lines_of(straight / "metrics.jsonl"), lines_of(stopped / "metrics.jsonl"));
+    EXPECT_EQ(count_lines(straight / "metrics.jsonl"), count_lines(stopped / "metrics.jsonl"));
   }
 }
 

@@ -1,39 +1,49 @@
-// mvcnet-export --checkpoint CKPT --out model.pt [--plain]: TorchScript module for C++
-// (torch::jit::load) and Python (torch.jit.load after loading libmvcnet_ops); frozen for
-// inference unless --plain (trainable, movable with .to()). Exports are float32, whatever
-// train.dtype was.
+// A trained checkpoint as a TorchScript module for C++ (torch::jit::load) and Python
+// (torch.jit.load after loading libmvcnet_ops); frozen for inference unless --plain
+// (trainable, movable with .to()). Exports are float32, whatever train.dtype was
+// (docs/tools.md, "mvcnet-export").
 #include <spdlog/spdlog.h>
-#include <CLI/CLI.hpp>
 
+#include <filesystem>
+
+#include "mvcnet/io/atomic_file.h"
+#include "mvcnet/io/json.h"
 #include "mvcnet/io/output_paths.h"
+#include "mvcnet/io/provenance.h"
 #include "mvcnet/model/device.h"
 #include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/model/torchscript_export.h"
+#include "tool_cli.h"
 
 namespace {
 constexpr const char* kTool = "mvcnet-export";
 }
 
 int main(int argc, char** argv) {
-  CLI::App app{"Export a trained MVCNet/FuseNet checkpoint as a TorchScript module"};
+  mvcnet::cli::Tool tool(kTool,
+                         "Export a trained MVCNet/FuseNet checkpoint as a TorchScript module");
+  auto& app = tool.app();
   std::string checkpoint, out;
   app.add_option("--checkpoint", checkpoint, "checkpoint written by mvcnet-train")
       ->required()
       ->check(CLI::ExistingFile);
-  app.add_option("--out", out,
-                 "TorchScript file to write (e.g. model.pt): a new file or an earlier "
-                 "mvcnet-export output, outside any tool's output folder")
+  app.add_option("--out", out, "output folder: OUT/model.pt (TorchScript) and OUT/summary.json")
       ->required();
   bool plain = false;
   app.add_flag("--plain", plain,
                "parameters as attributes (fine-tuning, .to(device)) instead of the frozen "
                "inference graph");
-  CLI11_PARSE(app, argc, argv);
-  try {
-    const bool replacing = mvcnet::io::check_output_file(
-        out, "--out", {{checkpoint, "--checkpoint"}},
-        [](const std::string& p) { return mvcnet::model::is_export_written_by(p, kTool); });
+  tool.add_threads();
+  tool.add_no_progress();
+  if (const auto code = tool.parse(argc, argv)) return *code;
+  tool.apply_threads();
+  return tool.run([&] {
+    namespace io = mvcnet::io;
+    namespace fs = std::filesystem;
+    const std::vector<io::InputPath> inputs{{checkpoint, "--checkpoint"}};
+    io::check_output_folder(out, "--out", kTool, inputs);  // refused before anything is read
     auto [net, info] = mvcnet::model::load_model_checkpoint(checkpoint);
+    const auto lock = io::claim_output_folder(out, "--out", kTool, inputs);
     const auto dtype = net->parameters().front().scalar_type();
     if (dtype != torch::kFloat) {
       spdlog::info("{}: {} weights (train.dtype), exported as float32", checkpoint,
@@ -45,15 +55,22 @@ int main(int argc, char** argv) {
     spdlog::info("exporting {} ({} classes, width {}, SF{}) at {}x{}, {} graph", checkpoint,
                  info.options.num_classes, info.options.width, info.options.fused_blocks,
                  info.width, info.height, mvcnet::model::to_string(graph));
-    if (replacing) spdlog::info("{}: replacing this tool's earlier export", out);
-    mvcnet::model::save_torchscript(net, info, out, graph, kTool);
-    spdlog::info("wrote {}", out);
-  } catch (const c10::Error& e) {
-    spdlog::error("{}", e.what_without_backtrace());
-    return 1;
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    const std::string model = (fs::path(out) / "model.pt").string();
+    mvcnet::model::save_torchscript(net, info, model, graph, kTool);
+    io::write_text_atomically((fs::path(out) / "summary.json").string(),
+                              io::Json::object()
+                                      .set("tool", kTool)
+                                      .set("provenance", io::provenance_json())
+                                      .set("checkpoint", fs::absolute(checkpoint).string())
+                                      .set("model", "model.pt")
+                                      .set("graph", mvcnet::model::to_string(graph))
+                                      .set("variant", info.variant)
+                                      .set("classes", info.class_names)
+                                      .set("width", info.width)
+                                      .set("height", info.height)
+                                      .dump(2) +
+                                  "\n");
+    spdlog::info("wrote {}", model);
+    return 0;
+  });
 }

@@ -1,8 +1,8 @@
-// mvcnet-fuse --model model.pt|CKPT --sequences DIR [--split test] --out DIR [--views 50]
-//             [--nproc N]  (or under torchrun: keyframes split over the ranks)
+// Bayesian multi-view fusion of a model's predictions into keyframes, on one or several
+// processes (--nproc, or under torchrun: keyframes split over the ranks); docs/tools.md,
+// "mvcnet-fuse".
 #include <ATen/Parallel.h>
 #include <spdlog/spdlog.h>
-#include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <cstdlib>
@@ -15,20 +15,23 @@
 #include "mvcnet/io/output_paths.h"
 #include "mvcnet/model/device.h"
 #include "mvcnet/model/heap_reuse.h"
+#include "tool_cli.h"
 
 int main(int argc, char** argv) {
-  CLI::App app{"Bayesian multi-view fusion of a model's predictions into keyframes"};
+  mvcnet::cli::Tool tool("mvcnet-fuse",
+                         "Bayesian multi-view fusion of a model's predictions into keyframes");
+  auto& app = tool.app();
   std::string model, device = "cpu", graph = "frozen";
   mvcnet::fusion::FuseOptions o;
-  int threads = 0;
   app.add_option("--model", model, "model.pt (TorchScript, mvcnet-export) or a checkpoint")
       ->required()
       ->check(CLI::ExistingFile);
   app.add_option("--sequences", o.sequences, "folders of */sequences/*.yaml, or sequence files")
       ->required()
       ->check(CLI::ExistingPath);
-  app.add_option("--split", o.split, "only the scenes of this split (splits.yaml, e.g. test)");
   app.add_option("--out", o.out, "output folder")->required();
+  app.add_option("--split", o.split, "only the scenes of this split (splits.yaml, e.g. test)");
+  app.add_option("--scene", o.scene, "only this scene");
   app.add_option("--views", o.views, "frames fused into each keyframe, sampled uniformly")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
@@ -43,9 +46,7 @@ int main(int argc, char** argv) {
                  "model's own graph, or the C++ module for a checkpoint")
       ->capture_default_str()
       ->check(CLI::IsMember({"frozen", "plain"}));
-  app.add_option("--threads", threads,
-                 "CPU threads per process (default: the cores, shared among the processes)")
-      ->check(CLI::Range(0, 4096));
+  tool.add_threads("CPU threads per process (0: the cores, shared among the processes)");
   int nproc = 1;
   double timeout_s = 300;
   app.add_option("--nproc", nproc,
@@ -55,15 +56,16 @@ int main(int argc, char** argv) {
                  "several processes: seconds to wait for another rank before failing")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 604800.0));
-  CLI11_PARSE(app, argc, argv);
+  tool.add_no_progress();
+  if (const auto code = tool.parse(argc, argv)) return *code;
   mvcnet::model::reuse_freed_heap_memory();
-  try {
+  return tool.run([&] {
     const auto env = mvcnet::dist::read_environment();
     if (nproc > 1) {
       if (std::getenv("RANK"))
-        throw std::invalid_argument("--nproc " + std::to_string(nproc) +
-                                    ": this process is already a rank (RANK is set): under "
-                                    "torchrun, leave --nproc out");
+        throw mvcnet::cli::UsageError("--nproc " + std::to_string(nproc) +
+                                      ": this process is already a rank (RANK is set): under "
+                                      "torchrun, leave --nproc out");
       mvcnet::dist::LaunchOptions l;
       l.nproc = nproc;
       l.arguments = mvcnet::dist::arguments_without(argc, argv, "--nproc");
@@ -75,7 +77,7 @@ int main(int argc, char** argv) {
       mvcnet::io::check_output_folder(o.out, "--out", "mvcnet-fuse", inputs, {"logs"});
       return mvcnet::dist::launch_local(l);
     }
-    at::set_num_threads(mvcnet::dist::threads_per_process(threads, env));
+    at::set_num_threads(mvcnet::dist::threads_per_process(tool.threads(), env));
     if (env.distributed()) {
       spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [rank " + std::to_string(env.rank) +
                           "] [%^%l%$] %v");
@@ -85,7 +87,7 @@ int main(int argc, char** argv) {
     try {
       where = mvcnet::model::parse_device(device);
     } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument(std::string("--device: ") + e.what());
+      throw mvcnet::cli::UsageError(std::string("--device: ") + e.what());
     }
     o.model = model;
     auto predictor = mvcnet::model::Predictor::load(
@@ -97,9 +99,6 @@ int main(int argc, char** argv) {
           "fusion {:.2f} s = {:.1f}%, loading {:.1f} s); predictions in {}",
           s.keyframes, s.views_per_keyframe, s.keyframes_per_s(), s.network_s, s.fusion_s,
           100 * s.fusion_share(), s.load_s, o.out);
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

@@ -1,15 +1,16 @@
-// mvcnet-map --fused DIR --sequences DIR [DIR ...] --out DIR [--scene NAME] [--evaluate]
-//            [--source fused|single] [--config configs/map.yaml] [--set key=value ...]
+// The semantic 3D map of one scene (docs/tools.md, "mvcnet-map").
 #include <spdlog/spdlog.h>
-#include <CLI/CLI.hpp>
 
-#include <omp.h>
-
+#include "mvcnet/config/config.h"
 #include "mvcnet/io/output_paths.h"
+#include "mvcnet/io/provenance.h"
 #include "mvcnet/map/build_map.h"
+#include "tool_cli.h"
 
 int main(int argc, char** argv) {
-  CLI::App app{"The semantic 3D map: fused keyframes integrated into a labelled TSDF mesh"};
+  mvcnet::cli::Tool tool(
+      "mvcnet-map", "The semantic 3D map: fused keyframes integrated into a labelled TSDF mesh");
+  auto& app = tool.app();
   mvcnet::map::BuildMapOptions o;
   app.add_option("--fused", o.fused, "mvcnet-fuse's output folder (run with --probabilities)")
       ->required()
@@ -18,24 +19,27 @@ int main(int argc, char** argv) {
                  "sequence files (version 2: with the keyframes' world poses), or folders of "
                  "*/sequences/*.yaml")
       ->required();
-  app.add_option("--scene", o.scene, "the scene to map when the sequences hold several");
   app.add_option("--out", o.out, "output folder")->required();
+  app.add_option("--split", o.split, "only the scenes of this split (splits.yaml, e.g. test)");
+  app.add_option("--scene", o.scene, "only this scene (needed when the sequences hold several)");
   app.add_flag("--evaluate", o.evaluate,
                "score the map against the keyframes' labels and, on the synthetic world, the true "
                "surface");
   std::string source;
-  app.add_option("--source", source, "fused or single (overrides map.source)")
+  app.add_option("--source", source, "fused or single (default: map.source)")
       ->check(CLI::IsMember({"fused", "single"}));
   std::string config_file;
   std::vector<std::string> overrides;
   app.add_option("--config", config_file, "YAML with map, render, evaluate (configs/map.yaml)")
       ->check(CLI::ExistingFile);
-  app.add_option("--set", overrides, "override a config key, e.g. map.voxel_size=0.01");
-  int threads = 0;
-  app.add_option("--threads", threads, "CPU threads (default: all)")->check(CLI::Range(0, 4096));
-  CLI11_PARSE(app, argc, argv);
-  if (threads > 0) omp_set_num_threads(threads);
-  try {
+  app.add_option("--set", overrides,
+                 "override a config key, e.g. map.voxel_size=0.01 (repeatable)");
+  tool.add_threads();
+  tool.add_no_progress();
+  if (const auto code = tool.parse(argc, argv)) return *code;
+  tool.apply_threads();
+  o.progress = tool.progress();
+  return tool.run([&] {
     auto config = config_file.empty() ? mvcnet::config::Config::empty("--set")
                                       : mvcnet::config::Config::load(config_file);
     for (const auto& a : overrides) config.set(a);
@@ -43,6 +47,7 @@ int main(int argc, char** argv) {
     config.check_all_read();
     if (!source.empty()) o.map.source = source;
     o.config_yaml = config.to_yaml();
+    mvcnet::io::record_resolved_config(o.config_yaml);
     std::vector<mvcnet::io::InputPath> inputs{{o.fused, "--fused"}};
     for (const auto& s : o.sequences) inputs.push_back({s, "--sequences"});
     if (!config_file.empty()) inputs.push_back({config_file, "--config"});
@@ -59,9 +64,6 @@ int main(int argc, char** argv) {
           "{:.1f} %, label accuracy {:.2f} %, mIoU {:.2f} %",
           1e3 * s.mean_distance, 1e3 * s.median_distance, 100 * s.completeness,
           100 * s.surface_accuracy, 100 * s.surface_miou);
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

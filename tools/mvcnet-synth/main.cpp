@@ -1,20 +1,21 @@
-// mvcnet-synth --out DIR --scenes N --frames M --width W --height H --seed S [--preview]
-//   [--keyframe-every K --radius R] [--val-fraction F] [--sparse-labels]
-#include <ATen/Parallel.h>
+// The synthetic world (docs/tools.md, "mvcnet-synth").
 #include <spdlog/spdlog.h>
-#include <CLI/CLI.hpp>
 
-#include <algorithm>
-#include <thread>
+#include <filesystem>
 
 #include "mvcnet/data/synth/dataset_writer.h"
+#include "mvcnet/io/atomic_file.h"
+#include "mvcnet/io/json.h"
 #include "mvcnet/io/output_paths.h"
+#include "mvcnet/io/provenance.h"
+#include "tool_cli.h"
 
 int main(int argc, char** argv) {
-  CLI::App app{"Procedural indoor RGB-D dataset with labels and true poses (TUM layout)"};
+  mvcnet::cli::Tool tool("mvcnet-synth",
+                         "Procedural indoor RGB-D dataset with labels and true poses (TUM layout)");
+  auto& app = tool.app();
   mvcnet::data::synth::DatasetOptions o;
   bool preview = false, clean = false;
-  int threads = 0;
   app.add_option("--out", o.out, "output folder")->required();
   app.add_option("--scenes", o.scenes, "number of scenes (rooms)")->check(CLI::Range(1, 1000000));
   app.add_option("--frames", o.frames, "frames per scene (30 Hz)")->check(CLI::Range(1, 1000000));
@@ -29,7 +30,7 @@ int main(int argc, char** argv) {
       });
   app.add_option("--keyframe-every", o.keyframe_every, "sequence files: a keyframe every K frames")
       ->check(CLI::PositiveNumber);
-  app.add_option("--radius", o.radius, "sequence files: frames up to N away from the keyframe")
+  app.add_option("--radius", o.radius, "sequence files: frames kept on either side of a keyframe")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--test-fraction", o.test_fraction, "share of scenes in the test split")
       ->check(CLI::Range(0.0, 1.0));
@@ -42,15 +43,16 @@ int main(int argc, char** argv) {
   app.add_option("--rgb-noise", o.sensor.rgb_noise, "colour noise (8-bit levels)")
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--blur", o.sensor.blur, "blur the colour images slightly");
-  app.add_flag("--preview", preview, "also write DIR/preview.png: RGB | depth | labels of scene 0");
-  app.add_option("--threads", threads, "CPU threads (default: all)")->check(CLI::Range(0, 4096));
-  CLI11_PARSE(app, argc, argv);
-  // ATen's default may count physical cores only; use every hardware thread.
-  at::set_num_threads(threads > 0 ? threads
-                                  : int(std::max(1u, std::thread::hardware_concurrency())));
+  app.add_flag("--preview", preview, "also write OUT/preview.png: RGB | depth | labels of scene 0");
+  tool.add_threads();
+  tool.add_no_progress();
+  if (const auto code = tool.parse(argc, argv)) return *code;
+  tool.apply_threads();
+  o.progress = tool.progress();
   if (clean) o.sensor.depth_noise = o.sensor.depth_holes = false;
-  try {
-    const auto lock = mvcnet::io::claim_output_folder(o.out, "--out", "mvcnet-synth", {});
+  return tool.run([&] {
+    namespace io = mvcnet::io;
+    const auto lock = io::claim_output_folder(o.out, "--out", "mvcnet-synth", {});
     const auto s = mvcnet::data::synth::write_dataset(o);
     spdlog::info(
         "wrote {} frames and {} sequence files of {} scenes to {} in {:.1f} s ({:.1f} frames/s)",
@@ -60,9 +62,25 @@ int main(int argc, char** argv) {
       mvcnet::data::synth::write_preview(o, 0, 4, p);
       spdlog::info("wrote {}", p);
     }
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    // Last: a summary.json means the world is complete.
+    io::write_text_atomically(
+        (std::filesystem::path(o.out) / "summary.json").string(),
+        io::Json::object()
+                .set("tool", "mvcnet-synth")
+                .set("provenance", io::provenance_json())
+                .set("scenes", o.scenes)
+                .set("frames_per_scene", o.frames)
+                .set("width", o.width)
+                .set("height", o.height)
+                .set("seed", std::to_string(o.seed))
+                .set("sparse_labels", o.sparse_labels)
+                .set("frames", s.frames)
+                .set("sequences", s.sequences)
+                .set("splits",
+                     io::Json::object().set("train", s.train).set("val", s.val).set("test", s.test))
+                .set("seconds", s.seconds)
+                .dump(2) +
+            "\n");
+    return 0;
+  });
 }

@@ -22,6 +22,9 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr double kDepthScale = 5000;
+// A tenth of the official training scenes validate (our choice: the paper trains to
+// convergence on all of trainval and names no validation set).
+constexpr size_t kValEvery = 10;
 
 struct SceneLists {
   std::map<double, std::string> frames;  // timestamp -> "rgb/x.png depth/x.png"
@@ -137,11 +140,23 @@ PrepareSummary prepare_nyu(const PrepareOptions& o) {
     for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
     return s;
   };
+  // Model selection never sees the test scenes: every kValEvery-th training scene (by
+  // name) is held out of train as val, whole scenes, so no room is in both.
+  std::vector<std::string> fit_scenes, val_scenes;
+  for (size_t i = 0; i < train_scenes.size(); ++i)
+    (i % kValEvery == kValEvery - 1 ? val_scenes : fit_scenes).push_back(train_scenes[i]);
+  summary.train_scenes = int(fit_scenes.size());
+  summary.val_scenes = int(val_scenes.size());
+  summary.test_scenes = int(test_scenes.size());
   io::write_text_atomically(
       (fs::path(o.out) / "splits.yaml").string(),
-      "# scenes by the official split of their labelled frames (a scene is test if any is)\n"
-      "train: [" +
-          join(train_scenes) + "]\ntest: [" + join(test_scenes) + "]\n");
+      "# scenes by the official split of their labelled frames (a scene is test if any is);\n"
+      "# val: every " +
+          std::to_string(kValEvery) +
+          "th official training scene by name, held out of train for model selection\n"
+          "train: [" +
+          join(fit_scenes) + "]\nval: [" + join(val_scenes) + "]\ntest: [" + join(test_scenes) +
+          "]\n");
   return summary;
 }
 

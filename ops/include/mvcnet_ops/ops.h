@@ -16,7 +16,7 @@ namespace mvcnet::ops {
 // (-1 = centre of the first source pixel, +1 = centre of the last; -2 where invalid)
 // and valid [B,H,W] bool. A pixel is invalid where its depth is missing, the point is
 // behind the source camera, x_w falls outside [0, W-1] x [0, H-1], or, when depth_src
-// is given, the point is occluded (see README, "Custom ops"). Not differentiable.
+// is given, the point is occluded (see docs/design.md, "Ops"). Not differentiable.
 std::tuple<at::Tensor, at::Tensor> depth_warp_grid(
     const at::Tensor& depth_key, const at::Tensor& T_src_key, const at::Tensor& K_key,
     const at::Tensor& K_src, int64_t src_height, int64_t src_width,

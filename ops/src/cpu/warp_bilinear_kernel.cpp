@@ -18,7 +18,7 @@
 namespace mvcnet::ops::detail {
 namespace {
 
-constexpr const char* kOp = "mvcnet::warp_bilinear";
+constexpr const char* kWarpBilinearOp = "mvcnet::warp_bilinear";
 
 struct Dims {
   int64_t B, C, Hs, Ws, H, W;
@@ -50,8 +50,8 @@ at::MemoryFormat format_of(bool channels_last) {
 
 // Tap offsets are int32 (what AVX2 gathers take).
 void check_index_range(const Dims& d) {
-  TORCH_CHECK(d.src_plane() < (int64_t(1) << 31), kOp, ": argument 'src' has ", d.Hs, "x", d.Ws,
-              " pixels per channel; at most 2^31 are supported");
+  TORCH_CHECK(d.src_plane() < (int64_t(1) << 31), kWarpBilinearOp, ": argument 'src' has ", d.Hs,
+              "x", d.Ws, " pixels per channel; at most 2^31 are supported");
 }
 
 // The AVX2 path (float32): taps of every output pixel once, then one task per
