@@ -14,6 +14,7 @@
 #include "mvcnet/eval/evaluation_report.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/json.h"
+#include "mvcnet/io/provenance.h"
 
 namespace mvcnet::test {
 namespace {
@@ -69,6 +70,7 @@ TEST_F(EvaluateTest, ScoresBothSetsAndWritesTheReport) {
 
   const YAML::Node r = YAML::LoadFile((dir_ / "report/report.json").string());
   EXPECT_EQ(r["images"].as<int>(), 2);
+  EXPECT_EQ(r["provenance"]["version"].as<std::string>(), io::project_version());
   EXPECT_NEAR(r["sets"]["single"]["pixel_accuracy"].as<double>(), 0.8, 1e-9);
   EXPECT_NEAR(r["sets"]["single"]["iou"]["books"].as<double>(), 6.0 / 7, 1e-9);
   EXPECT_NEAR(r["sets"]["fused"]["mean_iou"].as<double>(), 1.0, 1e-9);

@@ -242,6 +242,16 @@ TEST(ToolsReliability, AnUnlabelledRecordingGoesThroughTrackFuseAndMap) {
   ASSERT_GE(keyframes, 2);
   const auto summary = config::load_yaml_file(fused / "summary.json");
   EXPECT_EQ(summary["keyframes"].as<int>(), keyframes);
+  // Each tool's summary says where it came from (docs/tools.md, "Version and provenance").
+  for (const auto& [file, tool] : std::vector<std::pair<fs::path, std::string>>{
+           {tracked / "summary.json", "mvcnet-track"},
+           {dir / "export" / "summary.json", "mvcnet-export"},
+           {fused / "summary.json", "mvcnet-fuse"}}) {
+    const auto p = config::load_yaml_file(file)["provenance"];
+    ASSERT_TRUE(p) << file;
+    EXPECT_NE(p["command_line"].as<std::string>().find(tool + " "), std::string::npos) << file;
+    EXPECT_EQ(p["config_hash"].as<std::string>().size(), 16u) << file;
+  }
   EXPECT_EQ(summary["labelled_keyframes"].as<int>(), 0);
   // The map, and its scores skipped with a note (no labels, no true mesh).
   ASSERT_EQ(run_tool("mvcnet-map",
@@ -252,6 +262,8 @@ TEST(ToolsReliability, AnUnlabelledRecordingGoesThroughTrackFuseAndMap) {
       << log;
   EXPECT_TRUE(fs::exists(dir / "map" / "map.ply"));
   const auto map = config::load_yaml_file(dir / "map" / "summary.json");
+  EXPECT_NE(map["provenance"]["command_line"].as<std::string>().find("mvcnet-map --fused"),
+            std::string::npos);
   EXPECT_GT(map["mesh"]["vertices"].as<int64_t>(), 1000);
   EXPECT_EQ(map["evaluation"]["against_views"]["vertices_scored"].as<int64_t>(), 0);
   EXPECT_NE(map["evaluation"]["against_surface"].as<std::string>().find("not scored"),

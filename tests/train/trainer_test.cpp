@@ -11,6 +11,7 @@
 
 #include "mvcnet/io/folder_lock.h"
 #include "mvcnet/io/image_io.h"
+#include "mvcnet/io/provenance.h"
 #include "mvcnet/model/model_checkpoint.h"
 #include "mvcnet/model/predictor.h"
 #include "mvcnet/train/trainer.h"
@@ -59,6 +60,9 @@ TEST(Trainer, RunFolderHoldsEverythingAndTheExportMatchesTheBestCheckpoint) {
   const auto summary = YAML::LoadFile((out / "summary.json").string());
   EXPECT_EQ(summary["iterations"].as<int>(), 6);
   EXPECT_EQ(summary["best_iteration"].as<int>(), r.best_iteration);
+  // Provenance: the project's version and the hash of the resolved config it trained.
+  EXPECT_EQ(summary["provenance"]["version"].as<std::string>(), io::project_version());
+  EXPECT_EQ(summary["provenance"]["config_hash"].as<std::string>().size(), 16u);
 }
 
 TEST(Trainer, ResumingAfterAStopGivesTheWeightsOfAnUninterruptedRun) {

@@ -47,7 +47,12 @@ int main(int argc, char** argv) {
   if (const int code = tool.run([&] {
         auto c = mvcnet::config::Config::load(config_file);
         for (const auto& a : overrides) c.set(a);
-        if (!out.empty()) c.set("run.output=" + out);
+        if (!out.empty()) {
+          // A YAML single-quoted scalar: any path, read back as the text it is.
+          std::string quoted = "'";
+          for (const char ch : out) quoted += ch == '\'' ? std::string("''") : std::string(1, ch);
+          c.set("run.output=" + quoted + "'");
+        }
         if (tool.threads() > 0) c.set("train.threads=" + std::to_string(tool.threads()));
         config = mvcnet::train::read_train_config(c.root());
         c.check_all_read();
