@@ -4,6 +4,7 @@
 // a TUM folder without camera.yaml gives a warning naming the assumed camera.
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <map>
 #include <regex>
 #include <set>
@@ -236,6 +237,42 @@ TEST(ToolInterface, OutputsSayWhereTheyCameFrom) {
   EXPECT_EQ(track["camera"]["source"].as<std::string>(), "camera.yaml");
   EXPECT_FALSE(track["camera"]["assumed"].as<bool>());
   EXPECT_EQ(log.find("no camera.yaml"), std::string::npos) << log;
+}
+
+// mvcnet-eval's third form: per-vertex labels by the ScanNet benchmark's rules, the
+// hand-computed case of VertexLabels.TheBenchmarksRulesOnAHandComputedCase through the tool.
+TEST(ToolInterface, EvalScoresVertexLabelFolders) {
+  const auto dir = fresh_run_dir("mvcnet_tool_interface", "vertex");
+  fs::create_directories(dir / "pred");
+  fs::create_directories(dir / "gt");
+  std::ofstream(dir / "classes.txt") << "bed\nbooks\nceiling\n";
+  std::ofstream(dir / "gt" / "a.txt") << "1\n1\n2\n0\n3\n5\n";
+  std::ofstream(dir / "pred" / "a.txt") << "1\n2\n2\n3\n0\n1\n";
+  std::ofstream(dir / "gt" / "b.txt") << "2\n3\n";
+  std::ofstream(dir / "pred" / "b.txt") << "7\n3\n";
+  std::string log;
+  ASSERT_EQ(run_cli("mvcnet-eval",
+                    {"--vertex-pred", (dir / "pred").string(), "--vertex-gt", (dir / "gt").string(),
+                     "--classes", (dir / "classes.txt").string(), "--out", (dir / "out").string()},
+                    dir, &log),
+            0)
+      << log;
+  // mean (1/2 + 1/3 + 1/2) / 3 = 44.44 %; IoU 50.00, 33.33, 50.00.
+  EXPECT_NE(log.find("| 44.44 | 50.00 | 33.33 | 50.00 |"), std::string::npos) << log;
+  const auto r = config::load_yaml_file(dir / "out" / "report.json");
+  EXPECT_NEAR(r["mean_iou"].as<double>(), 4.0 / 9, 1e-9);  // JSON numbers carry 10 digits
+  EXPECT_EQ(r["ignored"].as<int>(), 2);
+  EXPECT_TRUE(r["provenance"]["command_line"].as<std::string>().find("--vertex-pred") !=
+              std::string::npos);
+  EXPECT_EQ(run_cli("mvcnet-eval", {"--vertex-pred", (dir / "pred").string()}, dir, &log), 2)
+      << log;
+  fs::remove(dir / "pred" / "b.txt");
+  EXPECT_EQ(run_cli("mvcnet-eval",
+                    {"--vertex-pred", (dir / "pred").string(), "--vertex-gt", (dir / "gt").string(),
+                     "--classes", (dir / "classes.txt").string()},
+                    dir, &log),
+            1);
+  EXPECT_NE(log.find("b.txt: missing"), std::string::npos) << log;
 }
 
 // Without camera.yaml a recording was read at TUM's depth scale and 525 px without a

@@ -9,6 +9,7 @@
 #include "mvcnet/eval/class_names.h"
 #include "mvcnet/eval/compare_reports.h"
 #include "mvcnet/eval/evaluation_report.h"
+#include "mvcnet/eval/vertex_labels.h"
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/output_paths.h"
@@ -31,6 +32,13 @@ int main(int argc, char** argv) {
                  "instead: print one table of several report.json (with --out: OUT/comparison.md, "
                  ".png, .json)")
       ->check(CLI::ExistingFile);
+  std::string vertex_pred, vertex_gt;
+  app.add_option("--vertex-pred", vertex_pred,
+                 "instead: a folder of <scene>.txt per-vertex labels (one class id per line, in "
+                 "the mesh's vertex order), scored by the ScanNet 3D benchmark's rules")
+      ->check(CLI::ExistingDirectory);
+  app.add_option("--vertex-gt", vertex_gt, "with --vertex-pred: the true <scene>.txt labels")
+      ->check(CLI::ExistingDirectory);
   app.add_option("--classes", classes, "nyu13, nyu40 or a file of class names")
       ->capture_default_str();
   app.add_option("--out", o.out, "output folder (default: PRED/eval; with --compare: none)");
@@ -57,6 +65,30 @@ int main(int argc, char** argv) {
                          "tables)");
     if (!std::isfinite(o.occlusion_tol))
       throw UsageError("--occlusion-tol must be a finite number in [0, 10]");
+    if (!vertex_pred.empty() || !vertex_gt.empty()) {
+      if (vertex_pred.empty() || vertex_gt.empty())
+        throw UsageError("--vertex-pred and --vertex-gt go together");
+      if (!o.pred.empty() || !o.gt.empty() || !compare.empty())
+        throw UsageError(
+            "--vertex-pred scores per-vertex labels: --pred, --gt and --compare are "
+            "other modes");
+      const auto names = mvcnet::eval::class_names_from(classes);
+      const auto s =
+          mvcnet::eval::score_vertex_label_folders(vertex_pred, vertex_gt, int64_t(names.size()));
+      const std::string table = mvcnet::eval::vertex_scores_table(s, names);
+      std::printf("%s", table.c_str());
+      if (!o.out.empty()) {
+        const auto lock = mvcnet::io::claim_output_folder(
+            o.out, "--out", "mvcnet-eval --vertex-pred",
+            {{vertex_pred, "--vertex-pred"}, {vertex_gt, "--vertex-gt"}});
+        const fs::path out(o.out);
+        mvcnet::io::write_text_atomically((out / "report.md").string(), table);
+        auto json = mvcnet::eval::vertex_scores_json(s, names);
+        json.set("provenance", mvcnet::io::provenance_json());
+        mvcnet::io::write_text_atomically((out / "report.json").string(), json.dump(2) + "\n");
+      }
+      return 0;
+    }
     if (!compare.empty()) {
       if (!o.pred.empty() || !o.gt.empty())
         throw UsageError("--compare summarises reports: --pred and --gt are for evaluating one");
