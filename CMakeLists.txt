@@ -63,6 +63,11 @@ find_package(OpenMP REQUIRED)
 add_library(mvcnet_warnings INTERFACE)
 # -Winvalid-pch: a precompiled header reused with other flags would silently be parsed again.
 target_compile_options(mvcnet_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-unused-parameter -Winvalid-pch)
+# A unity file #includes the sources, so GCC takes a source's anonymous-namespace types as
+# a header's and warns of their linkage (-Wsubobject-linkage): about the build, not the code.
+if(MVCNET_UNITY_BUILD AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(mvcnet_warnings INTERFACE -Wno-subobject-linkage)
+endif()
 
 # Linking strictly: shared libraries refuse undefined symbols (a layer that uses one it
 # does not link fails at build time), with the ELF linkers' flag; other platforms'

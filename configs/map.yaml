@@ -11,6 +11,8 @@ map:
   probability_floor: 0.0001  # probabilities are clamped to at least this before the log
   max_memory_gb: 0         # refuse a map estimated above this (0: the memory available;
                            # the estimate and its bound: docs/reliability.md)
+  label_mesh_distance: 0.05  # --label-mesh: a vertex with no observed neighbour voxel takes
+                           # the nearest observed voxel within this (metres), else label 0
 render:
   width: 640               # of each view (top, perspective) in map.png
   height: 480

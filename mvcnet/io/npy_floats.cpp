@@ -1,5 +1,7 @@
 #include "mvcnet/io/npy_floats.h"
 
+#include "mvcnet/io/atomic_file.h"
+
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -60,6 +62,32 @@ NpyFloats read_npy_floats(const std::string& path) {
   out.values.resize(count);
   if (count) std::memcpy(out.values.data(), bytes.data() + data, count * 4);
   return out;
+}
+
+void write_npy_floats(const std::string& path, const std::vector<int64_t>& shape,
+                      const std::vector<float>& values) {
+  int64_t n = 1;
+  std::string dims;
+  for (size_t i = 0; i < shape.size(); ++i) {
+    n *= shape[i];
+    dims += (i ? ", " : "") + std::to_string(shape[i]);
+  }
+  if (shape.size() == 1) dims += ",";  // Python's one-element tuple
+  if (n != int64_t(values.size()))
+    throw std::invalid_argument(path + ": " + std::to_string(values.size()) +
+                                " values for a shape of " + std::to_string(n));
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + dims + "), }";
+  // Magic, version 1.0, a little-endian uint16 length; the header padded with spaces and
+  // ended by a newline so that the data starts at a multiple of 64 bytes (NEP 1).
+  const size_t total = 10 + header.size() + 1;
+  header.append((64 - total % 64) % 64, ' ');
+  header += '\n';
+  std::string bytes("\x93NUMPY\x01\x00", 8);
+  bytes += char(header.size() & 0xff);
+  bytes += char((header.size() >> 8) & 0xff);
+  bytes += header;
+  bytes.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(float));
+  write_bytes_atomically(path, bytes);
 }
 
 }  // namespace mvcnet::io

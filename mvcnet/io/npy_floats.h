@@ -1,4 +1,4 @@
-// Reading .npy files without LibTorch (mvcnet-map's class probabilities).
+// .npy files of float32 without LibTorch (mvcnet-map's class probabilities).
 #pragma once
 
 #include <cstdint>
@@ -15,5 +15,8 @@ struct NpyFloats {
   std::vector<float> values;
 };
 NpyFloats read_npy_floats(const std::string& path);
+// Writes float32 values of `shape` (C order) as .npy version 1.0, atomically.
+void write_npy_floats(const std::string& path, const std::vector<int64_t>& shape,
+                      const std::vector<float>& values);
 
 }  // namespace mvcnet::io

@@ -15,6 +15,7 @@
 #include "mvcnet/eval/class_names.h"
 #include "mvcnet/eval/evaluate_predictions.h"
 #include "mvcnet/eval/evaluation_report.h"
+#include "mvcnet/eval/vertex_labels.h"
 #include "mvcnet/io/atomic_file.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/json.h"
@@ -322,6 +323,20 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
   const auto t_extract = Clock::now();
   const io::LabelledMesh mesh = volume->extract_mesh();
   const io::LabelledMesh points = volume->extract_points();
+  if (!o.label_mesh.empty()) {
+    io::LabelledMesh given = io::read_ply(o.label_mesh);
+    const auto posterior = volume->label_any_mesh(given, o.map.label_mesh_distance);
+    const fs::path dir(o.out);
+    for (const char* d : {"vertex_labels", "vertex_probabilities"}) fs::create_directories(dir / d);
+    eval::write_vertex_labels((dir / "vertex_labels" / (summary.scene + ".txt")).string(),
+                              std::vector<int64_t>(given.labels.begin(), given.labels.end()));
+    io::write_npy_floats((dir / "vertex_probabilities" / (summary.scene + ".npy")).string(),
+                         {int64_t(given.positions.size()), int64_t(volume->classes())}, posterior);
+    int64_t labelled = 0;
+    for (const int l : given.labels) labelled += l > 0;
+    spdlog::info("--label-mesh {}: {} of {} vertices labelled; {}/vertex_labels/{}.txt",
+                 o.label_mesh, labelled, given.positions.size(), o.out, summary.scene);
+  }
   const double extract_seconds = seconds_since(t_extract);
   if (mesh.triangles.empty())
     throw std::runtime_error("the map of " + summary.scene +

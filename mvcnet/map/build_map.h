@@ -21,6 +21,10 @@ struct BuildMapOptions {
   std::string split;                   // only the scenes of this split of splits.yaml
   std::string scene;                   // the scene to map when the sequences hold several
   std::string out;
+  // Any mesh to label from the map (the ScanNet benchmark's submission): OUT/vertex_labels/
+  // <scene>.txt (one class id per vertex, in its order) and OUT/vertex_probabilities/
+  // <scene>.npy ([V][K] float32).
+  std::string label_mesh;
   bool evaluate = false;
   MapOptions map;
   std::string config_yaml;  // the resolved configuration, recorded in summary.json

@@ -17,6 +17,7 @@ MapOptions read_map_options(config::Section root) {
     throw config::ConfigError(m.where("depth_max") + " must be above depth_min");
   v.probability_floor = m.number("probability_floor", v.probability_floor, 1e-30, 0.5);
   o.max_memory_gb = m.number("max_memory_gb", o.max_memory_gb, 0, 1e6);
+  o.label_mesh_distance = m.number("label_mesh_distance", o.label_mesh_distance, 0, 10);
   auto r = root.section("render");
   o.render.width = r.integer("width", o.render.width, 16, 8192);
   o.render.height = r.integer("height", o.render.height, 16, 8192);

@@ -48,6 +48,9 @@ struct MapOptions {
   // A map whose estimated memory (memory_estimate.h) exceeds this is refused before it is
   // built; 0: the memory available to the process (MemAvailable, cgroup, ulimit -v).
   double max_memory_gb = 0;
+  // --label-mesh: a vertex with no observed neighbour voxel takes the nearest observed
+  // voxel within this, metres (the completeness threshold of evaluate, by default).
+  double label_mesh_distance = 0.05;
 };
 
 // Reads the three sections of `root`; errors name the file and key.

@@ -63,6 +63,12 @@ class SemanticVolume {
   io::LabelledMesh extract_mesh() const;
   // The zero crossing as points (Open3D's ExtractPointCloud), labelled the same way.
   io::LabelledMesh extract_points() const;
+  // Labels any mesh's vertices (mvcnet-map --label-mesh): a vertex with an observed
+  // neighbour voxel as extract_mesh labels its own; else the nearest observed voxel whose
+  // centre lies within `max_distance` metres; else label 0. Returns each vertex's
+  // posterior, [V][K] row-major (all 0 for an unlabelled vertex); fills mesh.labels and
+  // mesh.confidence.
+  std::vector<float> label_any_mesh(io::LabelledMesh& mesh, double max_distance) const;
   VoxelPosterior posterior(const Eigen::Vector3i& voxel) const;
   // The voxel whose cell [i, i + 1) * voxel_size holds `point` (voxel centres at
   // (i + 0.5) * voxel_size, Open3D's lattice).

@@ -23,6 +23,7 @@
 #include "mvcnet/data/sequence_dataset.h"
 #include "mvcnet/data/synth/renderer.h"
 #include "mvcnet/data/synth/scene_mesh.h"
+#include "mvcnet/eval/vertex_labels.h"
 #include "mvcnet/io/image_io.h"
 #include "mvcnet/io/npy.h"
 #include "mvcnet/io/npy_floats.h"
@@ -311,6 +312,40 @@ TEST(SemanticVolumeTest, ContradictingViewsResolveByTheBayesianRule) {
   }
 }
 
+// --label-mesh's rule on any points: a point with an observed neighbour voxel as the
+// map's own vertices; else the nearest observed voxel centre within the distance; else 0.
+TEST(SemanticVolumeTest, AnyMeshIsLabelledByItsNeighboursOrTheNearestObservedVoxel) {
+  const geometry::Pinhole camera{60, 60, 31.5, 23.5, 64, 48};
+  const cv::Mat depth(48, 64, CV_32F, cv::Scalar(1.0));
+  const int K = 13, P = 64 * 48;
+  std::vector<float> says_bed(size_t(K * P), 0.3f / 12);
+  std::fill(says_bed.begin(), says_bed.begin() + P, 0.7f);
+  map::VolumeOptions o;  // 2 cm voxels, labels within 8 cm of the measured depth
+  map::SemanticVolume volume(o, K);
+  volume.integrate({depth, camera, geometry::Pose::Identity(), says_bed.data(), 48, 64}, "bed");
+  io::LabelledMesh points;
+  // On the plane; 11 cm behind the camera's measurement (the voxels there unobserved, the
+  // nearest observed centre at 1.07 m, 4 cm away); a metre away.
+  points.positions = {{0.f, 0.f, 1.f}, {0.f, 0.f, 1.11f}, {0.f, 0.f, 2.f}};
+  auto near = points;
+  const auto posterior = volume.label_any_mesh(near, 0.05);
+  ASSERT_EQ(posterior.size(), size_t(3 * K));
+  EXPECT_EQ(near.labels, (std::vector<int32_t>{1, 1, 0}));
+  EXPECT_NEAR(posterior[0], 0.7, 1e-5);  // one view: its probabilities
+  EXPECT_NEAR(posterior[1], 0.3 / 12, 1e-5);
+  EXPECT_NEAR(posterior[size_t(K)], 0.7, 1e-5);  // the nearest voxel's
+  EXPECT_NEAR(near.confidence[1], 0.7, 1e-5);
+  for (int k = 0; k < K; ++k) EXPECT_EQ(posterior[size_t(2 * K + k)], 0.f);
+  auto strict = points;  // 3 cm: the second point has no observed voxel that close
+  volume.label_any_mesh(strict, 0.03);
+  EXPECT_EQ(strict.labels, (std::vector<int32_t>{1, 0, 0}));
+  // The map's own vertices keep their labels.
+  auto mesh = volume.extract_mesh();
+  auto again = mesh;
+  volume.label_any_mesh(again, 0.05);
+  EXPECT_EQ(again.labels, mesh.labels);
+}
+
 TEST(SemanticVolumeTest, TheLabelLatticeIsOpen3DsVoxelLattice) {
   // Open3D's own voxels (a ScalableTSDFVolume of the same settings) have their centres at
   // (i + 0.5) * voxel_size, where the label voxels' are.
@@ -443,6 +478,48 @@ TEST_F(BuildMapTest, WritesAMapOpen3DOpensWithScores) {
   ASSERT_EQ(flat.confidence.size(), flat.positions.size());
   for (size_t i = 0; i < flat.confidence.size(); i += 97)
     ASSERT_NEAR(flat.confidence[i], 1.0 / 13, 1e-4);
+}
+
+// --label-mesh: one label per vertex of any mesh in its order, the probabilities beside
+// them. The map's own mesh, given back, gets exactly its own labels (a score of 1 by the
+// benchmark's rules). (The synthetic world's true mesh is too coarse to score this way:
+// its vertices are the rooms' corners.)
+TEST_F(BuildMapTest, LabelMeshWritesTheBenchmarksFilesForAnyMesh) {
+  const auto first = options("first");
+  map::build_map(first);
+  auto o = options("labelled");
+  o.label_mesh = first.out + "/map.ply";
+  map::build_map(o);
+  const auto own = io::read_ply(o.label_mesh);
+  const auto labels = eval::read_vertex_labels(o.out + "/vertex_labels/scene_000.txt");
+  ASSERT_EQ(labels.size(), own.positions.size());
+  // A vertex the map labels keeps its label; one it leaves unlabelled (no observed
+  // neighbour voxel) takes the nearest observed voxel's within 5 cm.
+  int64_t differ = 0, unlabelled = 0, filled = 0;
+  for (size_t i = 0; i < labels.size(); ++i) {
+    if (own.labels[i] > 0) {
+      differ += labels[i] != own.labels[i];
+    } else {
+      ++unlabelled;
+      filled += labels[i] > 0;
+    }
+  }
+  EXPECT_EQ(differ, 0) << "of " << labels.size() - unlabelled << " labelled vertices";
+  EXPECT_GT(filled, 0) << "of " << unlabelled << " the map leaves unlabelled";
+  const auto p = io::read_npy_floats(o.out + "/vertex_probabilities/scene_000.npy");
+  EXPECT_EQ(p.shape, (std::vector<int64_t>{int64_t(own.positions.size()), 13}));
+  for (size_t i = 0; i < labels.size(); i += 7) {
+    if (labels[i] == 0) continue;
+    const float* row = p.values.data() + i * 13;
+    // The label's class has the largest posterior (ties, e.g. uniform ones, either way).
+    ASSERT_GE(row[labels[i] - 1], *std::max_element(row, row + 13) - 1e-6f) << i;
+    if (own.labels[i] > 0) ASSERT_NEAR(row[labels[i] - 1], own.confidence[i], 1e-5) << i;
+  }
+  // By the benchmark's rules against the map's own labels (its unlabelled vertices void).
+  eval::ConfusionMatrix m(13);
+  eval::add_vertex_labels(m, labels, std::vector<int64_t>(own.labels.begin(), own.labels.end()),
+                          "scene_000");
+  EXPECT_DOUBLE_EQ(m.scores().mean_iou, 1.0);
 }
 
 TEST_F(BuildMapTest, AMapInAnotherFrameIsAlignedByItsFirstKeyframe) {

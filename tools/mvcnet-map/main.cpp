@@ -25,6 +25,10 @@ int main(int argc, char** argv) {
   app.add_flag("--evaluate", o.evaluate,
                "score the map against the keyframes' labels and, on the synthetic world, the true "
                "surface");
+  app.add_option("--label-mesh", o.label_mesh,
+                 "also label this mesh's vertices from the map: OUT/vertex_labels/<scene>.txt "
+                 "(the ScanNet benchmark's format) and OUT/vertex_probabilities/<scene>.npy")
+      ->check(CLI::ExistingFile);
   std::string source;
   app.add_option("--source", source, "fused or single (default: map.source)")
       ->check(CLI::IsMember({"fused", "single"}));
@@ -51,6 +55,7 @@ int main(int argc, char** argv) {
     std::vector<mvcnet::io::InputPath> inputs{{o.fused, "--fused"}};
     for (const auto& s : o.sequences) inputs.push_back({s, "--sequences"});
     if (!config_file.empty()) inputs.push_back({config_file, "--config"});
+    if (!o.label_mesh.empty()) inputs.push_back({o.label_mesh, "--label-mesh"});
     const auto lock = mvcnet::io::claim_output_folder(o.out, "--out", "mvcnet-map", inputs);
     const auto s = mvcnet::map::build_map(o);
     spdlog::info("{}: {} keyframes, {} vertices, {} triangles, {:.1f} ms per keyframe, {:.1f} MB",
