@@ -513,7 +513,9 @@ TEST_F(BuildMapTest, LabelMeshWritesTheBenchmarksFilesForAnyMesh) {
     const float* row = p.values.data() + i * 13;
     // The label's class has the largest posterior (ties, e.g. uniform ones, either way).
     ASSERT_GE(row[labels[i] - 1], *std::max_element(row, row + 13) - 1e-6f) << i;
-    if (own.labels[i] > 0) ASSERT_NEAR(row[labels[i] - 1], own.confidence[i], 1e-5) << i;
+    if (own.labels[i] > 0) {
+      ASSERT_NEAR(row[labels[i] - 1], own.confidence[i], 1e-5) << i;
+    }
   }
   // By the benchmark's rules against the map's own labels (its unlabelled vertices void).
   eval::ConfusionMatrix m(13);

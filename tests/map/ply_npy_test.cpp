@@ -227,6 +227,30 @@ TEST_F(FormatsTest, NumpyLoadsOurNpyFilesAndWeReadNumpys) {
     const std::string want = c_order_hex(t);
     EXPECT_EQ(hex, want.empty() ? "-" : want);
   }
+  // The LibTorch-free writer (mvcnet-map --label-mesh's probabilities): the same bytes
+  // through numpy for the same shapes.
+  std::string floats_command = "'" + python + "' " + file("check.py");
+  for (const auto& [name, t] : cases) {
+    const auto c = t.contiguous();
+    std::vector<int64_t> shape(c.sizes().begin(), c.sizes().end());
+    io::write_npy_floats(file(name + "_floats.npy"), shape,
+                         std::vector<float>(c.data_ptr<float>(), c.data_ptr<float>() + c.numel()));
+    floats_command += " " + file(name + "_floats.npy");
+  }
+  const auto [floats_out, floats_code] = output_of(floats_command + " 2>&1");
+  ASSERT_EQ(floats_code, 0) << floats_out;
+  std::istringstream floats_lines(floats_out);
+  for (const auto& [name, t] : cases) {
+    SCOPED_TRACE(name + " (write_npy_floats)");
+    std::string dtype, shape, fortran, hex;
+    ASSERT_TRUE(floats_lines >> dtype >> shape >> fortran >> hex) << floats_out;
+    std::string want_shape;
+    for (int64_t d = 0; d < t.dim(); ++d) want_shape += (d ? "x" : "") + std::to_string(t.size(d));
+    EXPECT_EQ(dtype, "<f4");
+    EXPECT_EQ(shape, want_shape.empty() ? "-" : want_shape);
+    const std::string want = c_order_hex(t);
+    EXPECT_EQ(hex, want.empty() ? "-" : want);
+  }
   // The check can fail: a writer that dumped the channels-last tensor's memory (its
   // [H,W,K] order) would not give numpy's bytes.
   EXPECT_NE(c_order_hex(cases[1].second.permute({1, 2, 0})), c_order_hex(cases[1].second));

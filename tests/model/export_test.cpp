@@ -140,8 +140,9 @@ TEST(Predictor, TheFrozenGraphPredictsWhatThePlainOneDoes) {
     EXPECT_EQ(p->graph(), c.runs);
     EXPECT_EQ(p->info().class_names, info.class_names);
     const auto got = p->scores(views.rgb, views.depth);
-    if (c.runs == G::frozen)
+    if (c.runs == G::frozen) {
       EXPECT_EQ(got.suggest_memory_format(), torch::MemoryFormat::ChannelsLast);
+    }
     EXPECT_LT((got.softmax(1) - p_want).abs().max().item<double>(), 1e-4);
     EXPECT_TRUE(
         torch::equal(got.argmax(1).masked_select(clear), want.argmax(1).masked_select(clear)));

@@ -233,9 +233,11 @@ TEST(MVCNetVariants, FrozenBatchNormNormalisesWithTheRunningStatisticsInTraining
   EXPECT_TRUE(torch::allclose(out, reference, 1e-5, 1e-5)) << (out - reference).abs().max();
   out.sum().backward();
   size_t i = 0;
-  for (const auto& b : net->named_buffers())
-    if (b.key().find("running_") != std::string::npos)
+  for (const auto& b : net->named_buffers()) {
+    if (b.key().find("running_") != std::string::npos) {
       EXPECT_TRUE(torch::equal(b.value(), stats[i++])) << b.key();
+    }
+  }
   const auto& bn = net->rgb_encoder()[0]->norms()[0];
   ASSERT_TRUE(bn->weight.grad().defined());
   EXPECT_GT(bn->weight.grad().abs().sum().item<double>(), 0);
