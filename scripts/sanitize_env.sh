@@ -6,7 +6,7 @@ build="${BUILD_DIR:-build-sanitize}"
 configure_sanitized_build() {
   local sanitizers="$1"
   command -v clang++ >/dev/null ||
-    { echo "clang++ not found: bash scripts/setup.sh installs clang" >&2; exit 1; }
+    { echo "clang++ not found: bash scripts/setup.sh --checks installs clang" >&2; exit 1; }
   cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g" \
