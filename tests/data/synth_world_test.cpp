@@ -12,6 +12,7 @@
 #include "../common/synthetic_world.h"
 #include "mvcnet/data/synth/dataset_writer.h"
 #include "mvcnet/data/synth/trajectory.h"
+#include "mvcnet/io/provenance.h"
 #include "mvcnet/io/sequence_file.h"
 #include "mvcnet_ops/ops.h"
 
@@ -175,6 +176,13 @@ TEST(SynthWorld, TheSameSeedWritesTheSameBytes) {
   EXPECT_GT(files, 70);
   EXPECT_NE(read_all(base / "a/scene_000/groundtruth.txt"),
             read_all(base / "c/scene_000/groundtruth.txt"));
+  // Whatever compiled it: the world of seed 5 is this one (its trajectory and its mesh,
+  // as GCC 12 and clang built them alike, 2026-12-18). A call with two random draws among
+  // its arguments made clang's worlds differ from GCC's: the order of a call's arguments
+  // is unspecified.
+  EXPECT_EQ(io::fnv1a64_hex(read_all(base / "a/scene_000/groundtruth.txt") +
+                            read_all(base / "a/scene_000/mesh.ply")),
+            "ca900ec87611af84");
   // The sequence files it wrote read back and point at existing images of the right size.
   const auto seq_dir = base / "a/scene_000/sequences";
   for (const auto& e : fs::directory_iterator(seq_dir)) {

@@ -62,8 +62,12 @@ Material material_for(Label l, Rng& rng) {
   const double h = k.hue + rng.uniform(-k.hue_spread, k.hue_spread);
   const double s = rng.uniform(k.sat_lo, k.sat_hi), v = rng.uniform(k.val_lo, k.val_hi);
   m.albedo = hsv(h, s, v);
-  m.albedo2 =
-      hsv(h + rng.uniform(-0.08, 0.08), s * rng.uniform(0.6, 1.0), v * rng.uniform(0.55, 0.9));
+  // Draws are made one per statement throughout: a call's arguments are evaluated in an
+  // unspecified order (GCC's right to left, clang's left to right), and a seed must give
+  // the same world whatever compiled it. Their order is the one GCC built every world with.
+  const double dv = rng.uniform(0.55, 0.9), ds = rng.uniform(0.6, 1.0);
+  const double dh = rng.uniform(-0.08, 0.08);
+  m.albedo2 = hsv(h + dh, s * ds, v * dv);
   const int p = rng.integer(0, 4);
   m.pattern = static_cast<Pattern>(p);
   m.scale = float(rng.uniform(0.03, 0.3));
@@ -147,8 +151,9 @@ Scene generate_scene(uint64_t seed) {
     const int w = rng.integer(0, 3);
     const double len = w < 2 ? Y : X;
     const double width = rng.uniform(0.8, 1.6);
-    auto [c, h] = on_wall(w, rng.uniform(width / 2 + 0.3, len - width / 2 - 0.3),
-                          rng.uniform(1.3, 1.7), width, rng.uniform(0.9, 1.3), 0.01);
+    const double tall = rng.uniform(0.9, 1.3), at = rng.uniform(1.3, 1.7);
+    const double along = rng.uniform(width / 2 + 0.3, len - width / 2 - 0.3);
+    auto [c, h] = on_wall(w, along, at, width, tall, 0.01);
     b.box(kWindow, c, h, 0, b.material(kWindow));
     s.points_of_interest.push_back(
         c + Eigen::Vector3d(0, 0, 0.4));  // looking up at it shows the ceiling
@@ -158,8 +163,9 @@ Scene generate_scene(uint64_t seed) {
     const int w = rng.integer(0, 3);
     const double len = w < 2 ? Y : X;
     const double width = rng.uniform(0.3, 1.0);
-    auto [c, h] = on_wall(w, rng.uniform(width / 2 + 0.2, len - width / 2 - 0.2),
-                          rng.uniform(1.4, 1.9), width, width * rng.uniform(0.6, 1.2), 0.02);
+    const double tall = width * rng.uniform(0.6, 1.2), at = rng.uniform(1.4, 1.9);
+    const double along = rng.uniform(width / 2 + 0.2, len - width / 2 - 0.2);
+    auto [c, h] = on_wall(w, along, at, width, tall, 0.02);
     b.box(kPicture, c, h, 0, b.material(kPicture));
     s.points_of_interest.push_back(c);
   }
@@ -222,9 +228,11 @@ Scene generate_scene(uint64_t seed) {
       const double x = rng.uniform(-w / 2 + 0.1, w / 2 - 0.1),
                    y = rng.uniform(-d / 2 + 0.1, d / 2 - 0.1);
       if (book) {  // a row of books
-        for (int k = 0; k < rng.integer(2, 6); ++k)
-          part(kBooks, b.material(kBooks), o, yaw, x + k * 2.1 * hx, y, top + hz, hx, hy,
-               hz * rng.uniform(0.8, 1.1));
+        for (int k = 0; k < rng.integer(2, 6); ++k) {
+          const double tall = hz * rng.uniform(0.8, 1.1);
+          const Material look = b.material(kBooks);
+          part(kBooks, look, o, yaw, x + k * 2.1 * hx, y, top + hz, hx, hy, tall);
+        }
       } else {
         part(l, b.material(l), o, yaw, x, y, top + hz, hx, hy, hz);
       }
@@ -267,8 +275,8 @@ Scene generate_scene(uint64_t seed) {
   if (!has_tv) {  // a wall-mounted TV
     const int w = rng.integer(0, 3);
     const double len = w < 2 ? Y : X, tw = rng.uniform(0.7, 1.2);
-    auto [c, h] = on_wall(w, rng.uniform(tw / 2 + 0.3, len - tw / 2 - 0.3), rng.uniform(1.1, 1.4),
-                          tw, tw * 0.58, 0.04);
+    const double at = rng.uniform(1.1, 1.4), along = rng.uniform(tw / 2 + 0.3, len - tw / 2 - 0.3);
+    auto [c, h] = on_wall(w, along, at, tw, tw * 0.58, 0.04);
     b.box(kTv, c, h, 0, b.material(kTv));
   }
   if (find_spot(1.4, 0.9, false, o, yaw)) {  // table and chairs
@@ -298,17 +306,20 @@ Scene generate_scene(uint64_t seed) {
   for (int i = 0; i < rng.integer(1, 4); ++i) {
     const double w = rng.uniform(0.2, 0.5), h = rng.uniform(0.2, 0.7);
     if (!find_spot(w, w, rng.chance(0.5), o, yaw)) continue;
-    part(kObjects, b.material(kObjects), o, yaw + rng.uniform(-0.5, 0.5), 0, 0, h / 2, w / 2, w / 2,
-         h / 2);
+    const double turn = rng.uniform(-0.5, 0.5);
+    const Material look = b.material(kObjects);
+    part(kObjects, look, o, yaw + turn, 0, 0, h / 2, w / 2, w / 2, h / 2);
   }
   // Thin clutter an annotator would leave unlabelled: cables, rods, stacked junk.
   for (int i = 0; i < rng.integer(4, 10); ++i) {
     const bool vertical = rng.chance(0.5);
-    const Eigen::Vector3d c(rng.uniform(0.3, X - 0.3), rng.uniform(0.3, Y - 0.3),
-                            vertical ? rng.uniform(0.3, 0.8) : rng.uniform(0.005, 0.02));
+    const double cz = vertical ? rng.uniform(0.3, 0.8) : rng.uniform(0.005, 0.02);
+    const double cy = rng.uniform(0.3, Y - 0.3), cx = rng.uniform(0.3, X - 0.3);
+    const Eigen::Vector3d c(cx, cy, cz);
     const Eigen::Vector3d h = vertical ? Eigen::Vector3d(0.015, 0.015, c.z())
                                        : Eigen::Vector3d(rng.uniform(0.3, 1.0), 0.008, 0.006);
-    b.box(kVoid, c, h, rng.uniform(0, kPi), material_for(kVoid, rng));
+    const Material look = material_for(kVoid, rng);
+    b.box(kVoid, c, h, rng.uniform(0, kPi), look);
   }
   // Unidentifiable junk piles and bags by the walls: also left unlabelled.
   for (int i = 0; i < rng.integer(4, 7); ++i) {

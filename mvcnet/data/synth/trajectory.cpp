@@ -20,7 +20,9 @@ std::vector<geometry::Pose> make_trajectory(const Scene& scene, int frames, doub
   };
   std::vector<Wave> waves;
   for (int k = 0; k < 3; ++k) {
-    Eigen::Vector3d a(rng.uniform(0.15, 0.33), rng.uniform(0.15, 0.33), rng.uniform(0.2, 0.33));
+    // One draw per statement (a call's arguments have no order; GCC's right to left kept).
+    const double az = rng.uniform(0.2, 0.33), ay = rng.uniform(0.15, 0.33);
+    const Eigen::Vector3d a(rng.uniform(0.15, 0.33), ay, az);
     waves.push_back({a.cwiseProduct(reach), rng.uniform(0.12, 0.35), rng.uniform(0, 6.283)});
   }
   // The sequence of things looked at, 3-6 s each, the view turning smoothly between them.
@@ -29,9 +31,9 @@ std::vector<geometry::Pose> make_trajectory(const Scene& scene, int frames, doub
   std::vector<double> starts;
   double t_total = frames / fps, t = 0;
   while (t <= t_total + 4) {
-    targets.push_back(
-        poi[rng.integer(0, int(poi.size()) - 1)] +
-        Eigen::Vector3d(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.2)));
+    const double dz = rng.uniform(-0.2, 0.2), dy = rng.uniform(-0.3, 0.3);
+    const double dx = rng.uniform(-0.3, 0.3);
+    targets.push_back(poi[rng.integer(0, int(poi.size()) - 1)] + Eigen::Vector3d(dx, dy, dz));
     starts.push_back(t);
     t += rng.uniform(3.0, 6.0);
   }
