@@ -241,35 +241,40 @@ VoxelPosterior SemanticVolume::posterior(const Eigen::Vector3i& voxel) const {
   return out;
 }
 
+double SemanticVolume::neighbour_log_sum(const Eigen::Vector3f& position,
+                                         std::vector<double>& L) const {
+  // Voxel centres sit at integer coordinates of f.
+  const Eigen::Vector3d f =
+      position.cast<double>() / options_.voxel_size - Eigen::Vector3d::Constant(0.5);
+  const Eigen::Vector3d base = f.array().floor();
+  const Eigen::Vector3d t = f - base;
+  std::fill(L.begin(), L.end(), 0.0);
+  double weight = 0;
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3i corner(int(base.x()) + (c & 1), int(base.y()) + ((c >> 1) & 1),
+                                 int(base.z()) + ((c >> 2) & 1));
+    const double w = ((c & 1) ? t.x() : 1 - t.x()) * (((c >> 1) & 1) ? t.y() : 1 - t.y()) *
+                     (((c >> 2) & 1) ? t.z() : 1 - t.z());
+    int local = 0;
+    const Block* b = impl_->find(corner, local);
+    if (!b || b->count[size_t(local)] == 0 || w <= 0) continue;
+    const float* s = b->log_sum.data() + size_t(local) * K_;
+    for (int k = 0; k < K_; ++k) L[size_t(k)] += w * s[k];
+    weight += w;
+  }
+  return weight;
+}
+
 void SemanticVolume::label_vertices(io::LabelledMesh& mesh) const {
   const size_t n = mesh.positions.size();
   mesh.labels.assign(n, 0);
   mesh.confidence.assign(n, 0.f);
-  const double vs = options_.voxel_size;
 #pragma omp parallel
   {
     std::vector<double> L(static_cast<size_t>(K_), 0.0);  // one per thread, not per vertex
 #pragma omp for schedule(static)
     for (size_t i = 0; i < n; ++i) {
-      // Voxel centres sit at integer coordinates of f.
-      const Eigen::Vector3d f =
-          mesh.positions[i].cast<double>() / vs - Eigen::Vector3d::Constant(0.5);
-      const Eigen::Vector3d base = f.array().floor();
-      const Eigen::Vector3d t = f - base;
-      std::fill(L.begin(), L.end(), 0.0);
-      double weight = 0;
-      for (int c = 0; c < 8; ++c) {
-        const Eigen::Vector3i corner(int(base.x()) + (c & 1), int(base.y()) + ((c >> 1) & 1),
-                                     int(base.z()) + ((c >> 2) & 1));
-        const double w = ((c & 1) ? t.x() : 1 - t.x()) * (((c >> 1) & 1) ? t.y() : 1 - t.y()) *
-                         (((c >> 2) & 1) ? t.z() : 1 - t.z());
-        int local = 0;
-        const Block* b = impl_->find(corner, local);
-        if (!b || b->count[size_t(local)] == 0 || w <= 0) continue;
-        const float* s = b->log_sum.data() + size_t(local) * K_;
-        for (int k = 0; k < K_; ++k) L[size_t(k)] += w * s[k];
-        weight += w;
-      }
+      const double weight = neighbour_log_sum(mesh.positions[i], L);
       if (weight <= 0) continue;
       const int best = int(std::max_element(L.begin(), L.end()) - L.begin());
       double z = 0;
@@ -282,8 +287,9 @@ void SemanticVolume::label_vertices(io::LabelledMesh& mesh) const {
 
 std::vector<float> SemanticVolume::label_any_mesh(io::LabelledMesh& mesh,
                                                   double max_distance) const {
-  label_vertices(mesh);
   const size_t n = mesh.positions.size();
+  mesh.labels.assign(n, 0);
+  mesh.confidence.assign(n, 0.f);
   std::vector<float> posterior(n * size_t(K_), 0.f);
   const double vs = options_.voxel_size;
   const int reach = int(std::ceil(max_distance / vs));
@@ -292,27 +298,12 @@ std::vector<float> SemanticVolume::label_any_mesh(io::LabelledMesh& mesh,
     std::vector<double> L(static_cast<size_t>(K_), 0.0);
 #pragma omp for schedule(dynamic, 256)
     for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d p = mesh.positions[i].cast<double>();
-      const Eigen::Vector3d f = p / vs - Eigen::Vector3d::Constant(0.5);
-      std::fill(L.begin(), L.end(), 0.0);
-      if (mesh.labels[i] > 0) {  // the trilinear sum, as label_vertices computed it
-        const Eigen::Vector3d base = f.array().floor();
-        const Eigen::Vector3d t = f - base;
-        double weight = 0;
-        for (int c = 0; c < 8; ++c) {
-          const Eigen::Vector3i corner(int(base.x()) + (c & 1), int(base.y()) + ((c >> 1) & 1),
-                                       int(base.z()) + ((c >> 2) & 1));
-          const double w = ((c & 1) ? t.x() : 1 - t.x()) * (((c >> 1) & 1) ? t.y() : 1 - t.y()) *
-                           (((c >> 2) & 1) ? t.z() : 1 - t.z());
-          int local = 0;
-          const Block* b = impl_->find(corner, local);
-          if (!b || b->count[size_t(local)] == 0 || w <= 0) continue;
-          const float* s = b->log_sum.data() + size_t(local) * K_;
-          for (int k = 0; k < K_; ++k) L[size_t(k)] += w * s[k];
-          weight += w;
-        }
-        for (auto& l : L) l /= weight;
-      } else {  // the nearest observed voxel centre within max_distance
+      // The map's own rule (label_vertices), with log-probabilities scaled by 1 / weight.
+      double weight = neighbour_log_sum(mesh.positions[i], L);
+      if (weight <= 0) {
+        weight = 1;
+        const Eigen::Vector3d p = mesh.positions[i].cast<double>();
+        const Eigen::Vector3d f = p / vs - Eigen::Vector3d::Constant(0.5);
         const Eigen::Vector3i centre = f.array().round().cast<int>();
         double best = max_distance * max_distance;
         const float* nearest = nullptr;
@@ -332,15 +323,14 @@ std::vector<float> SemanticVolume::label_any_mesh(io::LabelledMesh& mesh,
         if (!nearest) continue;
         for (int k = 0; k < K_; ++k) L[size_t(k)] = nearest[k];
       }
-      const int arg = int(std::max_element(L.begin(), L.end()) - L.begin());
+      const int best = int(std::max_element(L.begin(), L.end()) - L.begin());
       double z = 0;
-      for (const double l : L) z += std::exp(l - L[size_t(arg)]);
+      for (const double l : L) z += std::exp((l - L[size_t(best)]) / weight);
       for (int k = 0; k < K_; ++k)
-        posterior[i * size_t(K_) + size_t(k)] = float(std::exp(L[size_t(k)] - L[size_t(arg)]) / z);
-      if (mesh.labels[i] == 0) {
-        mesh.labels[i] = arg + 1;
-        mesh.confidence[i] = float(1.0 / z);
-      }
+        posterior[i * size_t(K_) + size_t(k)] =
+            float(std::exp((L[size_t(k)] - L[size_t(best)]) / weight) / z);
+      mesh.labels[i] = best + 1;
+      mesh.confidence[i] = float(1.0 / z);
     }
   }
   return posterior;

@@ -89,6 +89,9 @@ class SemanticVolume {
 
  private:
   void label_vertices(io::LabelledMesh& mesh) const;
+  // The log-probabilities of the observed voxels among the eight around `position`,
+  // summed with trilinear weights into L (K entries); returns the weights' sum (0: none).
+  double neighbour_log_sum(const Eigen::Vector3f& position, std::vector<double>& L) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
   VolumeOptions options_;
