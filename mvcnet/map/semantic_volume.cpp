@@ -230,6 +230,26 @@ void SemanticVolume::integrate(const MapView& view, const std::string& where) {
   }
 }
 
+void SemanticVolume::integrate_depth(const MapView& view, const std::string& where) {
+  const auto& cam = view.camera;
+  cam.validate(where);
+  if (view.depth.type() != CV_32F || view.depth.cols != cam.width || view.depth.rows != cam.height)
+    throw std::invalid_argument(where + ": depth must be float metres of the camera's size " +
+                                std::to_string(cam.width) + "x" + std::to_string(cam.height));
+  if (!view.T_world_camera.matrix().allFinite())
+    throw std::invalid_argument(where + ": the camera pose is not finite");
+  const int W = int(cam.width), H = int(cam.height);
+  const cv::Mat depth = depth_in_range(view.depth, options_);
+  open3d::geometry::Image o3d_depth, o3d_color;
+  o3d_depth.Prepare(W, H, 1, 4);
+  for (int v = 0; v < H; ++v)
+    std::memcpy(o3d_depth.data_.data() + size_t(v) * W * 4, depth.ptr<float>(v), size_t(W) * 4);
+  o3d_color.Prepare(W, H, 1, 4);
+  const open3d::geometry::RGBDImage rgbd(o3d_color, o3d_depth);
+  const open3d::camera::PinholeCameraIntrinsic intrinsic(W, H, cam.fx, cam.fy, cam.cx, cam.cy);
+  impl_->tsdf.Integrate(rgbd, intrinsic, view.T_world_camera.inverse().matrix());
+}
+
 VoxelPosterior SemanticVolume::posterior(const Eigen::Vector3i& voxel) const {
   VoxelPosterior out;
   int local = 0;

@@ -56,6 +56,9 @@ class SemanticVolume {
 
   // Errors (wrong sizes, no probabilities) name `where`.
   void integrate(const MapView& view, const std::string& where);
+  // The depth alone into the TSDF (view.probabilities unused): geometry from frames whose
+  // labels are not integrated (SemanticFusion's split of geometry and semantics).
+  void integrate_depth(const MapView& view, const std::string& where);
   // The zero crossing as triangles, with vertex normals; each vertex labelled by the
   // trilinearly weighted sum of its eight neighbouring voxels' log-probabilities (those
   // observed): label = argmax + 1, confidence = that class's posterior; 0 and 0 where no
