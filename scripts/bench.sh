@@ -7,7 +7,7 @@
 # MALLOC_MMAP_THRESHOLD_ raised so freed memory is reused, as a long training run with
 # jemalloc/tcmalloc (or these variables) would. Both peers see the same setting.
 #
-# Usage: bash scripts/bench.sh [ops] [data] [odometry] [fuse] [train] [map] [dist_float32]
+# Usage: bash scripts/bench.sh [ops] [data] [odometry] [fuse] [train] [map] [map_house] [dist_float32]
 # (default: all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -111,6 +111,18 @@ bench_map() {
   done
 }
 
+bench_map_house() {
+  echo
+  echo "== mvcnet-map at scale: a house of 24 synthetic rooms, 384 keyframes at 320x240 (ms per keyframe at the start and the end, memory after each room) =="
+  cmake --build "$build" --target mvcnet_bench_map_house
+  "$build/bin/mvcnet_bench_map_house" --threads "$threads" --json "$build/bench/map_house.json"
+  # The control: the same rooms at the same places, last first. A room's time in the two
+  # runs tells the room's own cost from what the map's size adds (JSON: per_room).
+  echo
+  "$build/bin/mvcnet_bench_map_house" --threads "$threads" --reverse \
+    --json "$build/bench/map_house_reverse.json"
+}
+
 bench_dist_float32() {
   echo
   echo "== float32 drift: 2 processes x 3 images vs 1 x 6, and 1 process with 2 threads vs 1 (10 SGD steps; measured, not asserted) =="
@@ -122,10 +134,10 @@ bench_dist_float32() {
 }
 
 sections=("$@")
-[[ ${#sections[@]} -gt 0 ]] || sections=(ops data odometry fuse train map dist_float32)
+[[ ${#sections[@]} -gt 0 ]] || sections=(ops data odometry fuse train map map_house dist_float32)
 for section in "${sections[@]}"; do
   case "$section" in
-    ops | data | odometry | fuse | train | map | dist_float32) "bench_$section" ;;
-    *) echo "scripts/bench.sh: unknown section '$section' (ops data odometry fuse train map dist_float32)" >&2; exit 2 ;;
+    ops | data | odometry | fuse | train | map | map_house | dist_float32) "bench_$section" ;;
+    *) echo "scripts/bench.sh: unknown section '$section' (ops data odometry fuse train map map_house dist_float32)" >&2; exit 2 ;;
   esac
 done

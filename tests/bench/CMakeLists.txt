@@ -31,6 +31,12 @@ target_link_libraries(mvcnet_bench_fuse PRIVATE mvcnet_fusion mvcnet_warnings)
 add_executable(mvcnet_bench_map bench_map.cpp)
 target_link_libraries(mvcnet_bench_map PRIVATE mvcnet_map Open3D::Open3D mvcnet_warnings)
 
+# A house of synthetic rooms in one map (issue 31, scale): time per keyframe at the start and
+# the end, the map's bytes and peak RSS after each room; SemanticVolume's public API only.
+add_executable(mvcnet_bench_map_house bench_map_house.cpp)
+target_link_libraries(mvcnet_bench_map_house PRIVATE mvcnet_map mvcnet_data OpenMP::OpenMP_CXX
+                      mvcnet_warnings)
+
 # Float32 drift of 2 processes against 1 and of 2 threads against 1 (docs/distributed.md,
 # processes): runs mvcnet-train, compares the checkpoints; measured, not asserted.
 add_executable(mvcnet_bench_dist_drift bench_dist_drift.cpp)
