@@ -39,6 +39,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1.0));
   app.add_flag("--sparse-labels", o.sparse_labels,
                "label images for the keyframes only (NYUv2's situation); keyframes.txt lists them");
+  app.add_option("--dense-mesh", o.dense_mesh,
+                 "which scenes get mesh_dense.ply (the true mesh, vertices every 4 cm, for the "
+                 "ScanNet benchmark's scores): test, all or none")
+      ->check(CLI::IsMember({"test", "all", "none"}));
   app.add_flag("--clean-depth", clean, "exact depth: no sensor noise, quantisation or holes");
   app.add_option("--rgb-noise", o.sensor.rgb_noise, "colour noise (8-bit levels)")
       ->check(CLI::NonNegativeNumber);
@@ -74,6 +78,7 @@ int main(int argc, char** argv) {
                 .set("height", o.height)
                 .set("seed", std::to_string(o.seed))
                 .set("sparse_labels", o.sparse_labels)
+                .set("dense_mesh", o.dense_mesh)
                 .set("frames", s.frames)
                 .set("sequences", s.sequences)
                 .set("splits",

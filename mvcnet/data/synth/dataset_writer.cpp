@@ -52,6 +52,9 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
     throw std::invalid_argument(
         "mvcnet-synth: test_fraction and val_fraction must be >= 0 and leave training scenes "
         "(their sum below 1)");
+  if (o.dense_mesh != "test" && o.dense_mesh != "all" && o.dense_mesh != "none")
+    throw std::invalid_argument("mvcnet-synth: --dense-mesh must be test, all or none, got '" +
+                                o.dense_mesh + "'");
   const auto t0 = std::chrono::steady_clock::now();
   fs::create_directories(o.out);
   const auto camera = synthetic_camera(o.width, o.height);
@@ -85,7 +88,20 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
         .push_back(name);
 
     const Scene scene = generate_scene(scene_seed);
-    io::write_ply((dir / "mesh.ply").string(), scene_mesh(scene));
+    const io::LabelledMesh mesh = scene_mesh(scene);
+    io::write_ply((dir / "mesh.ply").string(), mesh);
+    // The true mesh the ScanNet benchmark's rules score (mvcnet-map --evaluate): the same
+    // surfaces, vertices every kDenseMeshSpacing, where a frame scans them; from mesh.ply's
+    // own float corners, without a random draw (the world's other files stay as they were,
+    // byte for byte).
+    const bool dense =
+        o.dense_mesh == "all" || (o.dense_mesh == "test" && s >= o.scenes - test_scenes);
+    io::LabelledMesh dense_mesh;
+    std::vector<uint8_t> scanned;
+    if (dense) {
+      dense_mesh = subdivide_mesh(mesh, kDenseMeshSpacing);
+      scanned.assign(dense_mesh.positions.size(), 0);
+    }
     const RayCaster caster(scene);
     const auto poses = make_trajectory(scene, o.frames, o.fps, scene_seed);
     std::ostringstream rgb_txt, depth_txt, assoc_txt, gt_txt, keyframes_txt;
@@ -104,6 +120,8 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
       sensor.exposure *= exposure_at(i / o.fps, scene_seed);
       const auto frame =
           render(scene, caster, poses[i], camera, sensor, scene_seed ^ mix64(uint64_t(i) + 17));
+      if (dense)
+        mark_scanned(dense_mesh, frame.depth_true, poses[i], camera, sensor.max_range, scanned);
       const std::string ts = data::format_timestamp(t);
       io::write_png((dir / "rgb" / (ts + ".png")).string(), frame.rgb);
       io::write_depth_png((dir / "depth" / (ts + ".png")).string(), frame.depth, kDepthScale);
@@ -120,6 +138,8 @@ DatasetSummary write_dataset(const DatasetOptions& o) {
       ++summary.frames;
       progress.advance(1, name);
     }
+    if (dense)  // the surface the frames scanned (scene_mesh.h)
+      io::write_ply((dir / "mesh_dense.ply").string(), scanned_part(dense_mesh, scanned));
     io::write_text_atomically((dir / "rgb.txt").string(), rgb_txt.str());
     io::write_text_atomically((dir / "depth.txt").string(), depth_txt.str());
     io::write_text_atomically((dir / "associations.txt").string(), assoc_txt.str());
