@@ -1,9 +1,11 @@
 #include "mvcnet/map/semantic_volume.h"
 
-#include <open3d/camera/PinholeCameraIntrinsic.h>
-#include <open3d/geometry/Image.h>
+#include <omp.h>
+#include <sys/mman.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <open3d/geometry/PointCloud.h>
-#include <open3d/geometry/RGBDImage.h>
 #include <open3d/geometry/TriangleMesh.h>
 #include <open3d/pipelines/integration/ScalableTSDFVolume.h>
 #include <open3d/pipelines/integration/UniformTSDFVolume.h>
@@ -13,73 +15,263 @@
 #include <cstring>
 #include <stdexcept>
 #include <string>
-#include <unordered_map>
 #include <unordered_set>
+
+#include "mvcnet/map/semantic_volume_impl.h"
 
 namespace mvcnet::map {
 namespace {
 
 namespace integration = open3d::pipelines::integration;
+constexpr int kBlock = SemanticVolume::kBlock;
 
-// Open3D's volume units of 16^3 voxels (its default), and the depth pixels it samples
-// to find the units a view touches (every 4th, its default).
-constexpr int kUnitResolution = 16;
-constexpr int kUnitSamplingStride = 4;
-// Our blocks are half as wide as Open3D's units; the pixels that find them are taken
-// every second row and column (and the last): neighbouring pixels' rays lie far closer
-// together than a block is wide.
+// The pixels that find a view's blocks are taken every second row and column (and the
+// last): neighbouring pixels' rays lie far closer together than a block is wide. Along
+// each ray, points a voxel apart through the truncation band.
 constexpr int kTouchStride = 2;
-constexpr int kVoxels = SemanticVolume::kBlock * SemanticVolume::kBlock * SemanticVolume::kBlock;
-// Block coordinates are packed into one 64-bit key, 21 bits each.
-constexpr int64_t kKeyBias = int64_t(1) << 20;
+// Recently found blocks, by a hash of their key: most samples find one of them again.
+constexpr int kRecentSlots = 1024;
 
 int64_t floor_div(int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
-struct Block {
-  Eigen::Vector3i origin;       // voxel index of its first voxel
-  std::vector<float> log_sum;   // [voxel][class]
-  std::vector<uint16_t> count;  // views that observed each voxel
-};
-
-// The memory each part holds: what statistics() reports and predict_statistics() foresees.
-int64_t tsdf_bytes_of(int64_t units) {
-  const int64_t unit_voxels = int64_t(kUnitResolution) * kUnitResolution * kUnitResolution;
-  return units * int64_t(unit_voxels * sizeof(open3d::geometry::TSDFVoxel) +
-                         sizeof(integration::UniformTSDFVolume));
+// The memory each part holds: what statistics() reports and predict_statistics()
+// foresees. The slabs are counted whole, with the TSDF; the hash map's entries too.
+int64_t tsdf_bytes_of(int64_t blocks, int classes) {
+  return BlockSlabs::bytes_of(blocks, classes) -
+         blocks * int64_t(kBlockVoxels) * classes * int64_t(sizeof(int16_t)) +
+         blocks * int64_t(sizeof(std::pair<int64_t, VoxelBlock*>) + 2 * sizeof(void*));
 }
 int64_t label_bytes_of(int64_t blocks, int classes) {
-  return blocks * int64_t(sizeof(Block) + kVoxels * (classes * sizeof(float) + sizeof(uint16_t)));
+  return blocks * int64_t(kBlockVoxels) * classes * int64_t(sizeof(int16_t));
+}
+
+void check_view(const MapView& view, const std::string& where) {
+  const auto& cam = view.camera;
+  cam.validate(where);
+  if (view.depth.type() != CV_32F || view.depth.cols != cam.width || view.depth.rows != cam.height)
+    throw std::invalid_argument(where + ": depth must be float metres of the camera's size " +
+                                std::to_string(cam.width) + "x" + std::to_string(cam.height));
+  if (!view.T_world_camera.matrix().allFinite())
+    throw std::invalid_argument(where + ": the camera pose is not finite");
+}
+
+// The sorted keys of the blocks within the truncation band of `depth`'s points (0 where
+// missing). `where` non-empty: a point too far from the origin for the keys is an error
+// naming it; empty: such points are skipped (the forecast leaves them to integrate).
+std::vector<int64_t> touched_blocks(const cv::Mat& depth, const geometry::Pinhole& cam,
+                                    const Eigen::Isometry3d& T, const VolumeOptions& o,
+                                    const std::string& where) {
+  const int W = depth.cols, H = depth.rows;
+  const double trunc = o.truncation, block_size = o.voxel_size * kBlock;
+  const int steps = int(std::ceil(2 * trunc / o.voxel_size));
+  auto sampled = [](int i, int n) { return i % kTouchStride == 0 || i == n - 1; };
+  std::vector<int> rows;
+  for (int v = 0; v < H; ++v)
+    if (sampled(v, H)) rows.push_back(v);
+  std::vector<std::vector<int64_t>> found(static_cast<size_t>(omp_get_max_threads()));
+  double too_far = 0;
+#pragma omp parallel
+  {
+    std::vector<int64_t>& mine = found[size_t(omp_get_thread_num())];
+    std::vector<int64_t> recent(kRecentSlots, -1);
+    const Eigen::Matrix3d R = T.linear() / block_size;
+    const Eigen::Vector3d t = T.translation() / block_size;
+#pragma omp for schedule(static) reduction(max : too_far)
+    for (size_t r = 0; r < rows.size(); ++r) {
+      const int v = rows[r];
+      const float* row = depth.ptr<float>(v);
+      for (int u = 0; u < W; ++u) {
+        if (!sampled(u, W) || row[u] <= 0) continue;
+        const float d = row[u];
+        const Eigen::Vector3d ray = R * Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
+        for (int k = 0; k <= steps; ++k) {
+          const double z = d - trunc + 2 * trunc * k / steps;
+          if (z <= 0) continue;
+          const Eigen::Array3d b = (ray * z + t).array().floor();
+          int64_t key;
+          if (!(b.abs() < double(kBlockKeyBias - 1)).all() ||
+              !SemanticVolume::Impl::key_of(b.cast<int>(), key)) {
+            too_far = std::max(too_far, ((ray * z + t) * block_size).norm());
+            continue;
+          }
+          int64_t& slot = recent[size_t((uint64_t(key) * 0x9E3779B97F4A7C15ull) >> 54)];
+          if (slot == key) continue;
+          slot = key;
+          mine.push_back(key);
+        }
+      }
+    }
+  }
+  if (too_far > 0 && !where.empty())
+    throw std::invalid_argument(where + ": a point lies too far from the origin (" +
+                                std::to_string(too_far) + " m) for the map");
+  std::vector<int64_t> keys;
+  for (const auto& f : found) keys.insert(keys.end(), f.begin(), f.end());
+  std::sort(keys.begin(), keys.end());
+  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  return keys;
+}
+
+
+struct BlockPass {
+  const cv::Mat& depth;
+  const float* ray_length;
+  const int16_t* log_p;  // [pixel][log_p_stride], nullptr: depth only
+  int64_t log_p_stride;
+  Eigen::Isometry3d T_cw;
+  double voxel_size;
+  float trunc, fx, fy, cx, cy;
+  int W, H;
+  double sx, sy;  // probabilities' pixels per depth pixel
+  int64_t rows, cols;
+  int K;
+};
+
+// A voxel's K quantised log-posteriors l (relative to its best class) take a view's lp:
+// l + lp, less the new best, clamped to QuantisedLog::kMin.
+template <int KC>
+inline void add_log_probabilities(int16_t* l, const int16_t* lp, int K) {
+#if defined(__SSE2__)
+  if constexpr (KC > 8 && KC <= 16) {
+    // Sixteen lanes; lp's rows are padded to 16 with kMin, l's tail is copied in and out.
+    // Saturating arithmetic gives the scalar path's numbers: the new best is exact (the
+    // old best class holds 0), and l + (lp - best) saturates where the scalar one clamps.
+    alignas(16) int16_t tail[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    std::memcpy(tail, l + 8, sizeof(int16_t) * (KC - 8));
+    const __m128i l0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(l));
+    const __m128i l1 = _mm_load_si128(reinterpret_cast<const __m128i*>(tail));
+    const __m128i p0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(lp));
+    const __m128i p1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(lp + 8));
+    __m128i m = _mm_max_epi16(_mm_adds_epi16(l0, p0), _mm_adds_epi16(l1, p1));
+    m = _mm_max_epi16(m, _mm_shuffle_epi32(m, _MM_SHUFFLE(1, 0, 3, 2)));
+    m = _mm_max_epi16(m, _mm_shuffle_epi32(m, _MM_SHUFFLE(2, 3, 0, 1)));
+    m = _mm_max_epi16(m, _mm_shufflelo_epi16(m, _MM_SHUFFLE(2, 3, 0, 1)));
+    const __m128i best = _mm_set1_epi16(int16_t(_mm_cvtsi128_si32(m)));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(l), _mm_adds_epi16(l0, _mm_subs_epi16(p0, best)));
+    _mm_store_si128(reinterpret_cast<__m128i*>(tail), _mm_adds_epi16(l1, _mm_subs_epi16(p1, best)));
+    std::memcpy(l + 8, tail, sizeof(int16_t) * (KC - 8));
+    return;
+  }
+#endif
+  const int n = KC > 0 ? KC : K;
+  int32_t best = INT32_MIN;
+  for (int k = 0; k < n; ++k) best = std::max(best, int32_t(l[k]) + lp[k]);
+  for (int k = 0; k < n; ++k)
+    l[k] = int16_t(std::max(int32_t(l[k]) + lp[k] - best, QuantisedLog::kMin));
+}
+
+// Each voxel of the blocks in front of (or within the truncation behind) the depth its
+// centre projects onto takes that pixel's truncated distance along the ray (Open3D's
+// legacy integration); within the band of it, the pixel's log-probabilities, once.
+template <int KC>
+void integrate_blocks(const std::vector<VoxelBlock*>& work, const BlockPass& p) {
+  const int K = KC > 0 ? KC : p.K;
+  const Eigen::Matrix3f step = (p.T_cw.linear() * p.voxel_size).cast<float>();
+  const float inv_trunc = 1 / p.trunc;
+#pragma omp parallel for schedule(dynamic, 4)
+  for (size_t b = 0; b < work.size(); ++b) {
+    VoxelBlock& block = *work[b];
+    const Eigen::Vector3f q0 =
+        (p.T_cw * (((block.index * kBlock).cast<double>().array() + 0.5) * p.voxel_size).matrix())
+            .cast<float>();
+    for (int zy = 0; zy < kBlock * kBlock; ++zy) {
+      const int y = zy % kBlock, z = zy / kBlock;
+      Eigen::Vector3f q = q0 + step.col(1) * float(y) + step.col(2) * float(z);
+      for (int x = 0; x < kBlock; ++x, q += step.col(0)) {
+        const int i = zy * kBlock + x;
+        if (q.z() <= 0) continue;
+        // The nearest pixel (rounding half up; both are >= -0.5 once in the image).
+        const float inv_z = 1 / q.z();
+        const float fu = p.fx * q.x() * inv_z + p.cx + 0.5f, fv = p.fy * q.y() * inv_z + p.cy + 0.5f;
+        if (!(fu >= 0 && fv >= 0 && fu < float(p.W) && fv < float(p.H))) continue;
+        const int u = int(fu), v = int(fv);
+        const float d = p.depth.ptr<float>(v)[u];
+        if (d <= 0) continue;
+        const float along_axis = d - q.z();
+        const float sdf = along_axis * p.ray_length[size_t(v) * size_t(p.W) + size_t(u)];
+        if (sdf > -p.trunc) {
+          const float tsdf = std::min(1.0f, sdf * inv_trunc), w = block.weight[i];
+          block.tsdf[i] = (block.tsdf[i] * w + tsdf) / (w + 1);
+          block.weight[i] = w + 1;
+        }
+        if (!p.log_p || std::abs(along_axis) > p.trunc) continue;
+        const long pr = std::min(long((v + 0.5) * p.sy), long(p.rows - 1));
+        const long pc = std::min(long((u + 0.5) * p.sx), long(p.cols - 1));
+        add_log_probabilities<KC>(block.labels + size_t(i) * size_t(K),
+                                  p.log_p + (pr * p.cols + pc) * p.log_p_stride, K);
+        if (block.count[i] < UINT16_MAX) ++block.count[i];
+      }
+    }
+  }
 }
 
 }  // namespace
 
-struct SemanticVolume::Impl {
-  integration::ScalableTSDFVolume tsdf;
-  std::unordered_map<int64_t, std::unique_ptr<Block>> blocks;
-  std::vector<float> log_p;  // the view being integrated, [pixel][class]
-  Impl(const VolumeOptions& o)
-      : tsdf(o.voxel_size, o.truncation, integration::TSDFVolumeColorType::NoColor, kUnitResolution,
-             kUnitSamplingStride) {}
+const VoxelBlock* SemanticVolume::Impl::find(const Eigen::Vector3i& voxel, int& local) const {
+  Eigen::Vector3i b;
+  for (int k = 0; k < 3; ++k) b[k] = int(floor_div(voxel[k], kBlock));
+  int64_t key;
+  if (!key_of(b, key)) return nullptr;
+  const auto it = blocks.find(key);
+  if (it == blocks.end()) return nullptr;
+  const Eigen::Vector3i l = voxel - b * kBlock;
+  local = (l[2] * kBlock + l[1]) * kBlock + l[0];
+  return it->second;
+}
 
-  static bool key_of(const Eigen::Vector3i& block, int64_t& key) {
-    for (int k = 0; k < 3; ++k)
-      if (block[k] < -kKeyBias || block[k] >= kKeyBias) return false;
-    key = (int64_t(block[0]) + kKeyBias) << 42 | (int64_t(block[1]) + kKeyBias) << 21 |
-          (int64_t(block[2]) + kKeyBias);
-    return true;
+std::vector<int64_t> SemanticVolume::Impl::sorted_keys() const {
+  std::vector<int64_t> keys;
+  keys.reserve(blocks.size());
+  for (const auto& [key, b] : blocks) keys.push_back(key);
+  std::sort(keys.begin(), keys.end());
+  return keys;
+}
+
+int64_t BlockSlabs::slab_blocks(int classes) {
+  const size_t block = sizeof(VoxelBlock) + size_t(kBlockVoxels) * size_t(classes) * sizeof(int16_t);
+  return std::max<int64_t>(1, int64_t(kSlabBytes / block));
+}
+
+int64_t BlockSlabs::bytes_of(int64_t blocks, int classes) {
+  const int64_t n = slab_blocks(classes);
+  const size_t block = sizeof(VoxelBlock) + size_t(kBlockVoxels) * size_t(classes) * sizeof(int16_t);
+  const int64_t slab = int64_t(std::max(kSlabBytes, block));
+  return (blocks + n - 1) / n * slab;
+}
+
+namespace {
+size_t slab_length(int classes) { return size_t(BlockSlabs::bytes_of(1, classes)); }
+}  // namespace
+
+VoxelBlock* BlockSlabs::allocate() {
+  const int64_t n = slab_blocks(classes_);
+  if (slabs_.empty() || used_ == n) {
+    // Anonymous pages arrive zero-filled: the blocks need no clearing of their own.
+    const size_t length = slab_length(classes_), huge = size_t(2) << 20;
+    // Aligned to 2 MiB, so that the kernel can back the slab with huge pages.
+    void* raw = mmap(nullptr, length + huge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS,
+                     -1, 0);
+    if (raw == MAP_FAILED) throw std::bad_alloc();
+    const uintptr_t start = uintptr_t(raw), aligned = (start + huge - 1) / huge * huge;
+    if (aligned > start) munmap(raw, aligned - start);
+    if (const size_t tail = start + length + huge - (aligned + length); tail > 0)
+      munmap(reinterpret_cast<void*>(aligned + length), tail);
+    void* slab = reinterpret_cast<void*>(aligned);
+    madvise(slab, length, MADV_HUGEPAGE);  // advice: without it, 4 KiB pages
+    slabs_.push_back(slab);
+    used_ = 0;
   }
-  const Block* find(const Eigen::Vector3i& voxel, int& local) const {
-    Eigen::Vector3i b;
-    for (int k = 0; k < 3; ++k) b[k] = int(floor_div(voxel[k], kBlock));
-    int64_t key;
-    if (!key_of(b, key)) return nullptr;
-    const auto it = blocks.find(key);
-    if (it == blocks.end()) return nullptr;
-    const Eigen::Vector3i l = voxel - b * kBlock;
-    local = (l[2] * kBlock + l[1]) * kBlock + l[0];
-    return it->second.get();
-  }
-};
+  char* slab = static_cast<char*>(slabs_.back());
+  auto* block = reinterpret_cast<VoxelBlock*>(slab + size_t(used_) * sizeof(VoxelBlock));
+  block->labels = reinterpret_cast<int16_t*>(slab + size_t(n) * sizeof(VoxelBlock)) +
+                  size_t(used_) * kBlockVoxels * size_t(classes_);
+  ++used_;
+  return block;
+}
+
+BlockSlabs::~BlockSlabs() {
+  for (void* slab : slabs_) munmap(slab, slab_length(classes_));
+}
 
 cv::Mat depth_in_range(const cv::Mat& depth, const VolumeOptions& o) {
   cv::Mat out = depth.clone();
@@ -92,7 +284,7 @@ cv::Mat depth_in_range(const cv::Mat& depth, const VolumeOptions& o) {
 }
 
 SemanticVolume::SemanticVolume(const VolumeOptions& options, int classes)
-    : impl_(std::make_unique<Impl>(options)), options_(options), K_(classes) {
+    : impl_(std::make_unique<Impl>(options, classes)), options_(options), K_(classes) {
   if (classes < 1) throw std::invalid_argument("SemanticVolume: classes must be positive");
 }
 
@@ -100,40 +292,47 @@ SemanticVolume::~SemanticVolume() = default;
 
 Eigen::Vector3i SemanticVolume::voxel_of(const Eigen::Vector3d& p) const {
   const Eigen::Array3d v = (p / options_.voxel_size).array().floor();
-  if (!(v.abs() < double(kKeyBias) * kBlock).all())
+  if (!(v.abs() < double(kBlockKeyBias) * kBlock).all())
     throw std::invalid_argument("SemanticVolume::voxel_of: point outside the map's range");
   return v.cast<int>();
 }
 
 void SemanticVolume::integrate(const MapView& view, const std::string& where) {
-  const auto& cam = view.camera;
-  cam.validate(where);
-  if (view.depth.type() != CV_32F || view.depth.cols != cam.width || view.depth.rows != cam.height)
-    throw std::invalid_argument(where + ": depth must be float metres of the camera's size " +
-                                std::to_string(cam.width) + "x" + std::to_string(cam.height));
+  check_view(view, where);
   if (!view.probabilities || view.rows < 1 || view.cols < 1)
     throw std::invalid_argument(where + ": no class probabilities");
-  if (!view.T_world_camera.matrix().allFinite())
-    throw std::invalid_argument(where + ": the camera pose is not finite");
+  integrate_view(view, where, true);
+}
+
+void SemanticVolume::integrate_depth(const MapView& view, const std::string& where) {
+  check_view(view, where);
+  integrate_view(view, where, false);
+}
+
+void SemanticVolume::integrate_view(const MapView& view, const std::string& where, bool labels) {
+  const auto& cam = view.camera;
   const int W = int(cam.width), H = int(cam.height);
   const double trunc = options_.truncation, vs = options_.voxel_size;
-
   const cv::Mat depth = depth_in_range(view.depth, options_);
+  Impl& I = *impl_;
 
-  // The view's log-probabilities, pixel by pixel.
-  const int64_t P = view.rows * view.cols;
-  std::vector<float>& log_p = impl_->log_p;  // reused: a fresh buffer per view costs page faults
-  log_p.resize(size_t(P * K_));
-  const float floor = float(options_.probability_floor);
+  // The view's quantised log-probabilities, pixel by pixel.
+  const int64_t P = labels ? view.rows * view.cols : 0;
+  // Rows of 16 for the vectorised path (integrate_blocks<13>), padded with the floor.
+  const int64_t stride = K_ > 8 && K_ <= 16 ? 16 : K_;
+  I.log_p.resize(size_t(P * stride));  // reused: a fresh buffer per view costs page faults
   bool finite = true;
 #pragma omp parallel for schedule(static) reduction(&& : finite)
   for (int64_t i = 0; i < P; ++i) {
-    float* out = log_p.data() + i * K_;
+    int16_t* out = I.log_p.data() + i * stride;
+    const float* in = view.probabilities + i;
     for (int64_t k = 0; k < K_; ++k) {
-      const float p = view.probabilities[k * P + i];
-      finite = finite && std::isfinite(p) && p >= 0 && p <= 1.0001f;
-      out[k] = std::log(std::max(p, floor));
+      const float p = in[k * P];
+      const bool ok = p >= 0 && p <= 1.0001f;  // false for NaN
+      finite = finite && ok;
+      out[k] = I.log(ok ? p : 0.f);
     }
+    for (int64_t k = K_; k < stride; ++k) out[k] = int16_t(QuantisedLog::kMin);
   }
   if (!finite)
     for (int64_t i = 0; i < P * K_; ++i) {
@@ -141,123 +340,62 @@ void SemanticVolume::integrate(const MapView& view, const std::string& where) {
       if (!(std::isfinite(p) && p >= 0 && p <= 1.0001f))
         throw std::invalid_argument(where + ": a class probability is " + std::to_string(p));
     }
-  // The blocks within the truncation band of a measured point.
-  const Eigen::Isometry3d& T = view.T_world_camera;
-  const double block_size = vs * kBlock;
-  // Points along each pixel's ray through the band, a voxel apart, find them;
-  // neighbouring pixels mostly find the same blocks.
-  const int steps = int(std::ceil(2 * trunc / vs));
-  std::vector<int64_t> touched;
-  int64_t last = -1;
-  auto sampled = [](int i, int n) { return i % kTouchStride == 0 || i == n - 1; };
-  for (int v = 0; v < H; ++v) {
-    if (!sampled(v, H)) continue;
-    for (int u = 0; u < W; ++u) {
-      if (!sampled(u, W)) continue;
-      const float d = depth.at<float>(v, u);
-      if (d <= 0) continue;
-      const Eigen::Vector3d ray((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
-      for (int k = 0; k <= steps; ++k) {
-        const double z = d - trunc + 2 * trunc * k / steps;
-        if (z <= 0) continue;
-        const Eigen::Array3d b = ((T * (ray * z)).array() / block_size).floor();
-        int64_t key;
-        if (!(b.abs() < double(kKeyBias - 1)).all() || !Impl::key_of(b.cast<int>(), key))
-          throw std::invalid_argument(where + ": a point lies too far from the origin (" +
-                                      std::to_string((T * (ray * z)).norm()) + " m) for the map");
-        if (key != last) touched.push_back(key), last = key;
-      }
-    }
-  }
-  std::sort(touched.begin(), touched.end());
-  touched.erase(std::unique(touched.begin(), touched.end()), touched.end());
-
-  // The geometry, now that nothing about this view can fail.
-  {
-    open3d::geometry::Image o3d_depth, o3d_color;
-    o3d_depth.Prepare(W, H, 1, 4);
+  const std::array<double, 6> cam_key{double(W), double(H), cam.fx, cam.fy, cam.cx, cam.cy};
+  if (I.ray_length.empty() || I.ray_camera != cam_key) {
+    I.ray_length.resize(size_t(W) * H);
     for (int v = 0; v < H; ++v)
-      std::memcpy(o3d_depth.data_.data() + size_t(v) * W * 4, depth.ptr<float>(v), size_t(W) * 4);
-    o3d_color.Prepare(W, H, 1, 4);  // unused: the TSDF has no colour
-    const open3d::geometry::RGBDImage rgbd(o3d_color, o3d_depth);
-    const open3d::camera::PinholeCameraIntrinsic intrinsic(W, H, cam.fx, cam.fy, cam.cx, cam.cy);
-    impl_->tsdf.Integrate(rgbd, intrinsic, view.T_world_camera.inverse().matrix());
+      for (int u = 0; u < W; ++u) {
+        const double x = (u - cam.cx) / cam.fx, y = (v - cam.cy) / cam.fy;
+        I.ray_length[size_t(v) * W + u] = float(std::sqrt(x * x + y * y + 1));
+      }
+    I.ray_camera = cam_key;
   }
+  const Eigen::Isometry3d& T = view.T_world_camera;
+  const std::vector<int64_t> touched = touched_blocks(depth, cam, T, options_, where);
 
-  std::vector<Block*> work;
-  for (const int64_t key : touched) {
-    auto& slot = impl_->blocks[key];
-    if (!slot) {
-      slot = std::make_unique<Block>();
-      slot->origin =
-          Eigen::Vector3i(int((key >> 42) - kKeyBias), int(((key >> 21) & 0x1fffff) - kKeyBias),
-                          int((key & 0x1fffff) - kKeyBias)) *
-          kBlock;
-      slot->log_sum.assign(size_t(kVoxels * K_), 0.f);
-      slot->count.assign(kVoxels, 0);
-    }
-    work.push_back(slot.get());
-  }
+  // Nothing about this view can fail now.
+  std::vector<VoxelBlock*> work;
+  work.reserve(touched.size());
+  for (const int64_t key : touched) work.push_back(&I.open(key));
 
-  // Each voxel of those blocks within the band of the depth its centre projects onto
-  // adds that pixel's log-probabilities, once.
   const Eigen::Isometry3d T_cw = T.inverse();
-  const double sx = double(view.cols) / W, sy = double(view.rows) / H;
-  const Eigen::Matrix3d step = T_cw.linear() * vs;  // a voxel along x, y, z, in the camera
-#pragma omp parallel for schedule(dynamic, 4)
-  for (size_t b = 0; b < work.size(); ++b) {
-    Block& block = *work[b];
-    const Eigen::Vector3d q0 = T_cw * ((block.origin.cast<double>().array() + 0.5) * vs).matrix();
-    for (int i = 0; i < kVoxels; ++i) {
-      const int x = i % kBlock, y = (i / kBlock) % kBlock, z = i / (kBlock * kBlock);
-      const Eigen::Vector3d q = q0 + step.col(0) * x + step.col(1) * y + step.col(2) * z;
-      if (q.z() <= 0) continue;
-      // The nearest pixel (rounding half up; both are >= -0.5 once in the image).
-      const double inv_z = 1 / q.z();
-      const double fu = cam.fx * q.x() * inv_z + cam.cx + 0.5,
-                   fv = cam.fy * q.y() * inv_z + cam.cy + 0.5;
-      if (!(fu >= 0 && fv >= 0 && fu < W && fv < H)) continue;
-      const int u = int(fu), v = int(fv);
-      const float d = depth.at<float>(v, u);
-      if (d <= 0 || std::abs(d - q.z()) > trunc) continue;
-      const long pr = std::min(long((v + 0.5) * sy), long(view.rows - 1));
-      const long pc = std::min(long((u + 0.5) * sx), long(view.cols - 1));
-      const float* lp = log_p.data() + (pr * view.cols + pc) * K_;
-      float* sum = block.log_sum.data() + size_t(i) * K_;
-      for (int k = 0; k < K_; ++k) sum[k] += lp[k];
-      if (block.count[size_t(i)] < UINT16_MAX) ++block.count[size_t(i)];
-    }
-  }
-}
-
-void SemanticVolume::integrate_depth(const MapView& view, const std::string& where) {
-  const auto& cam = view.camera;
-  cam.validate(where);
-  if (view.depth.type() != CV_32F || view.depth.cols != cam.width || view.depth.rows != cam.height)
-    throw std::invalid_argument(where + ": depth must be float metres of the camera's size " +
-                                std::to_string(cam.width) + "x" + std::to_string(cam.height));
-  if (!view.T_world_camera.matrix().allFinite())
-    throw std::invalid_argument(where + ": the camera pose is not finite");
-  const int W = int(cam.width), H = int(cam.height);
-  const cv::Mat depth = depth_in_range(view.depth, options_);
-  open3d::geometry::Image o3d_depth, o3d_color;
-  o3d_depth.Prepare(W, H, 1, 4);
-  for (int v = 0; v < H; ++v)
-    std::memcpy(o3d_depth.data_.data() + size_t(v) * W * 4, depth.ptr<float>(v), size_t(W) * 4);
-  o3d_color.Prepare(W, H, 1, 4);
-  const open3d::geometry::RGBDImage rgbd(o3d_color, o3d_depth);
-  const open3d::camera::PinholeCameraIntrinsic intrinsic(W, H, cam.fx, cam.fy, cam.cx, cam.cy);
-  impl_->tsdf.Integrate(rgbd, intrinsic, view.T_world_camera.inverse().matrix());
+  const BlockPass pass{depth,
+                       I.ray_length.data(),
+                       labels ? I.log_p.data() : nullptr,
+                       stride,
+                       T_cw,
+                       vs,
+                       float(trunc),
+                       float(cam.fx),
+                       float(cam.fy),
+                       float(cam.cx),
+                       float(cam.cy),
+                       W,
+                       H,
+                       double(view.cols) / W,
+                       double(view.rows) / H,
+                       view.rows,
+                       view.cols,
+                       K_};
+  // The class count known at compile time for the paper's two label sets.
+  if (K_ == 13)
+    integrate_blocks<13>(work, pass);
+  else if (K_ == 40)
+    integrate_blocks<40>(work, pass);
+  else
+    integrate_blocks<0>(work, pass);
 }
 
 VoxelPosterior SemanticVolume::posterior(const Eigen::Vector3i& voxel) const {
   VoxelPosterior out;
   int local = 0;
-  const Block* b = impl_->find(voxel, local);
+  const VoxelBlock* b = impl_->find(voxel, local);
   if (!b || b->count[size_t(local)] == 0) return out;
   out.observations = b->count[size_t(local)];
-  const float* s = b->log_sum.data() + size_t(local) * K_;
-  out.log_probability.assign(s, s + K_);
+  const int16_t* s = b->labels + size_t(local) * size_t(K_);
+  double z = 0;
+  for (int k = 0; k < K_; ++k) z += std::exp(s[k] * QuantisedLog::kStep);
+  for (int k = 0; k < K_; ++k) out.log_probability.push_back(s[k] * QuantisedLog::kStep - std::log(z));
   return out;
 }
 
@@ -276,10 +414,10 @@ double SemanticVolume::neighbour_log_sum(const Eigen::Vector3f& position,
     const double w = ((c & 1) ? t.x() : 1 - t.x()) * (((c >> 1) & 1) ? t.y() : 1 - t.y()) *
                      (((c >> 2) & 1) ? t.z() : 1 - t.z());
     int local = 0;
-    const Block* b = impl_->find(corner, local);
+    const VoxelBlock* b = impl_->find(corner, local);
     if (!b || b->count[size_t(local)] == 0 || w <= 0) continue;
-    const float* s = b->log_sum.data() + size_t(local) * K_;
-    for (int k = 0; k < K_; ++k) L[size_t(k)] += w * s[k];
+    const int16_t* s = b->labels + size_t(local) * size_t(K_);
+    for (int k = 0; k < K_; ++k) L[size_t(k)] += w * s[k] * QuantisedLog::kStep;
     weight += w;
   }
   return weight;
@@ -326,7 +464,7 @@ std::vector<float> SemanticVolume::label_any_mesh(io::LabelledMesh& mesh,
         const Eigen::Vector3d f = p / vs - Eigen::Vector3d::Constant(0.5);
         const Eigen::Vector3i centre = f.array().round().cast<int>();
         double best = max_distance * max_distance;
-        const float* nearest = nullptr;
+        const int16_t* nearest = nullptr;
         for (int dz = -reach; dz <= reach; ++dz)
           for (int dy = -reach; dy <= reach; ++dy)
             for (int dx = -reach; dx <= reach; ++dx) {
@@ -335,13 +473,13 @@ std::vector<float> SemanticVolume::label_any_mesh(io::LabelledMesh& mesh,
                   ((v.cast<double>() + Eigen::Vector3d::Constant(0.5)) * vs - p).squaredNorm();
               if (d2 > best) continue;
               int local = 0;
-              const Block* b = impl_->find(v, local);
+              const VoxelBlock* b = impl_->find(v, local);
               if (!b || b->count[size_t(local)] == 0) continue;
               best = d2;
-              nearest = b->log_sum.data() + size_t(local) * K_;
+              nearest = b->labels + size_t(local) * size_t(K_);
             }
         if (!nearest) continue;
-        for (int k = 0; k < K_; ++k) L[size_t(k)] = nearest[k];
+        for (int k = 0; k < K_; ++k) L[size_t(k)] = nearest[k] * QuantisedLog::kStep;
       }
       const int best = int(std::max_element(L.begin(), L.end()) - L.begin());
       double z = 0;
@@ -356,8 +494,37 @@ std::vector<float> SemanticVolume::label_any_mesh(io::LabelledMesh& mesh,
   return posterior;
 }
 
+namespace {
+
+// The TSDF as an Open3D volume of 8^3-voxel units, for its marching cubes and points;
+// filled in key order, so that the same blocks give the same mesh.
+std::unique_ptr<integration::ScalableTSDFVolume> open3d_copy(const SemanticVolume::Impl& I,
+                                                             const VolumeOptions& o) {
+  auto volume = std::make_unique<integration::ScalableTSDFVolume>(
+      o.voxel_size, o.truncation, integration::TSDFVolumeColorType::NoColor, kBlock);
+  const double length = o.voxel_size * kBlock;
+  for (const int64_t key : I.sorted_keys()) {
+    const VoxelBlock& b = *I.blocks.at(key);
+    auto unit = std::make_shared<integration::UniformTSDFVolume>(
+        length, kBlock, o.truncation, integration::TSDFVolumeColorType::NoColor,
+        b.index.cast<double>() * length);
+    for (int i = 0; i < kBlockVoxels; ++i) {
+      const int x = i % kBlock, y = (i / kBlock) % kBlock, z = i / (kBlock * kBlock);
+      auto& voxel = unit->voxels_[size_t(unit->IndexOf(x, y, z))];
+      voxel.tsdf_ = b.tsdf[size_t(i)];
+      voxel.weight_ = b.weight[size_t(i)];
+    }
+    auto& slot = volume->volume_units_[b.index];
+    slot.volume_ = std::move(unit);
+    slot.index_ = b.index;
+  }
+  return volume;
+}
+
+}  // namespace
+
 io::LabelledMesh SemanticVolume::extract_mesh() const {
-  auto o3d = impl_->tsdf.ExtractTriangleMesh();
+  auto o3d = open3d_copy(*impl_, options_)->ExtractTriangleMesh();
   o3d->ComputeVertexNormals();
   io::LabelledMesh mesh;
   for (const auto& p : o3d->vertices_) mesh.positions.push_back(p.cast<float>());
@@ -368,7 +535,7 @@ io::LabelledMesh SemanticVolume::extract_mesh() const {
 }
 
 io::LabelledMesh SemanticVolume::extract_points() const {
-  auto o3d = impl_->tsdf.ExtractPointCloud();
+  auto o3d = open3d_copy(*impl_, options_)->ExtractPointCloud();
   io::LabelledMesh cloud;
   for (const auto& p : o3d->points_) cloud.positions.push_back(p.cast<float>());
   if (o3d->HasNormals())
@@ -380,9 +547,9 @@ io::LabelledMesh SemanticVolume::extract_points() const {
 std::vector<int64_t> SemanticVolume::class_voxels() const {
   std::vector<int64_t> counts(size_t(K_), 0);
   for (const auto& [key, b] : impl_->blocks)
-    for (int i = 0; i < kVoxels; ++i) {
+    for (int i = 0; i < kBlockVoxels; ++i) {
       if (!b->count[size_t(i)]) continue;
-      const float* s = b->log_sum.data() + size_t(i) * K_;
+      const int16_t* s = b->labels + size_t(i) * size_t(K_);
       ++counts[size_t(std::max_element(s, s + K_) - s)];
     }
   return counts;
@@ -390,12 +557,11 @@ std::vector<int64_t> SemanticVolume::class_voxels() const {
 
 VolumeStatistics SemanticVolume::statistics() const {
   VolumeStatistics s;
-  s.tsdf_units = int64_t(impl_->tsdf.volume_units_.size());
-  s.tsdf_voxels = s.tsdf_units * int64_t(kUnitResolution) * kUnitResolution * kUnitResolution;
-  s.tsdf_bytes = tsdf_bytes_of(s.tsdf_units);
-  s.label_blocks = int64_t(impl_->blocks.size());
+  s.tsdf_units = s.label_blocks = int64_t(impl_->blocks.size());
+  s.tsdf_voxels = s.tsdf_units * kBlockVoxels;
   for (const auto& [key, b] : impl_->blocks)
     for (const uint16_t c : b->count) s.label_voxels += c > 0;
+  s.tsdf_bytes = tsdf_bytes_of(s.tsdf_units, K_);
   s.label_bytes = label_bytes_of(s.label_blocks, K_);
   s.allocated_m3 = double(s.label_blocks) * std::pow(options_.voxel_size * kBlock, 3);
   return s;
@@ -404,56 +570,23 @@ VolumeStatistics SemanticVolume::statistics() const {
 VolumeStatistics SemanticVolume::predict_statistics(const std::vector<MapView>& views,
                                                     const VolumeOptions& o, int classes,
                                                     int64_t stop_above) {
-  std::unordered_set<int64_t> blocks, units;
-  const double vs = o.voxel_size, trunc = o.truncation;
-  const double block_size = vs * kBlock, unit_size = vs * kUnitResolution;
-  const int steps = int(std::ceil(2 * trunc / vs));
+  std::unordered_set<int64_t> blocks;
   auto bytes = [&] {
-    return label_bytes_of(int64_t(blocks.size()), classes) + tsdf_bytes_of(int64_t(units.size()));
+    return label_bytes_of(int64_t(blocks.size()), classes) +
+           tsdf_bytes_of(int64_t(blocks.size()), classes);
   };
-  auto sampled = [](int i, int n) { return i % kTouchStride == 0 || i == n - 1; };
   for (const auto& view : views) {
-    const auto& cam = view.camera;
+    if (bytes() > stop_above) break;
     const cv::Mat depth = depth_in_range(view.depth, o);
-    const Eigen::Isometry3d& T = view.T_world_camera;
-    for (int v = 0; v < depth.rows; ++v) {
-      if (bytes() > stop_above) break;
-      for (int u = 0; u < depth.cols; ++u) {
-        const float d = depth.at<float>(v, u);
-        if (d <= 0) continue;
-        const Eigen::Vector3d ray((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
-        if (sampled(v, depth.rows) && sampled(u, depth.cols))
-          for (int k = 0; k <= steps; ++k) {  // integrate's blocks
-            const double z = d - trunc + 2 * trunc * k / steps;
-            if (z <= 0) continue;
-            int64_t key;
-            const Eigen::Array3d b = ((T * (ray * z)).array() / block_size).floor();
-            if ((b.abs() < double(kKeyBias - 1)).all() && Impl::key_of(b.cast<int>(), key))
-              blocks.insert(key);
-          }
-        if (v % kUnitSamplingStride == 0 && u % kUnitSamplingStride == 0) {  // Open3D's units
-          const Eigen::Vector3d p = T * (ray * double(d));
-          const Eigen::Array3d lo = ((p.array() - trunc) / unit_size).floor(),
-                               hi = ((p.array() + trunc) / unit_size).floor();
-          if (!((lo.abs() < double(kKeyBias - 1)).all() && (hi.abs() < double(kKeyBias - 1)).all()))
-            continue;  // integrate names the point
-          for (int x = int(lo[0]); x <= int(hi[0]); ++x)
-            for (int y = int(lo[1]); y <= int(hi[1]); ++y)
-              for (int z = int(lo[2]); z <= int(hi[2]); ++z) {
-                int64_t key;
-                if (Impl::key_of({x, y, z}, key)) units.insert(key);
-              }
-        }
-      }
-    }
+    for (const int64_t key : touched_blocks(depth, view.camera, view.T_world_camera, o, ""))
+      blocks.insert(key);
   }
   VolumeStatistics s;
-  s.tsdf_units = int64_t(units.size());
-  s.tsdf_voxels = s.tsdf_units * int64_t(kUnitResolution) * kUnitResolution * kUnitResolution;
-  s.tsdf_bytes = tsdf_bytes_of(s.tsdf_units);
-  s.label_blocks = int64_t(blocks.size());
+  s.tsdf_units = s.label_blocks = int64_t(blocks.size());
+  s.tsdf_voxels = s.tsdf_units * kBlockVoxels;
+  s.tsdf_bytes = tsdf_bytes_of(s.tsdf_units, classes);
   s.label_bytes = label_bytes_of(s.label_blocks, classes);
-  s.allocated_m3 = double(s.label_blocks) * std::pow(block_size, 3);
+  s.allocated_m3 = double(s.label_blocks) * std::pow(o.voxel_size * kBlock, 3);
   return s;
 }
 

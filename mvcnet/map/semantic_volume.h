@@ -1,9 +1,13 @@
-// The semantic map: geometry as a sparse TSDF (Open3D's ScalableTSDFVolume, its
-// marching cubes and point extraction), semantics as per-voxel accumulated class
-// log-probabilities on the same voxel lattice: each view adds log p(c | view) to every
-// voxel within the truncation of its measured surface, once per view, so a voxel's
-// posterior is the normalised product of its views' probabilities (the Bayesian rule
-// SemanticFusion applies per surfel, with a uniform prior). Open3D stays inside the .cpp.
+// The semantic map: one sparse grid of 8^3-voxel blocks, allocated along each view's
+// truncation band, whose voxels hold the TSDF (Open3D's legacy rule: the distance along
+// the ray, truncated, averaged with weight 1 per view) and accumulated class
+// log-probabilities: each view adds log p(c | view) to every voxel within the truncation
+// of its measured surface, once per view, so a voxel's posterior is the normalised
+// product of its views' probabilities (the Bayesian rule SemanticFusion applies per
+// surfel, with a uniform prior). The log-probabilities are 16-bit (quantised_log.h: the
+// error bound), kept relative to the voxel's best class; TSDF and labels are written in
+// one pass. Marching cubes and point extraction are Open3D's, run on a copy of the TSDF.
+// ReferenceVolume (reference_volume.h) is the first implementation the tests compare with.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -30,15 +34,17 @@ struct MapView {
 };
 
 struct VolumeStatistics {
-  int64_t tsdf_units = 0, tsdf_voxels = 0;     // Open3D's volume units and their voxels
-  int64_t label_blocks = 0, label_voxels = 0;  // label blocks; voxels with an observation
+  int64_t tsdf_units = 0, tsdf_voxels = 0;     // blocks holding the TSDF and their voxels
+  int64_t label_blocks = 0, label_voxels = 0;  // blocks holding labels; voxels observed
   int64_t tsdf_bytes = 0, label_bytes = 0;     // memory held by each part
-  double allocated_m3 = 0;                     // volume of the label blocks
+  double allocated_m3 = 0;                     // volume of the blocks
 };
 
 // The accumulated evidence at one voxel.
 struct VoxelPosterior {
-  std::vector<double> log_probability;  // K summed log-probabilities (empty: never observed)
+  // K log-posteriors, log p(c | views) (empty: never observed). ReferenceVolume's are the
+  // unnormalised sums of the views' log-probabilities.
+  std::vector<double> log_probability;
   int observations = 0;
 };
 
@@ -48,8 +54,16 @@ cv::Mat depth_in_range(const cv::Mat& depth, const VolumeOptions& options);
 
 class SemanticVolume {
  public:
-  static constexpr int kBlock = 8;  // label blocks of 8^3 voxels
+  static constexpr int kBlock = 8;  // blocks of 8^3 voxels
   SemanticVolume(const VolumeOptions& options, int classes);
+  // A map saved by save(): its settings, classes and blocks, checked (volume_file.h).
+  static std::unique_ptr<SemanticVolume> load(const std::string& path,
+                                              std::vector<std::string>* class_names = nullptr,
+                                              std::vector<std::string>* views = nullptr);
+  // The whole map in one file, atomically (volume_file.h documents the format): its
+  // settings, `class_names` (K of them) and the names of the `views` integrated so far.
+  void save(const std::string& path, const std::vector<std::string>& class_names,
+            const std::vector<std::string>& views) const;
   ~SemanticVolume();
   SemanticVolume(const SemanticVolume&) = delete;
   SemanticVolume& operator=(const SemanticVolume&) = delete;
@@ -80,22 +94,22 @@ class SemanticVolume {
   std::vector<int64_t> class_voxels() const;
   VolumeStatistics statistics() const;
   // The statistics integrating `views` (probabilities unused) would end with, counted
-  // without allocating anything: the label blocks and Open3D units each view touches, by
-  // the same sampling as integrate (ours) and as Open3D's ScalableTSDFVolume (every 4th
-  // pixel, the units within the truncation of its point). Counting stops once the bytes
-  // pass `stop_above` (the result is then a lower bound above it).
+  // without allocating anything: the blocks each view touches, by integrate's own
+  // sampling. Counting stops once the bytes pass `stop_above` (the result is then a lower
+  // bound above it).
   static VolumeStatistics predict_statistics(const std::vector<MapView>& views,
                                              const VolumeOptions& options, int classes,
                                              int64_t stop_above = INT64_MAX);
   int classes() const { return K_; }
   const VolumeOptions& options() const { return options_; }
+  struct Impl;  // semantic_volume_impl.h: the blocks, shared with volume_file.cpp
 
  private:
+  void integrate_view(const MapView& view, const std::string& where, bool labels);
   void label_vertices(io::LabelledMesh& mesh) const;
   // The log-probabilities of the observed voxels among the eight around `position`,
   // summed with trilinear weights into L (K entries); returns the weights' sum (0: none).
   double neighbour_log_sum(const Eigen::Vector3f& position, std::vector<double>& L) const;
-  struct Impl;
   std::unique_ptr<Impl> impl_;
   VolumeOptions options_;
   int K_;

@@ -1,8 +1,11 @@
 // mvcnet-map's integration against Open3D's own colour TSDF integration, on the same
 // keyframes (a synthetic room at 320x240 with the sensor's noise, true poses): ms per
 // keyframe, mesh extraction, memory and memory per m^3 of the map's bounding box.
-//   ours            SemanticVolume: Open3D's ScalableTSDFVolume (no colour) + 13-class labels
-//   ours, TSDF part the same ScalableTSDFVolume alone (what the labels add is the difference)
+//   ours            SemanticVolume: TSDF + 13-class 16-bit labels in one block grid, one pass
+//   reference       ReferenceVolume, the first implementation: Open3D's ScalableTSDFVolume
+//                   (no colour) + float32 label blocks, two passes
+// and the share of the reference's mesh vertices that ours labels the same (each volume's
+// labels looked up at the reference mesh's vertices).
 //   Open3D legacy   ScalableTSDFVolume with RGB8 colour
 //   Open3D tensor   t::geometry::VoxelBlockGrid {tsdf, weight, color} on the CPU
 // Usage: mvcnet_bench_map [--threads N] [--keyframes N] [--reps N] [--json FILE]
@@ -18,6 +21,8 @@
 #include <open3d/t/geometry/TriangleMesh.h>
 #include <open3d/t/geometry/VoxelBlockGrid.h>
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -30,6 +35,7 @@
 #include "mvcnet/data/synth/dataset_writer.h"
 #include "mvcnet/data/synth/renderer.h"
 #include "mvcnet/data/synth/trajectory.h"
+#include "mvcnet/map/reference_volume.h"
 #include "mvcnet/map/semantic_volume.h"
 
 namespace {
@@ -52,6 +58,12 @@ struct Row {
 
 double ms_since(Clock::time_point t0) {
   return 1e3 * std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+double cpu_ms() {  // of every thread of the process
+  rusage u;
+  getrusage(RUSAGE_SELF, &u);
+  return 1e3 * (u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-3 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 double box_volume(const std::vector<Eigen::Vector3d>& points) {
@@ -82,11 +94,13 @@ open3d::geometry::RGBDImage legacy_rgbd(const Keyframe& k, const map::VolumeOpti
 int main(int argc, char** argv) {
   int threads = 2, keyframes = 30, reps = 3;
   std::string json;
+  bool only_ours = false;  // --only-ours 1: our integration alone (for profiling)
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--keyframes")) keyframes = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--reps")) reps = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--json")) json = argv[i + 1];
+    if (!std::strcmp(argv[i], "--only-ours")) only_ours = std::atoi(argv[i + 1]) != 0;
   }
   if (threads < 1 || keyframes < 1 || reps < 1) {
     std::fprintf(stderr, "mvcnet_bench_map: --threads, --keyframes and --reps must be positive\n");
@@ -118,8 +132,9 @@ int main(int argc, char** argv) {
       keyframes, W, H, o.voxel_size, o.truncation, threads, reps);
 
   std::vector<Row> rows(4);
+  int64_t agreement = 0, agreement_of = 0;  // reference mesh vertices labelled alike
   rows[0].name = "ours (TSDF + 13-class labels)";
-  rows[1].name = "ours, TSDF part (Open3D legacy, no colour)";
+  rows[1].name = "reference (Open3D TSDF + float labels)";
   rows[2].name = "Open3D ScalableTSDFVolume, RGB8 colour";
   rows[3].name = "Open3D VoxelBlockGrid (tensor, CPU), colour";
   // One untimed run of all four first: the first map a process builds pays the page faults
@@ -128,10 +143,12 @@ int main(int argc, char** argv) {
     const bool timed = rep >= 0;
     {  // ours
       map::SemanticVolume volume(o, K);
+      const double cpu0 = cpu_ms();
       const auto t0 = Clock::now();
       for (const auto& k : frames)
         volume.integrate({k.depth, camera, k.T, k.probabilities.data(), H, W}, "bench");
       if (timed) rows[0].ms_per_keyframe.push_back(ms_since(t0) / keyframes);
+      if (only_ours) std::printf("ours: %.2f ms of CPU per keyframe\n", (cpu_ms() - cpu0) / keyframes);
       const auto t1 = Clock::now();
       const auto mesh = volume.extract_mesh();
       if (timed) rows[0].extract_ms.push_back(ms_since(t1));
@@ -142,10 +159,39 @@ int main(int argc, char** argv) {
       for (const auto& p : mesh.positions) pts.push_back(p.cast<double>());
       rows[0].box_m3 = box_volume(pts);
     }
-    for (int r = 1; r <= 2; ++r) {  // Open3D legacy, without and with colour
+    if (only_ours) {
+      std::printf("ours %.2f ms per keyframe\n", rows[0].ms_per_keyframe.empty() ? 0.0 : rows[0].ms_per_keyframe.back());
+      continue;
+    }
+    {  // the reference implementation, and the labels' agreement with ours
+      map::ReferenceVolume volume(o, K);
+      const auto t0 = Clock::now();
+      for (const auto& k : frames)
+        volume.integrate({k.depth, camera, k.T, k.probabilities.data(), H, W}, "bench");
+      if (timed) rows[1].ms_per_keyframe.push_back(ms_since(t0) / keyframes);
+      const auto t1 = Clock::now();
+      const auto mesh = volume.extract_mesh();
+      if (timed) rows[1].extract_ms.push_back(ms_since(t1));
+      const auto s = volume.statistics();
+      rows[1].bytes = s.tsdf_bytes + s.label_bytes;
+      rows[1].vertices = int64_t(mesh.positions.size());
+      std::vector<Eigen::Vector3d> pts;
+      for (const auto& p : mesh.positions) pts.push_back(p.cast<double>());
+      rows[1].box_m3 = box_volume(pts);
+      if (!timed) {
+        map::SemanticVolume ours(o, K);
+        for (const auto& k : frames)
+          ours.integrate({k.depth, camera, k.T, k.probabilities.data(), H, W}, "bench");
+        auto a = mesh, b = mesh;
+        volume.label_any_mesh(a, o.voxel_size);
+        ours.label_any_mesh(b, o.voxel_size);
+        for (size_t i = 0; i < a.labels.size(); ++i)
+          if (a.labels[i] > 0) ++agreement_of, agreement += a.labels[i] == b.labels[i];
+      }
+    }
+    for (int r = 2; r <= 2; ++r) {  // Open3D legacy, with colour
       integration::ScalableTSDFVolume volume(o.voxel_size, o.truncation,
-                                             r == 1 ? integration::TSDFVolumeColorType::NoColor
-                                                    : integration::TSDFVolumeColorType::RGB8);
+                                             integration::TSDFVolumeColorType::RGB8);
       std::vector<open3d::geometry::RGBDImage> images;
       for (const auto& k : frames) images.push_back(legacy_rgbd(k, o));  // conversion not timed
       const auto t0 = Clock::now();
@@ -199,6 +245,7 @@ int main(int argc, char** argv) {
       rows[3].box_m3 = box_volume(mesh.vertices_);
     }
   }
+  if (only_ours) return 0;
   auto range = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
     char buf[64];
@@ -218,6 +265,8 @@ int main(int argc, char** argv) {
                 r.box_m3 > 0 ? r.bytes / 1e6 / r.box_m3 : 0.0);
   const double ratio_legacy = median(rows[0].ms_per_keyframe) / median(rows[2].ms_per_keyframe);
   const double ratio_tensor = median(rows[0].ms_per_keyframe) / median(rows[3].ms_per_keyframe);
+  std::printf("labels: ours equals the reference at %.2f%% of its %lld labelled vertices\n",
+              100.0 * agreement / std::max<int64_t>(agreement_of, 1), (long long)agreement_of);
   std::printf(
       "ours / Open3D legacy colour: %.2fx, ours / Open3D tensor colour: %.2fx (time per "
       "keyframe)\n",
@@ -236,7 +285,9 @@ int main(int argc, char** argv) {
       f << "], \"bytes\": " << r.bytes << ", \"vertices\": " << r.vertices
         << ", \"bounding_box_m3\": " << r.box_m3 << "}";
     }
-    f << "], \"ratio_to_open3d_legacy_colour\": " << ratio_legacy
+    f << "], \"label_agreement_with_reference\": "
+      << double(agreement) / double(std::max<int64_t>(agreement_of, 1))
+      << ", \"ratio_to_open3d_legacy_colour\": " << ratio_legacy
       << ", \"ratio_to_open3d_tensor_colour\": " << ratio_tensor << "}\n";
   }
   return 0;

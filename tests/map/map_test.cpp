@@ -32,6 +32,7 @@
 #include "mvcnet/map/build_map.h"
 #include "mvcnet/map/map_scores.h"
 #include "mvcnet/map/memory_estimate.h"
+#include "mvcnet/map/quantised_log.h"
 #include "mvcnet/map/semantic_volume.h"
 
 namespace mvcnet {
@@ -273,15 +274,17 @@ TEST(SemanticVolumeTest, ContradictingViewsResolveByTheBayesianRule) {
   const double z = bed + books + 11 * other;
   const auto post = volume.posterior(volume.voxel_of({0.0, 0.0, 1.005}));
   ASSERT_EQ(post.observations, 2);
-  EXPECT_NEAR(post.log_probability[0], std::log(bed), 1e-5);
-  EXPECT_NEAR(post.log_probability[1], std::log(books), 1e-5);
-  EXPECT_NEAR(post.log_probability[5], std::log(other), 1e-5);
+  // Within the 16-bit log-probabilities' bound for two views (quantised_log.h).
+  const double tol = 2 * 2 * map::QuantisedLog::kErrorPerView;
+  EXPECT_NEAR(post.log_probability[0], std::log(bed / z), tol);
+  EXPECT_NEAR(post.log_probability[1], std::log(books / z), tol);
+  EXPECT_NEAR(post.log_probability[5], std::log(other / z), tol);
   auto mesh = volume.extract_mesh();
   ASSERT_GT(mesh.positions.size(), 100u);
   for (size_t i = 0; i < mesh.positions.size(); ++i) {
     EXPECT_NEAR(mesh.positions[i].z(), 1.0, 1e-4);
     ASSERT_EQ(mesh.labels[i], 1) << i;
-    ASSERT_NEAR(mesh.confidence[i], bed / z, 1e-4) << i;
+    ASSERT_NEAR(mesh.confidence[i], bed / z, tol) << i;
   }
   // One more view for books turns it: 0.7 (0.4/12)^2 against 0.3/12 0.6^2.
   volume.integrate({depth, camera, T, says_books.data(), 48, 64}, "books again");
@@ -289,7 +292,7 @@ TEST(SemanticVolumeTest, ContradictingViewsResolveByTheBayesianRule) {
   const double bed3 = bed * 0.4 / 12, books3 = books * 0.6, other3 = other * 0.4 / 12;
   for (size_t i = 0; i < mesh.positions.size(); ++i) {
     ASSERT_EQ(mesh.labels[i], 2) << i;
-    ASSERT_NEAR(mesh.confidence[i], books3 / (bed3 + books3 + 11 * other3), 1e-4) << i;
+    ASSERT_NEAR(mesh.confidence[i], books3 / (bed3 + books3 + 11 * other3), 1.5 * tol) << i;
   }
   // The surface faces the camera: every triangle winds counter-clockwise seen from it.
   for (const auto& t : mesh.triangles) {
@@ -331,10 +334,12 @@ TEST(SemanticVolumeTest, AnyMeshIsLabelledByItsNeighboursOrTheNearestObservedVox
   const auto posterior = volume.label_any_mesh(near, 0.05);
   ASSERT_EQ(posterior.size(), size_t(3 * K));
   EXPECT_EQ(near.labels, (std::vector<int32_t>{1, 1, 0}));
-  EXPECT_NEAR(posterior[0], 0.7, 1e-5);  // one view: its probabilities
-  EXPECT_NEAR(posterior[1], 0.3 / 12, 1e-5);
-  EXPECT_NEAR(posterior[size_t(K)], 0.7, 1e-5);  // the nearest voxel's
-  EXPECT_NEAR(near.confidence[1], 0.7, 1e-5);
+  // One view: its probabilities, within the 16-bit log-probabilities' bound.
+  const double tol = 2 * map::QuantisedLog::kErrorPerView;
+  EXPECT_NEAR(posterior[0], 0.7, tol * 0.7);
+  EXPECT_NEAR(posterior[1], 0.3 / 12, tol * 0.3 / 12);
+  EXPECT_NEAR(posterior[size_t(K)], 0.7, tol * 0.7);  // the nearest voxel's
+  EXPECT_NEAR(near.confidence[1], 0.7, tol * 0.7);
   for (int k = 0; k < K; ++k) EXPECT_EQ(posterior[size_t(2 * K + k)], 0.f);
   auto strict = points;  // 3 cm: the second point has no observed voxel that close
   volume.label_any_mesh(strict, 0.03);
@@ -505,7 +510,9 @@ TEST_F(BuildMapTest, LabelMeshWritesTheBenchmarksFilesForAnyMesh) {
     }
   }
   EXPECT_EQ(differ, 0) << "of " << labels.size() - unlabelled << " labelled vertices";
-  EXPECT_GT(filled, 0) << "of " << unlabelled << " the map leaves unlabelled";
+  // The map's TSDF and labels share their blocks, so its own vertices all have an
+  // observed neighbour; where one has none, the nearest voxel's label fills it.
+  if (unlabelled > 0) EXPECT_GT(filled, 0) << "of " << unlabelled << " the map leaves unlabelled";
   const auto p = io::read_npy_floats(o.out + "/vertex_probabilities/scene_000.npy");
   EXPECT_EQ(p.shape, (std::vector<int64_t>{int64_t(own.positions.size()), 13}));
   for (size_t i = 0; i < labels.size(); i += 7) {
