@@ -8,11 +8,12 @@
 # (single view) and MVCNet-MaxPool from the start to convergence on the validation rooms;
 # fuse up to 50 views into every test keyframe, evaluate the three networks (single
 # view, fused, multi-view consistency) and print the table; then build the semantic 3D
-# map of the first test room from each fine-tuned model's single-view and fused
-# probabilities (tracked poses, and the true ones for MVCNet-MaxPool's fused map), score
-# the maps and print their table. Everything goes to runs/demo/ (replaced on every run).
-# 629 s on 2 CPU cores after the build (2026-12-18, ba73fb4); scripts/study.sh runs the full
-# comparison.
+# map of every test room from each fine-tuned model's single-view and fused
+# probabilities (tracked poses, and the true ones for MVCNet-MaxPool), score the maps
+# (and the keyframe vote, the 3D baseline without fusion) on the rooms' true meshes by
+# the ScanNet 3D benchmark's rules, and print their tables. Everything goes to runs/demo/
+# (replaced on every run). 629 s on 2 CPU cores after the build (2026-12-18, ba73fb4,
+# one room mapped); scripts/study.sh runs the full comparison.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${BUILD_DIR:-build}"
@@ -54,8 +55,10 @@ for model in start fusenet_sf3 mvcnet_maxpool; do
     "$bin/mvcnet-train" --config "configs/demo/$model.yaml"
   fi
   stamp "fusing up to 50 views into every test keyframe ($model)"
+  probabilities=()  # the mapped models keep their class probabilities for mvcnet-map
+  [ "$model" = start ] || probabilities=(--probabilities)
   "$bin/mvcnet-fuse" --model "$out/$model/model.pt" --sequences "$out/track" --split test \
-    --out "$out/$model/fused" --views 50
+    --out "$out/$model/fused" --views 50 "${probabilities[@]}"
   stamp "evaluating ($model)"
   case $model in
     start) name="starting network" ;;
@@ -69,42 +72,60 @@ done
 
 stamp "results (test keyframes of the 32 unseen rooms, 13 classes, %)"
 "$bin/mvcnet-eval" --compare "${reports[@]}" --out "$out/results"
-room=$(sed -n 's/^test: \[\([^],]*\).*/\1/p' "$out/synth/splits.yaml")
-[ -n "$room" ] || { echo "demo: no test room in $out/synth/splits.yaml" >&2; exit 1; }
-stamp "the semantic 3D map of test room $room (mvcnet-map, configs/map.yaml)"
+stamp "the semantic 3D maps of the 32 test rooms (mvcnet-map --split test, configs/map.yaml)"
 map_rows=()
-map_run() {  # name, fused folder, sequences, source, out
-  "$bin/mvcnet-map" --config configs/map.yaml --fused "$2" --sequences "$3" --source "$4" \
-    --out "$5" --evaluate
-  map_rows+=("$(tail -n 1 "$5/scores.md" | sed "s/^|/| $1 |/")")
+bench_rows=()
+map_run() {  # name, sequences, source, out
+  "$bin/mvcnet-map" --config configs/map.yaml --fused "$out/$model/fused" --sequences "$2" \
+    --split test --source "$3" --out "$4" --evaluate --no-progress >"$4.log" 2>&1 ||
+    { cat "$4.log"; exit 1; }
+  map_rows+=("$(tail -n 1 "$4/scores.md" | sed "s/^|/| $1 |/")")
+  while IFS= read -r row; do bench_rows+=("$(echo "$row" | sed "s/^|/| $1 |/")"); done \
+    < <(tail -n 2 "$4/benchmark.md")
 }
 for model in fusenet_sf3 mvcnet_maxpool; do
   name=$([ "$model" = fusenet_sf3 ] && echo FuseNet-SF3 || echo MVCNet-MaxPool)
-  "$bin/mvcnet-fuse" --model "$out/$model/model.pt" --sequences "$out/track/$room" \
-    --out "$out/$model/room_fused" --views 50 --probabilities
   for source in single fused; do
-    map_run "$name" "$out/$model/room_fused" "$out/track/$room" "$source" "$out/$model/map_$source"
+    map_run "$name" "$out/track" "$source" "$out/$model/map_$source"
   done
 done
+model=mvcnet_maxpool
 for source in single fused; do  # the same probabilities, integrated with the true poses
-  map_run MVCNet-MaxPool "$out/mvcnet_maxpool/room_fused" "$out/synth/$room" "$source" \
-    "$out/mvcnet_maxpool/map_${source}_true_poses"
+  map_run MVCNet-MaxPool "$out/synth" "$source" "$out/mvcnet_maxpool/map_${source}_true_poses"
 done
-cp "$out/mvcnet_maxpool/map_fused/map.png" "$out/map.png"
+room=$(sed -n 's/^test: \[\([^],]*\).*/\1/p' "$out/synth/splits.yaml")
+cp "$out/mvcnet_maxpool/map_fused/$room/map.png" "$out/map.png"
+stamp "the map tables"
+commit=$(git rev-parse --short HEAD 2>/dev/null || echo unknown)
 {
+  echo "Command: bash scripts/demo.sh. Date: $(date -u +%F). Commit: $commit."
+  echo "The 32 test rooms; map scores over all of them (the row 'all' of each scores.md)."
+  echo
   head -n 2 "$out/mvcnet_maxpool/map_fused_true_poses/scores.md" |
     sed '1s/^|/| model |/; 2s/^|/|---|/'
   printf '%s\n' "${map_rows[@]}"
+  echo
+  echo "ScanNet 3D benchmark rules: the true meshes' vertices (mesh_dense.ply), one confusion"
+  echo "matrix over the 32 rooms, IoU (%); 'keyframe vote': each vertex labelled by the most"
+  echo "keyframes' own labels where they see it."
+  echo
+  head -n 2 "$out/mvcnet_maxpool/map_fused_true_poses/benchmark.md" |
+    sed '1s/^|/| model |/; 2s/^|/|---|/'
+  printf '%s\n' "${bench_rows[@]}"
 } >"$out/map_results.md"
 echo
 cat "$out/map_results.md"
+echo
+echo "mvcnet-eval on the files the map wrote (MVCNet-MaxPool, fused, tracked poses):"
+"$bin/mvcnet-eval" --vertex-pred "$out/mvcnet_maxpool/map_fused/vertex_labels" \
+  --vertex-gt "$out/mvcnet_maxpool/map_fused/vertex_labels_gt" | sed -n '3,5p'
 
 cat <<EOT
 
 Pictures: $out/synth/preview.png (the data), $out/<model>/curves.png (training),
 $out/<model>/fused/color/ (single-view, fused and ground-truth labels in the paper's
 colours), $out/<model>/eval/errors/ and confusion_*.png, $out/results/comparison.png (the table),
-$out/<model>/map_{single,fused}/map.png (the 3D map; map.ply opens in MeshLab/Open3D);
+$out/<model>/map_{single,fused}/<room>/map.png (the 3D maps; map.ply opens in MeshLab/Open3D);
 tables: $out/results/comparison.md, $out/map_results.md and $out/<model>/eval/report.md. Consistency: the share of
 keyframe pixels labelled as the network labels the same surface point in the fused views.
 Total: $(( $(date +%s) - start )) s.

@@ -6,7 +6,9 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <optional>
 #include <stdexcept>
 
 #include "mvcnet/data/splits.h"
@@ -42,8 +44,10 @@ struct Keyframe {
   io::Sequence sequence;
 };
 
-// The sequences of one scene (the dataset folder their images are in).
-std::vector<Keyframe> scene_keyframes(const BuildMapOptions& o, std::string& scene) {
+using SceneKeyframes = std::map<std::string, std::vector<Keyframe>>;
+
+// The sequences by scene (the dataset folder their images are in).
+SceneKeyframes collect_scenes(const BuildMapOptions& o) {
   const auto files = data::split_sequence_files(o.sequences, o.split);
   if (files.empty())
     throw std::runtime_error(o.split.empty() ? "--sequences: no sequence files found"
@@ -51,7 +55,7 @@ std::vector<Keyframe> scene_keyframes(const BuildMapOptions& o, std::string& sce
                                                    o.split + " found");
   // Scenes by their dataset folder (its full path: two worlds may both have a scene_000),
   // named by the folder's name.
-  std::map<std::string, std::vector<Keyframe>> by_scene;
+  SceneKeyframes by_scene;
   std::map<std::string, std::string> folder_of, file_of;
   for (const auto& f : files) {
     auto sequence = io::read_sequence(f);
@@ -69,25 +73,69 @@ std::vector<Keyframe> scene_keyframes(const BuildMapOptions& o, std::string& sce
                                " and " + dir.string() + "), each its own world frame: map one");
     by_scene[name].push_back(std::move(k));
   }
+  if (!o.scene.empty() && !by_scene.count(o.scene)) {
+    std::string names;
+    for (const auto& [n, _] : by_scene) names += " " + n;
+    throw std::runtime_error("--scene " + o.scene + ": not among the sequences' scenes:" + names);
+  }
+  return by_scene;
+}
+
+// The sequences of one scene: o.scene, or the only one.
+std::vector<Keyframe> scene_keyframes(const BuildMapOptions& o, std::string& scene) {
+  SceneKeyframes by_scene = collect_scenes(o);
   if (!o.scene.empty()) {
-    const auto it = by_scene.find(o.scene);
-    if (it == by_scene.end()) {
-      std::string names;
-      for (const auto& [n, _] : by_scene) names += " " + n;
-      throw std::runtime_error("--scene " + o.scene + ": not among the sequences' scenes:" + names);
-    }
     scene = o.scene;
-    return it->second;
+    return std::move(by_scene[o.scene]);
   }
   if (by_scene.size() > 1) {
     std::string names;
     for (const auto& [n, _] : by_scene) names += " " + n;
     throw std::runtime_error(
         "--sequences: the sequence files come from " + std::to_string(by_scene.size()) +
-        " scenes, each its own world frame (mvcnet-map maps one): name one with --scene:" + names);
+        " scenes, each its own world frame (one map is one scene): name one with --scene, or "
+        "map each (mvcnet-map does, into OUT/<scene>/):" +
+        names);
   }
   scene = by_scene.begin()->first;
-  return by_scene.begin()->second;
+  return std::move(by_scene.begin()->second);
+}
+
+// A frame of the sequence files other than a keyframe, for its depth (map.geometry
+// all_frames, evaluate.scanned): each timestamp once, from the sequence whose keyframe
+// is nearest (the smallest |offset|; the first file of equals), never a keyframe itself.
+struct OtherFrame {
+  double timestamp = 0;
+  std::string where;  // "<sequence file>: frame <timestamp>"
+  DepthView view;
+};
+
+std::vector<OtherFrame> other_frames(const std::vector<Keyframe>& keys) {
+  std::map<std::string, std::pair<size_t, size_t>> chosen;  // timestamp -> (key, frame)
+  std::map<std::string, bool> keyframe_times;
+  for (const auto& k : keys) keyframe_times[io::format_timestamp(k.sequence.keyframe_timestamp)];
+  for (size_t ki = 0; ki < keys.size(); ++ki) {
+    const auto& frames = keys[ki].sequence.frames;
+    for (size_t fi = 0; fi < frames.size(); ++fi) {
+      const std::string ts = io::format_timestamp(frames[fi].timestamp);
+      if (keyframe_times.count(ts)) continue;
+      const auto [it, fresh] = chosen.emplace(ts, std::pair{ki, fi});
+      if (!fresh && std::abs(frames[fi].offset) <
+                        std::abs(keys[it->second.first].sequence.frames[it->second.second].offset))
+        it->second = {ki, fi};
+    }
+  }
+  std::vector<OtherFrame> out;
+  for (const auto& [ts, at] : chosen) {
+    const auto& k = keys[at.first];
+    const auto& s = k.sequence;
+    const auto& f = s.frames[at.second];
+    cv::Mat depth = io::read_depth(s.path(f.depth), s.depth_scale);
+    io::expect_size(depth, int(s.camera.width), int(s.camera.height), s.path(f.depth));
+    const Eigen::Isometry3d T(io::keyframe_world_pose(s, k.file) * f.T_key_frame);
+    out.push_back({f.timestamp, k.file + ": frame " + ts, {depth, s.camera, T}});
+  }
+  return out;
 }
 
 std::string probability_file(const BuildMapOptions& o, const std::string& name);
@@ -102,10 +150,22 @@ std::string gigabytes(int64_t bytes) {
   return b;
 }
 
+// What integrating the keyframes (labels and depth) and `others` (depth only) will take,
+// counted over all of them: exact where the depth-only frames allocate what a keyframe
+// would, an upper bound where they allocate no label blocks.
+MemoryEstimate estimate_memory(const std::vector<DepthView>& keyframes,
+                               const std::vector<DepthView>& others, const VolumeOptions& v,
+                               int classes, int64_t stop_above) {
+  if (others.empty()) return estimate_map_memory(keyframes, v, classes, stop_above);
+  std::vector<DepthView> all = keyframes;
+  all.insert(all.end(), others.begin(), others.end());
+  return estimate_map_memory(all, v, classes, stop_above);
+}
+
 // Refuses a map that would not fit in memory (map.voxel_size is a cube law), naming the
 // estimate, the bound and the key, and the voxel size that would fit.
-void check_memory(const std::vector<DepthView>& views, const BuildMapOptions& o,
-                  const std::vector<Keyframe>& keys) {
+void check_memory(const std::vector<DepthView>& views, const std::vector<DepthView>& others,
+                  const BuildMapOptions& o, const std::vector<Keyframe>& keys) {
   int classes = 13;  // the class count only scales the label part; the first file's if readable
   const std::string first = probability_file(o, keys.front().name);
   if (fs::is_regular_file(first)) try {
@@ -119,7 +179,7 @@ void check_memory(const std::vector<DepthView>& views, const BuildMapOptions& o,
     available = int64_t(o.map.max_memory_gb * 1e9);
     bound = "map.max_memory_gb";
   }
-  const auto e = estimate_map_memory(views, o.map.volume, classes, available);
+  const auto e = estimate_memory(views, others, o.map.volume, classes, available);
   if (e.bytes <= available) {
     spdlog::info("the map will take about {} ({} label blocks, {} TSDF units); {} available",
                  gigabytes(e.bytes), e.label_blocks, e.tsdf_units, gigabytes(available));
@@ -127,13 +187,15 @@ void check_memory(const std::vector<DepthView>& views, const BuildMapOptions& o,
   }
   VolumeOptions larger = o.map.volume;
   while (larger.voxel_size < 1 &&
-         estimate_map_memory(views, larger, classes, available).bytes > available) {
+         estimate_memory(views, others, larger, classes, available).bytes > available) {
     larger.voxel_size *= 1.25;
     larger.truncation = std::max(larger.truncation, larger.voxel_size);
   }
   throw std::runtime_error(
       "map.voxel_size=" + std::to_string(o.map.volume.voxel_size) + ": the map of " +
-      std::to_string(keys.size()) + " keyframes would take more than " + gigabytes(e.bytes) +
+      std::to_string(keys.size()) + " keyframes" +
+      (others.empty() ? std::string() : " and " + std::to_string(others.size()) + " other frames") +
+      " would take more than " + gigabytes(e.bytes) +
       " (counted up to the bound: " + std::to_string(e.label_blocks) + " label blocks, " +
       std::to_string(e.tsdf_units) + " TSDF units), more than the " + gigabytes(available) +
       " available (" + bound + "); map.voxel_size " + std::to_string(larger.voxel_size) +
@@ -208,38 +270,98 @@ std::vector<double> class_areas(const io::LabelledMesh& m, int classes) {
   return area;
 }
 
-// The true pose of each keyframe from the dataset's groundtruth.txt, where it has one.
-std::vector<std::optional<Eigen::Isometry3d>> true_keyframe_poses(
-    const std::vector<Keyframe>& keys) {
-  std::vector<std::optional<Eigen::Isometry3d>> out(keys.size());
-  const std::string dir = keys.front().sequence.dataset_dir;
+// The true pose at each timestamp from the dataset's groundtruth.txt, where it has one.
+std::vector<std::optional<Eigen::Isometry3d>> true_poses_at(const std::string& dir,
+                                                            const std::vector<double>& times) {
+  std::vector<std::optional<Eigen::Isometry3d>> out(times.size());
   if (!fs::exists(fs::path(dir) / "groundtruth.txt")) return out;
   const auto d = data::read_tum_dataset(dir);
-  for (size_t i = 0; i < keys.size(); ++i)
-    for (const auto& f : d.frames)
-      if (std::abs(f.rgb_time - keys[i].sequence.keyframe_timestamp) < 1e-4 && f.T_world_cam)
-        out[i] = *f.T_world_cam;
+  std::map<std::string, Eigen::Isometry3d> by_time;
+  for (const auto& f : d.frames)
+    if (f.T_world_cam) by_time.emplace(io::format_timestamp(f.rgb_time), *f.T_world_cam);
+  for (size_t i = 0; i < times.size(); ++i) {
+    const auto it = by_time.find(io::format_timestamp(times[i]));
+    if (it != by_time.end()) {
+      out[i] = it->second;
+      continue;
+    }
+    for (const auto& f : d.frames)  // within 0.1 ms, as the keyframes were matched before
+      if (std::abs(f.rgb_time - times[i]) < 1e-4 && f.T_world_cam) out[i] = *f.T_world_cam;
+  }
   return out;
+}
+
+std::vector<std::optional<Eigen::Isometry3d>> true_keyframe_poses(
+    const std::vector<Keyframe>& keys) {
+  std::vector<double> times;
+  for (const auto& k : keys) times.push_back(k.sequence.keyframe_timestamp);
+  return true_poses_at(keys.front().sequence.dataset_dir, times);
+}
+
+// The true mesh whose vertices the ScanNet benchmark's rules score: labels 0..classes.
+io::LabelledMesh read_dense_truth(const std::string& path, int classes) {
+  io::LabelledMesh m = io::read_ply(path);
+  if (m.positions.empty() || m.labels.size() != m.positions.size())
+    throw std::runtime_error(path + ": no labelled vertices (a PLY without 'label'?)");
+  for (size_t i = 0; i < m.labels.size(); ++i)
+    if (m.labels[i] < 0)
+      throw std::runtime_error(path + ": vertex " + std::to_string(i) + " has label " +
+                               std::to_string(m.labels[i]) + " (0 = void, 1.." +
+                               std::to_string(classes) + ")");
+  return m;
+}
+
+std::string read_file_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot be read");
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+io::Json benchmark_json(const VertexBenchmark& b, const std::vector<std::string>& names) {
+  auto map = eval::vertex_scores_json(b.map(), names);
+  map.set("labelled_vertices", b.map_labelled);
+  auto vote = eval::vertex_scores_json(b.vote(), names);
+  vote.set("labelled_vertices", b.vote_labelled);
+  return io::Json::object()
+      .set("evaluated_vertices", b.vertices - b.ignored)
+      .set("map", map)
+      .set("keyframe_vote", vote)
+      .set("confusion_map", b.map_counts)
+      .set("confusion_keyframe_vote", b.vote_counts);
 }
 
 }  // namespace
 
-BuildMapSummary build_map(const BuildMapOptions& o) {
+namespace {
+
+// One scene's map into o.out.
+BuildMapSummary map_scene(const BuildMapOptions& o, const std::string& scene,
+                          const std::vector<Keyframe>& keys) {
   const auto t_start = Clock::now();
   BuildMapSummary summary;
-  const auto keys = scene_keyframes(o, summary.scene);
+  summary.scene = scene;
+  summary.geometry = o.map.geometry;
   summary.keyframes = int(keys.size());
+  const fs::path dense_truth = fs::path(keys.front().sequence.dataset_dir) / "mesh_dense.ply";
+  const bool benchmark = o.evaluate && fs::exists(dense_truth);
+  if (benchmark && !o.label_mesh.empty())
+    throw std::runtime_error(
+        "--label-mesh " + o.label_mesh + " and --evaluate's true mesh " + dense_truth.string() +
+        " would both write vertex_labels/" + scene +
+        ".txt: label another mesh without --evaluate, or score the true one without "
+        "--label-mesh");
   summary.poses = "true";
   for (const auto& k : keys)
     for (const auto& f : k.sequence.frames)
       if (f.quality.source != "groundtruth") summary.poses = "tracked";
   fs::create_directories(o.out);
-  spdlog::info("mapping {}: {} keyframes, {} probabilities, {} m voxels", summary.scene,
-               keys.size(), o.map.source, o.map.volume.voxel_size);
+  spdlog::info("mapping {}: {} keyframes, {} probabilities, {} m voxels, geometry from {}",
+               summary.scene, keys.size(), o.map.source, o.map.volume.voxel_size,
+               o.map.geometry == "all_frames" ? "every frame" : "the keyframes");
 
   std::unique_ptr<SemanticVolume> volume;
   std::vector<std::string> class_names;
-  std::vector<LabelledView> views;
+  std::vector<LabelledView> views, vote_views;
   Eigen::Vector3d up_sum = Eigen::Vector3d::Zero(), eye_sum = Eigen::Vector3d::Zero();
   double integrate_seconds = 0;
   // A stopped mvcnet-fuse's folder holds some keyframes' probabilities: refused, as
@@ -259,8 +381,16 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
           std::to_string(int(kMaxMapExtent)) + " m (float coordinates: 1 mm steps there)");
     depth_views.push_back({depth, s.camera, T});
   }
-  check_memory(depth_views, o, keys);
-  io::Progress progress("mvcnet-map", int64_t(keys.size()), "keyframes", o.progress);
+  // The other frames' depth: integrated (all_frames) or for the scanned completeness.
+  const bool all_frames = o.map.geometry == "all_frames";
+  std::vector<OtherFrame> others;
+  if (all_frames || (o.evaluate && o.map.evaluate.scanned)) others = other_frames(keys);
+  std::vector<DepthView> other_views;
+  if (all_frames)
+    for (const auto& f : others) other_views.push_back(f.view);
+  check_memory(depth_views, other_views, o, keys);
+  io::Progress progress("mvcnet-map", int64_t(keys.size() + other_views.size()), "frames",
+                        o.progress);
   for (size_t ki = 0; ki < keys.size(); ++ki) {
     const auto& k = keys[ki];
     const auto& s = k.sequence;
@@ -308,6 +438,12 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
     }
     integrate_seconds += seconds_since(t0);
     view.depth = depth_in_range(view.depth, o.map.volume);  // the scores see what was mapped
+    if (benchmark) {  // the keyframe vote's labels: this keyframe's own argmax
+      LabelledView vote = view;
+      vote.labels = argmax_labels(probs.values.data(), probs.shape[0], probs.shape[1],
+                                  probs.shape[2], int(s.camera.width), int(s.camera.height));
+      vote_views.push_back(vote);
+    }
     if (o.evaluate && !s.keyframe_labels.empty()) {
       view.labels = io::read_labels(s.path(s.keyframe_labels));
       io::expect_size(view.labels, int(s.camera.width), int(s.camera.height),
@@ -318,6 +454,31 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
     eye_sum += T.translation();
     progress.advance(1, k.name);
   }
+  // The other frames' depth, into the TSDF alone (the label voxels are the keyframes').
+  for (size_t i = 0; i < other_views.size(); ++i) {
+    const auto& v = other_views[i];
+    const Eigen::Isometry3d& T = v.T_world_camera;
+    if (!(T.translation().norm() <= kMaxMapExtent))
+      throw std::runtime_error(others[i].where +
+                               ": its pose T_world_key T_key_frame puts the "
+                               "camera " +
+                               std::to_string(T.translation().norm()) +
+                               " m from the world origin; a map reaches " +
+                               std::to_string(int(kMaxMapExtent)) + " m");
+    const auto t0 = Clock::now();
+    try {
+      volume->integrate_depth({v.depth, v.camera, T}, others[i].where);
+    } catch (const std::bad_alloc&) {
+      throw std::runtime_error("map.voxel_size=" + std::to_string(o.map.volume.voxel_size) +
+                               ": out of memory integrating the depth of " + others[i].where +
+                               "; use a larger map.voxel_size or map.geometry keyframes");
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(e.what());
+    }
+    integrate_seconds += seconds_since(t0);
+    progress.advance(1, others[i].where);
+  }
+  summary.depth_frames = int(other_views.size());
   progress.finish();
 
   const auto t_extract = Clock::now();
@@ -376,8 +537,10 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
           .set("provenance", io::provenance_json())
           .set("scene", summary.scene)
           .set("source", o.map.source)
+          .set("geometry", o.map.geometry)
           .set("fused", o.fused)
           .set("keyframes", int64_t(keys.size()))
+          .set("depth_only_frames", int64_t(other_views.size()))
           .set("sequence_files", files)
           .set("volume", volume_json(stats, box_m3))
           .set("mesh", io::Json::object()
@@ -391,6 +554,8 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
           .set("time_s", io::Json::object()
                              .set("integration", integrate_seconds)
                              .set("ms_per_keyframe", summary.ms_per_keyframe)
+                             .set("ms_per_frame", 1e3 * integrate_seconds /
+                                                      double(keys.size() + other_views.size()))
                              .set("extraction", extract_seconds))
           .set("class_band_volumes_m3", volumes)
           .set("class_areas_m2", area_json);
@@ -409,6 +574,7 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
       summary.evaluated_views = true;
       summary.view_accuracy = v.scores.pixel_accuracy;
       summary.view_miou = v.scores.mean_iou;
+      summary.view_counts = v.counts;
     }
     evaluation.set("against_views", io::Json::object()
                                         .set("vertices", v.vertices)
@@ -440,10 +606,22 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
           tv.T_world_camera = *truth_poses[i];
           true_views.push_back(tv);
         }
+      // evaluate.scanned: the surface every frame of the sequence files sees, at its true pose.
+      std::vector<LabelledView> scanned = true_views;
+      if (o.map.evaluate.scanned) {
+        std::vector<double> times;
+        for (const auto& f : others) times.push_back(f.timestamp);
+        const auto poses = true_poses_at(keys.front().sequence.dataset_dir, times);
+        for (size_t i = 0; i < others.size(); ++i)
+          if (poses[i])
+            scanned.push_back({depth_in_range(others[i].view.depth, o.map.volume), cv::Mat(),
+                               others[i].view.camera, *poses[i]});
+      }
       SurfaceScores s;
       try {
         s = score_against_surface(aligned, io::read_ply(truth_file.string()), true_views,
-                                  volume->classes(), o.map.evaluate);
+                                  volume->classes(), o.map.evaluate,
+                                  o.map.evaluate.scanned ? &scanned : nullptr);
       } catch (const std::invalid_argument& e) {
         throw std::runtime_error(truth_file.string() + ": " + e.what());
       }
@@ -453,50 +631,360 @@ BuildMapSummary build_map(const BuildMapOptions& o) {
       summary.completeness = s.completeness;
       summary.surface_accuracy = s.labels.pixel_accuracy;
       summary.surface_miou = s.labels.mean_iou;
+      summary.surface_counts = s.label_counts;
+      summary.evaluated_scanned = o.map.evaluate.scanned;
+      summary.completeness_scanned = s.completeness_scanned;
       const Eigen::AngleAxisd r(align.linear());
-      evaluation.set("against_surface",
-                     io::Json::object()
-                         .set("truth", truth_file.string())
-                         .set("alignment", io::Json::object()
-                                               .set("translation_m", align.translation().norm())
-                                               .set("rotation_deg", r.angle() * 180 / M_PI)
-                                               .set("T_true_map", row_major(align.matrix())))
-                         .set("mean_distance_m", s.mean_distance)
-                         .set("median_distance_m", s.median_distance)
-                         .set("completeness", s.completeness)
-                         .set("samples_seen", s.samples_seen)
-                         .set("vertices_on_surface", s.vertices_on_surface)
-                         .set("labels", eval::scores_json(s.labels, class_names)));
+      auto surface = io::Json::object();
+      surface.set("truth", truth_file.string())
+          .set("alignment", io::Json::object()
+                                .set("translation_m", align.translation().norm())
+                                .set("rotation_deg", r.angle() * 180 / M_PI)
+                                .set("T_true_map", row_major(align.matrix())))
+          .set("mean_distance_m", s.mean_distance)
+          .set("median_distance_m", s.median_distance)
+          .set("completeness", s.completeness)
+          .set("samples_seen", s.samples_seen)
+          .set("vertices_on_surface", s.vertices_on_surface)
+          .set("labels", eval::scores_json(s.labels, class_names));
+      if (o.map.evaluate.scanned)
+        surface.set("completeness_scanned", s.completeness_scanned)
+            .set("samples_scanned", s.samples_scanned)
+            .set("frames_scanned", int64_t(scanned.size()));
+      evaluation.set("against_surface", surface);
+
+      // The ScanNet benchmark's rules on the true mesh's vertices, moved into the map's
+      // frame: the map's labels (the --label-mesh rule) and the keyframe vote.
+      if (benchmark) {
+        const io::LabelledMesh truth = read_dense_truth(dense_truth.string(), volume->classes());
+        io::LabelledMesh in_map;
+        in_map.positions = truth.positions;
+        const Eigen::Isometry3d to_map = align.inverse();
+        for (auto& p : in_map.positions) p = (to_map * p.cast<double>()).cast<float>();
+        in_map.labels.assign(truth.positions.size(), 0);
+        volume->label_any_mesh(in_map, o.map.label_mesh_distance);
+        const std::vector<int64_t> predicted(in_map.labels.begin(), in_map.labels.end());
+        const auto voted = keyframe_vote_labels(in_map.positions, vote_views, volume->classes(),
+                                                o.map.evaluate.depth_tolerance);
+        const std::vector<int64_t> truth_labels(truth.labels.begin(), truth.labels.end());
+        VertexBenchmark& b = summary.benchmark;
+        b.evaluated = true;
+        b.classes = volume->classes();
+        b.scenes = 1;
+        eval::ConfusionMatrix map_m(b.classes), vote_m(b.classes);
+        eval::add_vertex_labels(map_m, predicted, truth_labels, dense_truth.string());
+        eval::add_vertex_labels(vote_m, voted, truth_labels, dense_truth.string());
+        b.map_counts = map_m.counts();
+        b.vote_counts = vote_m.counts();
+        b.vertices = int64_t(truth_labels.size());
+        for (size_t i = 0; i < truth_labels.size(); ++i) {
+          if (truth_labels[i] < 1 || truth_labels[i] > b.classes) {
+            ++b.ignored;
+            continue;
+          }
+          b.map_labelled += predicted[i] >= 1 && predicted[i] <= b.classes;
+          b.vote_labelled += voted[i] >= 1 && voted[i] <= b.classes;
+        }
+        const fs::path dir(o.out);
+        for (const auto& [sub, labels] : {std::pair{"vertex_labels", &predicted},
+                                          {"vertex_labels_gt", &truth_labels},
+                                          {"vertex_labels_vote", &voted}}) {
+          fs::create_directories(dir / sub);
+          eval::write_vertex_labels((dir / sub / (summary.scene + ".txt")).string(), *labels);
+        }
+        evaluation.set("benchmark",
+                       benchmark_json(b, class_names).set("truth", dense_truth.string()));
+      } else {
+        evaluation.set("benchmark", "not scored: no " + dense_truth.string() +
+                                        " (mvcnet-synth --dense-mesh writes it)");
+      }
     }
     evaluation.set("seconds", seconds_since(t_eval));
     json.set("evaluation", evaluation);
   }
   io::write_text_atomically((out / "scores.md").string(),
                             scores_table_header() + scores_table_row(summary, o.map.source));
+  if (summary.benchmark.evaluated)
+    io::write_text_atomically((out / "benchmark.md").string(),
+                              benchmark_table_header(class_names) +
+                                  benchmark_table_rows(summary, o.map.source, class_names));
+  summary.class_names = class_names;
   json.set("total_s", seconds_since(t_start));
   json.set("config", o.config_yaml);
   io::write_text_atomically((out / "summary.json").string(), json.dump(2) + "\n");
   return summary;
 }
 
+eval::VertexScores vertex_scores(const std::vector<int64_t>& counts, const VertexBenchmark& b) {
+  eval::VertexScores v;
+  v.scores = eval::ConfusionMatrix(b.classes, counts).scores();
+  v.scenes = b.scenes;
+  v.vertices = b.vertices;
+  v.ignored = b.ignored;
+  return v;
+}
+
+std::vector<int64_t> summed(const std::vector<int64_t>& a, const std::vector<int64_t>& b) {
+  if (a.empty()) return b;
+  if (b.empty()) return a;
+  if (a.size() != b.size())
+    throw std::runtime_error("the scenes' maps have different class counts: scored apart");
+  std::vector<int64_t> out(a);
+  for (size_t i = 0; i < b.size(); ++i) out[i] += b[i];
+  return out;
+}
+
+std::string percent_or_dash(bool have, double value, const char* format = "%.2f") {
+  if (!have) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, format, 100 * value);
+  return b;
+}
+
+}  // namespace
+
+eval::VertexScores VertexBenchmark::map() const { return vertex_scores(map_counts, *this); }
+eval::VertexScores VertexBenchmark::vote() const { return vertex_scores(vote_counts, *this); }
+
+void VertexBenchmark::add(const VertexBenchmark& o) {
+  if (!o.evaluated) return;
+  if (evaluated && classes != o.classes)
+    throw std::runtime_error("the scenes' maps have " + std::to_string(classes) + " and " +
+                             std::to_string(o.classes) + " classes: scored apart");
+  evaluated = true;
+  classes = o.classes;
+  map_counts = summed(map_counts, o.map_counts);
+  vote_counts = summed(vote_counts, o.vote_counts);
+  scenes += o.scenes;
+  vertices += o.vertices;
+  ignored += o.ignored;
+  map_labelled += o.map_labelled;
+  vote_labelled += o.vote_labelled;
+}
+
+BuildMapSummary build_map(const BuildMapOptions& o) {
+  std::string scene;
+  const auto keys = scene_keyframes(o, scene);
+  return map_scene(o, scene, keys);
+}
+
+BuildMapsSummary build_maps(const BuildMapOptions& o) {
+  BuildMapsSummary result;
+  SceneKeyframes scenes = collect_scenes(o);
+  if (!o.scene.empty() || scenes.size() == 1) {
+    const std::string name = o.scene.empty() ? scenes.begin()->first : o.scene;
+    result.scenes.push_back(map_scene(o, name, scenes[name]));
+    result.total = result.scenes.front();
+    return result;
+  }
+  if (!o.label_mesh.empty())
+    throw std::runtime_error("--label-mesh " + o.label_mesh + " labels one scene's mesh, the " +
+                             "sequences hold " + std::to_string(scenes.size()) +
+                             " scenes: name its scene with --scene");
+  const auto t_start = Clock::now();
+  result.several = true;
+  fs::create_directories(o.out);
+  spdlog::info("mapping {} scenes, each into {}/<scene>/", scenes.size(), o.out);
+  for (const auto& [name, keys] : scenes) {
+    BuildMapOptions one = o;
+    one.out = (fs::path(o.out) / name).string();
+    one.scene = name;
+    result.scenes.push_back(map_scene(one, name, keys));
+  }
+
+  // Across the scenes.
+  BuildMapSummary& t = result.total;
+  t.scene = "all";
+  t.geometry = o.map.geometry;
+  t.poses = result.scenes.front().poses;
+  t.class_names = result.scenes.front().class_names;
+  double integration_ms = 0;
+  int surfaces = 0, views = 0;
+  auto json_scenes = io::Json::array();
+  for (const auto& s : result.scenes) {
+    if (s.class_names != t.class_names)
+      throw std::runtime_error("scene " + s.scene + "'s map has other classes than scene " +
+                               result.scenes.front().scene + "'s: one summary needs one class set");
+    if (s.poses != t.poses) t.poses = "mixed";
+    t.keyframes += s.keyframes;
+    t.depth_frames += s.depth_frames;
+    t.vertices += s.vertices;
+    t.triangles += s.triangles;
+    t.bytes = std::max(t.bytes, s.bytes);  // the largest map: they are built one at a time
+    integration_ms += s.ms_per_keyframe * s.keyframes;
+    if (s.evaluated_views) {
+      ++views;
+      t.evaluated_views = true;
+      t.view_counts = summed(t.view_counts, s.view_counts);
+    }
+    if (s.evaluated_surface) {
+      ++surfaces;
+      t.evaluated_surface = true;
+      t.mean_distance += s.mean_distance;
+      t.median_distance += s.median_distance;
+      t.completeness += s.completeness;
+      t.surface_counts = summed(t.surface_counts, s.surface_counts);
+      if (s.evaluated_scanned) {
+        t.evaluated_scanned = true;
+        t.completeness_scanned += s.completeness_scanned;
+      }
+    }
+    t.benchmark.add(s.benchmark);
+    auto js = io::Json::object()
+                  .set("scene", s.scene)
+                  .set("folder", (fs::path(o.out) / s.scene).string())
+                  .set("poses", s.poses)
+                  .set("keyframes", s.keyframes)
+                  .set("depth_only_frames", s.depth_frames)
+                  .set("vertices", s.vertices);
+    if (s.evaluated_surface)
+      js.set("mean_distance_m", s.mean_distance)
+          .set("median_distance_m", s.median_distance)
+          .set("completeness", s.completeness);
+    if (s.evaluated_scanned) js.set("completeness_scanned", s.completeness_scanned);
+    if (s.benchmark.evaluated)
+      js.set("benchmark_map_mean_iou", s.benchmark.map().scores.mean_iou)
+          .set("benchmark_keyframe_vote_mean_iou", s.benchmark.vote().scores.mean_iou);
+    json_scenes.push(js);
+  }
+  const int64_t K = int64_t(t.class_names.size());
+  t.ms_per_keyframe = integration_ms / std::max(1, t.keyframes);
+  if (surfaces > 0) {
+    t.mean_distance /= surfaces;
+    t.median_distance /= surfaces;
+    t.completeness /= surfaces;
+    t.completeness_scanned /= surfaces;
+  }
+  auto json = io::Json::object()
+                  .set("tool", "mvcnet-map")
+                  .set("provenance", io::provenance_json())
+                  .set("scenes", int64_t(result.scenes.size()))
+                  .set("source", o.map.source)
+                  .set("geometry", o.map.geometry)
+                  .set("poses", t.poses)
+                  .set("fused", o.fused)
+                  .set("keyframes", int64_t(t.keyframes))
+                  .set("depth_only_frames", int64_t(t.depth_frames))
+                  .set("vertices", t.vertices)
+                  .set("largest_map_bytes", t.bytes)
+                  .set("ms_per_keyframe", t.ms_per_keyframe)
+                  .set("per_scene", json_scenes);
+  if (o.evaluate) {
+    auto evaluation = io::Json::object();
+    if (t.evaluated_views) {
+      const auto sc = eval::ConfusionMatrix(K, t.view_counts).scores();
+      t.view_accuracy = sc.pixel_accuracy;
+      t.view_miou = sc.mean_iou;
+      evaluation.set("against_views",
+                     io::Json::object()
+                         .set("scenes", int64_t(views))
+                         .set("rule", "one confusion matrix summed over the scenes' vertices")
+                         .set("scores", eval::scores_json(sc, t.class_names)));
+    }
+    if (t.evaluated_surface) {
+      const auto sc = eval::ConfusionMatrix(K, t.surface_counts).scores();
+      t.surface_accuracy = sc.pixel_accuracy;
+      t.surface_miou = sc.mean_iou;
+      auto surface = io::Json::object()
+                         .set("scenes", int64_t(surfaces))
+                         .set("rule",
+                              "distances and completeness: the mean of the scenes'; labels: one "
+                              "confusion matrix summed over the scenes' vertices")
+                         .set("mean_distance_m", t.mean_distance)
+                         .set("median_distance_m", t.median_distance)
+                         .set("completeness", t.completeness)
+                         .set("labels", eval::scores_json(sc, t.class_names));
+      if (t.evaluated_scanned) surface.set("completeness_scanned", t.completeness_scanned);
+      evaluation.set("against_surface", surface);
+    }
+    if (t.benchmark.evaluated) {
+      // Every scene's vertex label files side by side: mvcnet-eval --vertex-pred
+      // OUT/vertex_labels --vertex-gt OUT/vertex_labels_gt gives these numbers.
+      const fs::path out(o.out);
+      for (const char* sub : {"vertex_labels", "vertex_labels_gt", "vertex_labels_vote"}) {
+        fs::create_directories(out / sub);
+        for (const auto& s : result.scenes)
+          if (s.benchmark.evaluated) {
+            const std::string file = s.scene + ".txt";
+            io::write_text_atomically((out / sub / file).string(),
+                                      read_file_text((out / s.scene / sub / file).string()));
+          }
+      }
+      evaluation.set("benchmark", benchmark_json(t.benchmark, t.class_names));
+    }
+    json.set("evaluation", evaluation);
+  }
+  std::string rows;
+  for (const auto& s : result.scenes) rows += scores_table_row(s, o.map.source);
+  const fs::path out(o.out);
+  io::write_text_atomically((out / "scores.md").string(),
+                            scores_table_header() + rows + scores_table_row(t, o.map.source));
+  if (t.benchmark.evaluated)
+    io::write_text_atomically((out / "benchmark.md").string(),
+                              benchmark_table_header(t.class_names) +
+                                  benchmark_table_rows(t, o.map.source, t.class_names));
+  json.set("total_s", seconds_since(t_start));
+  json.set("config", o.config_yaml);
+  io::write_text_atomically((out / "summary.json").string(), json.dump(2) + "\n");
+  return result;
+}
+
 std::string scores_table_header() {
-  return "| scene | probabilities | poses | vertices | 3D label acc. | 3D mIoU | distance mean / "
-         "median (mm) | completeness | surface label acc. | surface mIoU |\n"
-         "|---|---|---|---|---|---|---|---|---|---|\n";
+  return "| scene | probabilities | poses | geometry | vertices | 3D label acc. | 3D mIoU | "
+         "distance mean / median (mm) | completeness | surface label acc. | surface mIoU |\n"
+         "|---|---|---|---|---|---|---|---|---|---|---|\n";
 }
 
 std::string scores_table_row(const BuildMapSummary& s, const std::string& source) {
-  char views[64] = "-", surface[160] = "- | - | - | -";
+  char views[64] = "-", surface[200] = "- | - | - | -";
   if (s.evaluated_views)
     std::snprintf(views, sizeof views, "%.2f | %.2f", 100 * s.view_accuracy, 100 * s.view_miou);
   else
     std::snprintf(views, sizeof views, "- | -");
-  if (s.evaluated_surface)
-    std::snprintf(surface, sizeof surface, "%.1f / %.1f | %.1f%% | %.2f | %.2f",
-                  1e3 * s.mean_distance, 1e3 * s.median_distance, 100 * s.completeness,
+  if (s.evaluated_surface) {
+    char scanned[48] = "";
+    if (s.evaluated_scanned)
+      std::snprintf(scanned, sizeof scanned, " (scanned %.1f%%)", 100 * s.completeness_scanned);
+    std::snprintf(surface, sizeof surface, "%.1f / %.1f | %.1f%%%s | %.2f | %.2f",
+                  1e3 * s.mean_distance, 1e3 * s.median_distance, 100 * s.completeness, scanned,
                   100 * s.surface_accuracy, 100 * s.surface_miou);
-  return "| " + s.scene + " | " + source + " | " + s.poses + " | " + std::to_string(s.vertices) +
-         " | " + views + " | " + surface + " |\n";
+  }
+  return "| " + s.scene + " | " + source + " | " + s.poses + " | " + s.geometry + " | " +
+         std::to_string(s.vertices) + " | " + views + " | " + surface + " |\n";
+}
+
+std::string benchmark_table_header(const std::vector<std::string>& names) {
+  std::string head =
+                  "| scenes | probabilities | poses | geometry | labels | true vertices | "
+                  "labelled | mIoU |",
+              rule = "|---|---|---|---|---|---|---|---|";
+  for (const auto& n : names) head += " " + n + " |", rule += "---|";
+  return head + "\n" + rule + "\n";
+}
+
+std::string benchmark_table_rows(const BuildMapSummary& s, const std::string& source,
+                                 const std::vector<std::string>& names) {
+  const VertexBenchmark& b = s.benchmark;
+  if (!b.evaluated) return "";
+  const int64_t evaluated = b.vertices - b.ignored;
+  std::string out;
+  for (const bool vote : {false, true}) {
+    const auto v = vote ? b.vote() : b.map();
+    const int64_t labelled = vote ? b.vote_labelled : b.map_labelled;
+    std::string row =
+        "| " + (s.scene == "all" ? std::to_string(b.scenes) : s.scene) + " | " + source + " | " +
+        s.poses + " | " + s.geometry + " | " + (vote ? "keyframe vote" : "map") + " | " +
+        std::to_string(evaluated) + " | " +
+        percent_or_dash(evaluated > 0, double(labelled) / std::max<int64_t>(1, evaluated),
+                        "%.1f%%") +
+        " | " + percent_or_dash(true, v.scores.mean_iou) + " |";
+    for (size_t c = 0; c < names.size(); ++c) {
+      const bool have = c < v.scores.ious.size() && v.scores.ious[c].has_value();
+      row += " " + percent_or_dash(have, have ? *v.scores.ious[c] : 0) + " |";
+    }
+    out += row + "\n";
+  }
+  return out;
 }
 
 }  // namespace mvcnet::map

@@ -7,6 +7,7 @@ MapOptions read_map_options(config::Section root) {
   auto m = root.section("map");
   auto& v = o.volume;
   o.source = m.choice("source", o.source, {"fused", "single"});
+  o.geometry = m.choice("geometry", o.geometry, {"keyframes", "all_frames"});
   v.voxel_size = m.number("voxel_size", v.voxel_size, 1e-3, 1.0);
   v.truncation = m.number("truncation", v.truncation, 1e-3, 10.0);
   if (v.truncation < v.voxel_size)
@@ -27,6 +28,7 @@ MapOptions read_map_options(config::Section root) {
   o.evaluate.distance_threshold =
       e.number("distance_threshold", o.evaluate.distance_threshold, 1e-4, 10);
   o.evaluate.sample_spacing = e.number("sample_spacing", o.evaluate.sample_spacing, 1e-3, 1);
+  o.evaluate.scanned = e.boolean("scanned", o.evaluate.scanned);
   return o;
 }
 

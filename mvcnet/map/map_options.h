@@ -38,6 +38,10 @@ struct EvaluateOptions {
   // within this distance (3D reconstruction benchmarks use 2-5 cm at room scale).
   double distance_threshold = 0.05;  // metres
   double sample_spacing = 0.02;      // of the points sampled on the true surface, metres
+  // Also the completeness of the surface any frame of the sequence files sees (at its
+  // true pose), not only the keyframes: reads every frame's depth (map.geometry
+  // all_frames reads it anyway).
+  bool scanned = false;
 };
 
 struct MapOptions {
@@ -45,6 +49,11 @@ struct MapOptions {
   RenderOptions render;
   EvaluateOptions evaluate;
   std::string source = "fused";  // "fused" or "single": which of mvcnet-fuse's probabilities
+  // "keyframes": the keyframes' depth and labels; "all_frames": also the depth of every
+  // other frame of the sequence files (their poses: T_world_key T_key_frame), into the
+  // TSDF only, while labels still come from the keyframes alone (SemanticFusion's split
+  // of geometry and semantics).
+  std::string geometry = "keyframes";
   // A map whose estimated memory (memory_estimate.h) exceeds this is refused before it is
   // built; 0: the memory available to the process (MemAvailable, cgroup, ulimit -v).
   double max_memory_gb = 0;

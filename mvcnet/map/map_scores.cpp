@@ -116,12 +116,14 @@ ViewLabelScores score_against_views(const io::LabelledMesh& map,
     confusion.add(int64_t(best - votes.begin()), predicted);
   }
   out.scores = confusion.scores();
+  out.counts = confusion.counts();
   return out;
 }
 
 SurfaceScores score_against_surface(const io::LabelledMesh& map, const io::LabelledMesh& truth,
                                     const std::vector<LabelledView>& views, int classes,
-                                    const EvaluateOptions& o) {
+                                    const EvaluateOptions& o,
+                                    const std::vector<LabelledView>* scanned) {
   if (truth.triangles.empty() || truth.labels.size() != truth.positions.size())
     throw std::invalid_argument("the true surface has no labelled triangles");
   // Void faces (label 0: the synthetic world's unlabelled clutter) are surface without a
@@ -180,15 +182,26 @@ SurfaceScores score_against_surface(const io::LabelledMesh& map, const io::Label
     confusion.add(nearest_label[i], predicted);
   }
   out.labels = confusion.scores();
+  out.label_counts = confusion.counts();
 
   // Completeness over the true surface the views see: points on a grid of barycentric
   // cells of each face, each weighted by its share of the face's area (so a long thin
   // face counts by its area, not by its number of points).
   const PointGrid grid(map.positions, o.distance_threshold);
   constexpr int kMaxSide = 4096;  // a face of up to 80 m at 2 cm
-  int64_t seen = 0;
-  double seen_area = 0, covered_area = 0;
-  for (const auto& t : T) {
+  auto seen_by = [&](const std::vector<LabelledView>& vs, const Eigen::Vector3d& p) {
+    for (const auto& v : vs) {
+      int x, y;
+      if (sees(v, p, o.depth_tolerance, x, y)) return true;
+    }
+    return false;
+  };
+  int64_t seen = 0, scanned_seen = 0;
+  double seen_area = 0, covered_area = 0, scanned_area = 0, scanned_covered = 0;
+#pragma omp parallel for schedule(dynamic, 1) \
+    reduction(+ : seen, scanned_seen, seen_area, covered_area, scanned_area, scanned_covered)
+  for (size_t ti = 0; ti < T.size(); ++ti) {
+    const auto& t = T[ti];
     const Eigen::Vector3d a = vertex(t[0]), b = vertex(t[1]), c = vertex(t[2]);
     const double longest = std::max({(b - a).norm(), (c - a).norm(), (c - b).norm()});
     const int m =
@@ -197,22 +210,72 @@ SurfaceScores score_against_surface(const io::LabelledMesh& map, const io::Label
     for (int i = 0; i < m; ++i)
       for (int j = 0; i + j < m; ++j) {
         const Eigen::Vector3d p = a + (b - a) * ((i + 1.0 / 3) / m) + (c - a) * ((j + 1.0 / 3) / m);
-        bool visible = false;
-        for (const auto& v : views) {
-          int x, y;
-          if (sees(v, p, o.depth_tolerance, x, y)) {
-            visible = true;
-            break;
-          }
+        const bool visible = seen_by(views, p);
+        const bool in_scan = scanned && (visible || seen_by(*scanned, p));
+        if (!visible && !in_scan) continue;
+        const bool covered = grid.any_within(p, o.distance_threshold);
+        if (visible) {
+          ++seen;
+          seen_area += weight;
+          if (covered) covered_area += weight;
         }
-        if (!visible) continue;
-        ++seen;
-        seen_area += weight;
-        if (grid.any_within(p, o.distance_threshold)) covered_area += weight;
+        if (in_scan) {
+          ++scanned_seen;
+          scanned_area += weight;
+          if (covered) scanned_covered += weight;
+        }
       }
   }
+  out.samples_scanned = scanned_seen;
+  out.completeness_scanned = scanned_area > 0 ? scanned_covered / scanned_area : 0;
   out.samples_seen = seen;
   out.completeness = seen_area > 0 ? covered_area / seen_area : 0;
+  return out;
+}
+
+cv::Mat argmax_labels(const float* p, int64_t K, int64_t rows, int64_t cols, int width,
+                      int height) {
+  if (!p || K < 1 || K > 255 || rows < 1 || cols < 1 || width < 1 || height < 1)
+    throw std::invalid_argument("argmax_labels: no probabilities, or more than 255 classes");
+  cv::Mat labels(height, width, CV_8U);
+  const int64_t P = rows * cols;
+  const double sx = double(cols) / width, sy = double(rows) / height;
+  for (int v = 0; v < height; ++v) {
+    const int64_t r = std::min(int64_t((v + 0.5) * sy), rows - 1);
+    for (int u = 0; u < width; ++u) {
+      const int64_t c = std::min(int64_t((u + 0.5) * sx), cols - 1);
+      const float* q = p + r * cols + c;
+      int64_t best = 0;
+      for (int64_t k = 1; k < K; ++k)
+        if (q[k * P] > q[best * P]) best = k;  // strictly: ties keep the lower class
+      labels.at<uint8_t>(v, u) = uint8_t(best + 1);
+    }
+  }
+  return labels;
+}
+
+std::vector<int64_t> keyframe_vote_labels(const std::vector<Eigen::Vector3f>& points,
+                                          const std::vector<LabelledView>& views, int classes,
+                                          double depth_tolerance) {
+  std::vector<int64_t> out(points.size(), 0);
+#pragma omp parallel
+  {
+    std::vector<int64_t> votes(size_t(classes) + 1);
+#pragma omp for schedule(static)
+    for (size_t i = 0; i < points.size(); ++i) {
+      std::fill(votes.begin(), votes.end(), 0);
+      const Eigen::Vector3d p = points[i].cast<double>();
+      for (const auto& v : views) {
+        int x, y;
+        if (v.labels.empty() || !sees(v, p, depth_tolerance, x, y)) continue;
+        const int l = v.labels.at<uint8_t>(y, x);
+        if (l >= 1 && l <= classes) ++votes[size_t(l)];
+      }
+      // max_element keeps the first of equals: the lowest class id.
+      const auto best = std::max_element(votes.begin() + 1, votes.end());
+      if (*best > 0) out[i] = int64_t(best - votes.begin());
+    }
+  }
   return out;
 }
 

@@ -21,7 +21,8 @@ int main(int argc, char** argv) {
       ->required();
   app.add_option("--out", o.out, "output folder")->required();
   app.add_option("--split", o.split, "only the scenes of this split (splits.yaml, e.g. test)");
-  app.add_option("--scene", o.scene, "only this scene (needed when the sequences hold several)");
+  app.add_option("--scene", o.scene,
+                 "only this scene (without it, several scenes are each mapped into OUT/<scene>/)");
   app.add_flag("--evaluate", o.evaluate,
                "score the map against the keyframes' labels and, on the synthetic world, the true "
                "surface");
@@ -57,9 +58,18 @@ int main(int argc, char** argv) {
     if (!config_file.empty()) inputs.push_back({config_file, "--config"});
     if (!o.label_mesh.empty()) inputs.push_back({o.label_mesh, "--label-mesh"});
     const auto lock = mvcnet::io::claim_output_folder(o.out, "--out", "mvcnet-map", inputs);
-    const auto s = mvcnet::map::build_map(o);
-    spdlog::info("{}: {} keyframes, {} vertices, {} triangles, {:.1f} ms per keyframe, {:.1f} MB",
-                 s.scene, s.keyframes, s.vertices, s.triangles, s.ms_per_keyframe, s.bytes / 1e6);
+    const auto all = mvcnet::map::build_maps(o);
+    for (const auto& s : all.scenes) {
+      spdlog::info(
+          "{}: {} keyframes{}, {} vertices, {} triangles, {:.1f} ms per keyframe, {:.1f} MB",
+          s.scene, s.keyframes,
+          s.depth_frames ? " and " + std::to_string(s.depth_frames) + " depth-only frames" : "",
+          s.vertices, s.triangles, s.ms_per_keyframe, s.bytes / 1e6);
+    }
+    const auto& s = all.total;
+    if (all.several)
+      spdlog::info("{} scenes mapped into {}/<scene>/; across them (summary.json, scores.md):",
+                   all.scenes.size(), o.out);
     if (s.evaluated_views)
       spdlog::info("3D labels against the views: accuracy {:.2f} %, mIoU {:.2f} %",
                    100 * s.view_accuracy, 100 * s.view_miou);
@@ -69,6 +79,18 @@ int main(int argc, char** argv) {
           "{:.1f} %, label accuracy {:.2f} %, mIoU {:.2f} %",
           1e3 * s.mean_distance, 1e3 * s.median_distance, 100 * s.completeness,
           100 * s.surface_accuracy, 100 * s.surface_miou);
+    if (s.evaluated_scanned)
+      spdlog::info("completeness of the surface every frame sees: {:.1f} %",
+                   100 * s.completeness_scanned);
+    if (s.benchmark.evaluated) {
+      const auto b = s.benchmark;
+      const int64_t n = std::max<int64_t>(1, b.vertices - b.ignored);
+      spdlog::info(
+          "ScanNet benchmark rules, {} true vertices of {} scenes: the map's mIoU {:.2f} % "
+          "({:.1f} % labelled), the keyframe vote's {:.2f} % ({:.1f} % labelled); benchmark.md",
+          b.vertices - b.ignored, b.scenes, 100 * b.map().scores.mean_iou,
+          100.0 * b.map_labelled / n, 100 * b.vote().scores.mean_iou, 100.0 * b.vote_labelled / n);
+    }
     return 0;
   });
 }

@@ -19,9 +19,11 @@ namespace mvcnet::data::synth {
 io::LabelledMesh scene_mesh(const Scene& scene);
 
 // The spacing of mvcnet-synth's mesh_dense.ply: twice configs/map.yaml's map.voxel_size
-// (0.02 m). At the voxel size itself the four rooms of a demo-sized world (seed 1, about
-// 170 m^2 of surface each, box faces included) had 1.0 to 1.5 million vertices and 57 to
-// 83 MB each; at 0.04 m they have 0.26 to 0.38 million and 15 to 21 MB (2026-12-18).
+// (0.02 m). Subdivided whole, the four rooms of a demo-sized world (seed 1, about 170 m^2
+// of surface each, box faces included) had 1.0 to 1.5 million vertices and 57 to 83 MB
+// each at the voxel size, 0.26 to 0.38 million and 15 to 21 MB at 0.04 m. The scanned
+// part written (scanned_part) of the demo's 32 test rooms: 13,700 to 69,700 vertices,
+// 0.7 to 3.8 MB, 67 MB in all (2026-12-18).
 constexpr double kDenseMeshSpacing = 0.04;
 
 // `mesh` with every triangle subdivided until every edge is at most `spacing`: a triangle
