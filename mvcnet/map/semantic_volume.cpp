@@ -101,13 +101,17 @@ std::vector<int64_t> touched_blocks(const cv::Mat& depth, const geometry::Pinhol
         }
       }
     }
+    std::sort(mine.begin(), mine.end());
+    mine.erase(std::unique(mine.begin(), mine.end()), mine.end());
   }
   if (too_far > 0 && !where.empty())
     throw std::invalid_argument(where + ": a point lies too far from the origin (" +
                                 std::to_string(too_far) + " m) for the map");
-  std::vector<int64_t> keys;
-  for (const auto& f : found) keys.insert(keys.end(), f.begin(), f.end());
-  std::sort(keys.begin(), keys.end());
+  std::vector<int64_t> keys;  // the threads' sorted lists, merged
+  for (const auto& f : found) {
+    const auto middle = keys.insert(keys.end(), f.begin(), f.end());
+    std::inplace_merge(keys.begin(), middle, keys.end());
+  }
   keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
   return keys;
 }
@@ -117,13 +121,11 @@ struct BlockPass {
   const cv::Mat& depth;
   const float* ray_length;
   const int16_t* log_p;  // [pixel][log_p_stride], nullptr: depth only
-  int64_t log_p_stride;
+  const int64_t* log_p_row;  // per depth pixel: the offset of its probabilities' row
   Eigen::Isometry3d T_cw;
   double voxel_size;
   float trunc, fx, fy, cx, cy;
   int W, H;
-  double sx, sy;  // probabilities' pixels per depth pixel
-  int64_t rows, cols;
   int K;
 };
 
@@ -195,10 +197,8 @@ void integrate_blocks(const std::vector<VoxelBlock*>& work, const BlockPass& p) 
           block.weight[i] = w + 1;
         }
         if (!p.log_p || std::abs(along_axis) > p.trunc) continue;
-        const long pr = std::min(long((v + 0.5) * p.sy), long(p.rows - 1));
-        const long pc = std::min(long((u + 0.5) * p.sx), long(p.cols - 1));
         add_log_probabilities<KC>(block.labels + size_t(i) * size_t(K),
-                                  p.log_p + (pr * p.cols + pc) * p.log_p_stride, K);
+                                  p.log_p + p.log_p_row[size_t(v) * size_t(p.W) + size_t(u)], K);
         if (block.count[i] < UINT16_MAX) ++block.count[i];
       }
     }
@@ -275,6 +275,7 @@ BlockSlabs::~BlockSlabs() {
 
 cv::Mat depth_in_range(const cv::Mat& depth, const VolumeOptions& o) {
   cv::Mat out = depth.clone();
+#pragma omp parallel for schedule(static)
   for (int v = 0; v < out.rows; ++v) {
     float* row = out.ptr<float>(v);
     for (int u = 0; u < out.cols; ++u)
@@ -350,6 +351,17 @@ void SemanticVolume::integrate_view(const MapView& view, const std::string& wher
       }
     I.ray_camera = cam_key;
   }
+  if (labels) {  // a depth pixel takes the probabilities of the pixel covering it
+    const double sx = double(view.cols) / W, sy = double(view.rows) / H;
+    I.log_p_row.resize(size_t(W) * H);
+#pragma omp parallel for schedule(static)
+    for (int v = 0; v < H; ++v) {
+      const int64_t pr = std::min(int64_t((v + 0.5) * sy), view.rows - 1);
+      for (int u = 0; u < W; ++u)
+        I.log_p_row[size_t(v) * W + u] =
+            (pr * view.cols + std::min(int64_t((u + 0.5) * sx), view.cols - 1)) * stride;
+    }
+  }
   const Eigen::Isometry3d& T = view.T_world_camera;
   const std::vector<int64_t> touched = touched_blocks(depth, cam, T, options_, where);
 
@@ -362,7 +374,7 @@ void SemanticVolume::integrate_view(const MapView& view, const std::string& wher
   const BlockPass pass{depth,
                        I.ray_length.data(),
                        labels ? I.log_p.data() : nullptr,
-                       stride,
+                       I.log_p_row.data(),
                        T_cw,
                        vs,
                        float(trunc),
@@ -372,10 +384,6 @@ void SemanticVolume::integrate_view(const MapView& view, const std::string& wher
                        float(cam.cy),
                        W,
                        H,
-                       double(view.cols) / W,
-                       double(view.rows) / H,
-                       view.rows,
-                       view.cols,
                        K_};
   // The class count known at compile time for the paper's two label sets.
   if (K_ == 13)

@@ -59,6 +59,7 @@ struct SemanticVolume::Impl {
   BlockSlabs slabs;
   QuantisedLog log;
   std::vector<int16_t> log_p;  // the view being integrated, [pixel][class] (reused)
+  std::vector<int64_t> log_p_row;  // per depth pixel, its row of log_p
   // The camera's ray length per unit depth at each pixel (Open3D's
   // depth-to-camera-distance multiplier), for the camera it was computed for.
   std::vector<float> ray_length;
