@@ -12,8 +12,8 @@
 # probabilities (tracked poses, and the true ones for MVCNet-MaxPool), score the maps
 # (and the keyframe vote, the 3D baseline without fusion) on the rooms' true meshes by
 # the ScanNet 3D benchmark's rules, and print their tables. Everything goes to runs/demo/
-# (replaced on every run). 629 s on 2 CPU cores after the build (2026-12-18, ba73fb4,
-# one room mapped); scripts/study.sh runs the full comparison.
+# (replaced on every run). 576 s on 2 CPU cores after the build (2026-12-18, 79cd049;
+# the maps 77 s of it); scripts/study.sh runs the full comparison.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${BUILD_DIR:-build}"
