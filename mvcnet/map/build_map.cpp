@@ -9,6 +9,7 @@
 #include <fstream>
 #include <map>
 #include <optional>
+#include <set>
 #include <stdexcept>
 
 #include "mvcnet/data/splits.h"
@@ -361,6 +362,38 @@ BuildMapSummary map_scene(const BuildMapOptions& o, const std::string& scene,
 
   std::unique_ptr<SemanticVolume> volume;
   std::vector<std::string> class_names;
+  std::set<std::string> resumed;  // the keyframes the --resume map holds
+  std::vector<std::string> integrated;  // in order, as the map file records them
+  if (!o.resume.empty()) {
+    if (o.map.geometry != "keyframes")
+      throw std::runtime_error(
+          "--resume " + o.resume +
+          ": needs map.geometry keyframes (the depth-only frames are integrated after every "
+          "keyframe, so a continued all_frames map would not be the one a single run builds)");
+    volume = SemanticVolume::load(o.resume, &class_names, &integrated);
+    const VolumeOptions& a = volume->options();
+    const VolumeOptions& b = o.map.volume;
+    const std::pair<const char*, std::pair<double, double>> settings[] = {
+        {"voxel_size", {a.voxel_size, b.voxel_size}},
+        {"truncation", {a.truncation, b.truncation}},
+        {"depth_min", {a.depth_min, b.depth_min}},
+        {"depth_max", {a.depth_max, b.depth_max}},
+        {"probability_floor", {a.probability_floor, b.probability_floor}}};
+    for (const auto& [key, values] : settings)
+      if (values.first != values.second)
+        throw std::runtime_error("--resume " + o.resume + ": the map was built with map." + key +
+                                 "=" + std::to_string(values.first) + ", the config gives " +
+                                 std::to_string(values.second) + "; set it to the map's");
+    resumed.insert(integrated.begin(), integrated.end());
+    std::set<std::string> listed;
+    for (const auto& k : keys) listed.insert(k.name);
+    int64_t unlisted = 0;
+    for (const auto& name : integrated) unlisted += !listed.count(name);
+    if (unlisted > 0)
+      spdlog::warn("--resume {}: {} of its {} keyframes are not in these sequences (they stay "
+                   "in the map; the scores see only the keyframes listed)",
+                   o.resume, unlisted, integrated.size());
+  }
   std::vector<LabelledView> views, vote_views;
   Eigen::Vector3d up_sum = Eigen::Vector3d::Zero(), eye_sum = Eigen::Vector3d::Zero();
   double integrate_seconds = 0;
@@ -417,9 +450,14 @@ BuildMapSummary map_scene(const BuildMapOptions& o, const std::string& scene,
       for (int c = int(class_names.size()); c < K; ++c)
         class_names.push_back("class " + std::to_string(c + 1));
     } else if (K != volume->classes()) {
-      throw std::runtime_error(prob_path + ": " + std::to_string(K) +
-                               " classes, the first keyframe had " +
+      throw std::runtime_error(prob_path + ": " + std::to_string(K) + " classes, " +
+                               (o.resume.empty() ? "the first keyframe had "
+                                                 : "the --resume map " + o.resume + " has ") +
                                std::to_string(volume->classes()));
+    } else if (!o.resume.empty() && ki == 0 && !fused_classes.empty() &&
+               fused_classes != class_names) {
+      throw std::runtime_error("--resume " + o.resume + ": its classes are not the classes " +
+                               o.fused + "/summary.json names");
     }
     LabelledView view;
     view.depth = depth_views[ki].depth;
@@ -428,7 +466,12 @@ BuildMapSummary map_scene(const BuildMapOptions& o, const std::string& scene,
     MapView mv{view.depth, s.camera, T, probs.values.data(), probs.shape[1], probs.shape[2]};
     const auto t0 = Clock::now();
     try {
-      volume->integrate(mv, prob_path);
+      if (resumed.count(k.name)) {
+        ++summary.resumed_keyframes;
+      } else {
+        volume->integrate(mv, prob_path);
+        integrated.push_back(k.name);
+      }
     } catch (const std::bad_alloc&) {
       throw std::runtime_error(
           "map.voxel_size=" + std::to_string(o.map.volume.voxel_size) + ": out of memory after " +
@@ -482,6 +525,7 @@ BuildMapSummary map_scene(const BuildMapOptions& o, const std::string& scene,
   progress.finish();
 
   const auto t_extract = Clock::now();
+  if (o.save_volume) volume->save((fs::path(o.out) / "volume.mvcmap").string(), class_names, integrated);
   const io::LabelledMesh mesh = volume->extract_mesh();
   const io::LabelledMesh points = volume->extract_points();
   if (!o.label_mesh.empty()) {
@@ -540,6 +584,9 @@ BuildMapSummary map_scene(const BuildMapOptions& o, const std::string& scene,
           .set("geometry", o.map.geometry)
           .set("fused", o.fused)
           .set("keyframes", int64_t(keys.size()))
+          .set("resumed_from", o.resume)
+          .set("resumed_keyframes", int64_t(summary.resumed_keyframes))
+          .set("map_file", o.save_volume ? "volume.mvcmap" : "")
           .set("depth_only_frames", int64_t(other_views.size()))
           .set("sequence_files", files)
           .set("volume", volume_json(stats, box_m3))
@@ -777,6 +824,10 @@ BuildMapsSummary build_maps(const BuildMapOptions& o) {
     result.total = result.scenes.front();
     return result;
   }
+  if (!o.resume.empty())
+    throw std::runtime_error("--resume " + o.resume + " continues one scene's map, the " +
+                             "sequences hold " + std::to_string(scenes.size()) +
+                             " scenes: name its scene with --scene");
   if (!o.label_mesh.empty())
     throw std::runtime_error("--label-mesh " + o.label_mesh + " labels one scene's mesh, the " +
                              "sequences hold " + std::to_string(scenes.size()) +

@@ -7,6 +7,7 @@
 //   map.png      top and perspective views with a legend
 //   summary.json voxels, memory, time, class band volumes and areas, (--evaluate) the scores
 //   scores.md    one Markdown table row of the scores (the demo's map table)
+//   volume.mvcmap (--save-map) the map itself, to continue with --resume
 //   benchmark.md (--evaluate, a true mesh_dense.ply) the ScanNet benchmark's IoUs of the
 //                map and of the keyframe vote, and vertex_labels{,_gt,_vote}/<scene>.txt
 // Several scenes (no --scene): each scene's map in OUT/<scene>/, and OUT/summary.json,
@@ -33,6 +34,11 @@ struct BuildMapOptions {
   // <scene>.npy ([V][K] float32).
   std::string label_mesh;
   bool evaluate = false;
+  // The map file (volume_file.h): --save-map writes OUT/volume.mvcmap; --resume FILE
+  // continues that map, integrating only the keyframes it does not hold (one scene;
+  // map.geometry keyframes; the file's settings must equal the config's).
+  bool save_volume = false;
+  std::string resume;
   MapOptions map;
   std::string config_yaml;  // the resolved configuration, recorded in summary.json
   bool progress = true;
@@ -60,6 +66,7 @@ struct BuildMapSummary {
   std::string geometry = "keyframes";  // map.geometry
   int keyframes = 0;
   int depth_frames = 0;  // frames integrated for their depth only (map.geometry all_frames)
+  int resumed_keyframes = 0;  // keyframes the --resume map already held
   int64_t vertices = 0, triangles = 0;
   double ms_per_keyframe = 0;  // integration time per keyframe (with the depth-only frames')
   int64_t bytes = 0;

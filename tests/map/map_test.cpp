@@ -732,5 +732,54 @@ TEST(MapConfigTest, ConfigsMapYamlDocumentsEveryDefaultAndBadValuesNameTheFile) 
   EXPECT_THROW(typo.check_all_read(), config::ConfigError);
 }
 
+// --save-map / --resume: a map continued from its file, with the keyframes it lacks,
+// is the map one run builds, byte for byte (map file and mesh).
+TEST_F(BuildMapTest, AResumedMapEqualsOneRunByteForByte) {
+  std::vector<std::string> files;
+  for (const auto& f : data::SequenceDataset::find_sequence_files({world_.string()}))
+    if (f.find("scene_000") != std::string::npos) files.push_back(f);
+  std::sort(files.begin(), files.end());
+  ASSERT_EQ(files.size(), 3u);
+  auto read = [](const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+  };
+  auto whole = options("whole");
+  whole.save_volume = true;
+  map::build_map(whole);
+  auto first = options("first");
+  first.save_volume = true;
+  first.sequences = {files[0], files[1]};
+  EXPECT_EQ(map::build_map(first).keyframes, 2);
+  auto rest = options("rest");
+  rest.save_volume = true;
+  rest.resume = first.out + "/volume.mvcmap";
+  const auto s = map::build_map(rest);
+  EXPECT_EQ(s.keyframes, 3);
+  EXPECT_EQ(s.resumed_keyframes, 2);
+  const std::string a = read(whole.out + "/volume.mvcmap"), b = read(rest.out + "/volume.mvcmap");
+  ASSERT_GT(a.size(), 10000u);
+  EXPECT_TRUE(a == b);
+  EXPECT_TRUE(read(whole.out + "/map.ply") == read(rest.out + "/map.ply"));
+  EXPECT_FALSE(read(first.out + "/map.ply") == read(rest.out + "/map.ply"));
+
+  // Another voxel size than the map's, another geometry rule, several scenes: refused,
+  // naming the file and the key.
+  auto other = options("other");
+  other.resume = rest.resume;
+  other.map.volume.voxel_size = 0.03;
+  EXPECT_NE(error_of(other).find("map.voxel_size"), std::string::npos) << error_of(other);
+  other = options("other");
+  other.resume = rest.resume;
+  other.map.geometry = "all_frames";
+  EXPECT_NE(error_of(other).find("map.geometry keyframes"), std::string::npos);
+  // A damaged map file names itself.
+  const std::string cut = (dir_ / "cut.mvcmap").string();
+  std::ofstream(cut, std::ios::binary) << a.substr(0, a.size() / 2);
+  other = options("other");
+  other.resume = cut;
+  EXPECT_NE(error_of(other).find(cut), std::string::npos) << error_of(other);
+}
+
 }  // namespace
 }  // namespace mvcnet

@@ -31,6 +31,12 @@ int main(int argc, char** argv) {
                  "(the ScanNet benchmark's format) and OUT/vertex_probabilities/<scene>.npy")
       ->check(CLI::ExistingFile);
   std::string source;
+  app.add_flag("--save-map", o.save_volume,
+               "also write the map itself, OUT/volume.mvcmap (settings, classes, TSDF and label "
+               "blocks, checksum), for --resume");
+  app.add_option("--resume", o.resume,
+                 "continue this volume.mvcmap: integrate only the keyframes it does not hold "
+                 "(one scene; its settings must be the config's)");
   app.add_option("--source", source, "fused or single (default: map.source)")
       ->check(CLI::IsMember({"fused", "single"}));
   std::string config_file;
@@ -57,6 +63,7 @@ int main(int argc, char** argv) {
     for (const auto& s : o.sequences) inputs.push_back({s, "--sequences"});
     if (!config_file.empty()) inputs.push_back({config_file, "--config"});
     if (!o.label_mesh.empty()) inputs.push_back({o.label_mesh, "--label-mesh"});
+    if (!o.resume.empty()) inputs.push_back({o.resume, "--resume"});
     const auto lock = mvcnet::io::claim_output_folder(o.out, "--out", "mvcnet-map", inputs);
     const auto all = mvcnet::map::build_maps(o);
     for (const auto& s : all.scenes) {
