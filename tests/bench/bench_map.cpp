@@ -123,13 +123,15 @@ int main(int argc, char** argv) {
       if (f.labels.data[p] >= 1) k.probabilities[size_t((f.labels.data[p] - 1) * W * H + p)] = 0.9f;
     frames.push_back(std::move(k));
   }
+  // Again after rendering: a library initialised on the way may have reset it.
+  omp_set_num_threads(threads);
   const map::VolumeOptions o;  // configs/map.yaml's defaults
   const open3d::camera::PinholeCameraIntrinsic intrinsic(W, H, camera.fx, camera.fy, camera.cx,
                                                          camera.cy);
   std::printf(
-      "%d keyframes at %dx%d, voxel %.3f m, truncation %.3f m, %d threads, %d timed runs after one "
-      "untimed\n",
-      keyframes, W, H, o.voxel_size, o.truncation, threads, reps);
+      "%d keyframes at %dx%d, voxel %.3f m, truncation %.3f m, %d threads (OpenMP: %d), %d timed "
+      "runs after one untimed\n",
+      keyframes, W, H, o.voxel_size, o.truncation, threads, omp_get_max_threads(), reps);
 
   std::vector<Row> rows(4);
   int64_t agreement = 0, agreement_of = 0;  // reference mesh vertices labelled alike
