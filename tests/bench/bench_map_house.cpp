@@ -234,6 +234,9 @@ int main(int argc, char** argv) {
       rec.render_ms += ms_since(t_render);
       map::MapView view{f.depth, camera, T_world_room * T_room_cam, probabilities.data(), H, W};
       const std::string where = "room " + std::to_string(r) + " keyframe " + std::to_string(i);
+      // The renderer's first at::parallel_for sets OpenMP's threads to LibTorch's default:
+      // the map's integration gets the threads asked for.
+      omp_set_num_threads(threads);
       const auto t0 = Clock::now();
       volume.integrate(view, where);
       rec.ms.push_back(ms_since(t0));
