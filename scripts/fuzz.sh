@@ -12,7 +12,7 @@ shift || true
 source scripts/sanitize_env.sh
 targets=("$@")
 if [[ ${#targets[@]} -eq 0 ]]; then
-  targets=(sequence config tum image nyu_raw checkpoint ops report map_files)
+  targets=(sequence config tum image nyu_raw checkpoint ops report map_files volume_file)
 fi
 configure_sanitized_build address,undefined >/dev/null
 cmake --build "$build" --target "${targets[@]/%/_fuzz}"

@@ -288,5 +288,32 @@ TEST(SemanticVolumeFile, DamagedFilesAreErrorsNamingThem) {
   EXPECT_EQ(read_bytes(good), bytes);
 }
 
+// The fuzzer's seed (tests/fuzz/corpus/volume_file/one_block.mvcmap) was written by a
+// Python script from volume_file.h's description alone: reading it checks the format as
+// documented, independently of save().
+TEST(SemanticVolumeFile, AFileWrittenFromTheDocumentedFormatReads) {
+  std::vector<std::string> classes, views;
+  const auto volume = map::SemanticVolume::load(
+      std::string(MVCNET_SOURCE_DIR) + "/tests/fuzz/corpus/volume_file/one_block.mvcmap", &classes,
+      &views);
+  EXPECT_EQ(classes, (std::vector<std::string>{"floor", "wall"}));
+  EXPECT_EQ(views, std::vector<std::string>{"scene_000_1.000000"});
+  EXPECT_DOUBLE_EQ(volume->options().voxel_size, 0.05);
+  EXPECT_DOUBLE_EQ(volume->options().truncation, 0.1);
+  const auto s = volume->statistics();
+  EXPECT_EQ(s.label_blocks, 1);
+  EXPECT_EQ(s.label_voxels, 512);
+  // Block (0, 0, 2): voxels z = 16..23; every voxel's labels are (0, -100 steps).
+  const auto post = volume->posterior({3, 4, 20});
+  ASSERT_EQ(post.observations, 1);
+  const double ratio = post.log_probability[1] - post.log_probability[0];
+  EXPECT_NEAR(ratio, -100 * QuantisedLog::kStep, 1e-12);
+  EXPECT_TRUE(volume->posterior({3, 4, 24}).log_probability.empty());  // the next block
+  // The TSDF: +0.5 in the first 256 voxels (z = 16..19), -0.5 after: a surface at z = 20.
+  const auto mesh = volume->extract_mesh();
+  ASSERT_FALSE(mesh.positions.empty());
+  for (const auto& p : mesh.positions) EXPECT_NEAR(p.z(), 20 * 0.05, 1e-5);
+}
+
 }  // namespace
 }  // namespace mvcnet
