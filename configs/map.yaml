@@ -11,6 +11,7 @@ map:
   depth_min: 0.1           # metres; depth outside [depth_min, depth_max] is not integrated
   depth_max: 4.0
   probability_floor: 0.0001  # probabilities are clamped to at least this before the log
+                           # (the 16-bit labels reach down to e^-64: a lower floor acts as it)
   max_memory_gb: 0         # refuse a map estimated above this (0: the memory available;
                            # the estimate and its bound: docs/reliability.md)
   label_mesh_distance: 0.05  # --label-mesh and --evaluate's true mesh_dense.ply: a vertex

@@ -182,8 +182,8 @@ void check_memory(const std::vector<DepthView>& views, const std::vector<DepthVi
   }
   const auto e = estimate_memory(views, others, o.map.volume, classes, available);
   if (e.bytes <= available) {
-    spdlog::info("the map will take about {} ({} label blocks, {} TSDF units); {} available",
-                 gigabytes(e.bytes), e.label_blocks, e.tsdf_units, gigabytes(available));
+    spdlog::info("the map will take about {} ({} blocks of 8^3 voxels); {} available",
+                 gigabytes(e.bytes), e.label_blocks, gigabytes(available));
     return;
   }
   VolumeOptions larger = o.map.volume;
@@ -197,8 +197,8 @@ void check_memory(const std::vector<DepthView>& views, const std::vector<DepthVi
       std::to_string(keys.size()) + " keyframes" +
       (others.empty() ? std::string() : " and " + std::to_string(others.size()) + " other frames") +
       " would take more than " + gigabytes(e.bytes) +
-      " (counted up to the bound: " + std::to_string(e.label_blocks) + " label blocks, " +
-      std::to_string(e.tsdf_units) + " TSDF units), more than the " + gigabytes(available) +
+      " (counted up to the bound: " + std::to_string(e.label_blocks) +
+      " blocks of 8^3 voxels), more than the " + gigabytes(available) +
       " available (" + bound + "); map.voxel_size " + std::to_string(larger.voxel_size) +
       " or larger would fit; no map was written");
 }

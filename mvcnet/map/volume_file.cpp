@@ -146,10 +146,11 @@ std::unique_ptr<SemanticVolume> SemanticVolume::load(const std::string& path,
         o.depth_min >= 0 && o.depth_max > o.depth_min && o.probability_floor > 0 &&
         o.probability_floor < 1))
     throw std::runtime_error(path + ": the map file's settings are out of range");
-  std::vector<std::string> names(r.get<uint32_t>("class count"));
-  if (names.size() != K)
-    throw std::runtime_error(path + ": the map file names " + std::to_string(names.size()) +
+  const uint32_t named = r.get<uint32_t>("class count");
+  if (named != K)  // checked before anything is allocated for them (a fuzzer's finding)
+    throw std::runtime_error(path + ": the map file names " + std::to_string(named) +
                              " classes for " + std::to_string(K));
+  std::vector<std::string> names(K);
   for (auto& name : names) name = r.get_string("class names");
   const uint32_t V = r.get<uint32_t>("view count");
   if (V > r.remaining() / 4) throw std::runtime_error(path + ": the map file's view list is cut");

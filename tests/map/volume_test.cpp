@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -255,6 +256,14 @@ TEST(SemanticVolumeFile, DamagedFilesAreErrorsNamingThem) {
   };
   std::string wrong_version = bytes;
   wrong_version[8] = 2;
+  // Found by the fuzzer: a count of class names of 2^28 (with a checksum made to match)
+  // was allocated before it was compared with the class count.
+  std::string many_names = bytes;
+  const uint32_t huge = 1u << 28;
+  std::memcpy(many_names.data() + 60, &huge, 4);
+  uint64_t h = 14695981039346656037ull;
+  for (size_t i = 0; i + 8 < many_names.size(); ++i) h = (h ^ uint8_t(many_names[i])) * 1099511628211ull;
+  std::memcpy(many_names.data() + many_names.size() - 8, &h, 8);
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"empty", ""},
       {"magic", "NOTAMAP!" + bytes.substr(8)},
@@ -266,6 +275,7 @@ TEST(SemanticVolumeFile, DamagedFilesAreErrorsNamingThem) {
       {"a flipped settings byte", flipped(20)},
       {"a flipped block byte", flipped(bytes.size() / 2)},
       {"a flipped checksum byte", flipped(bytes.size() - 3)},
+      {"2^28 class names", many_names},
   };
   for (const auto& [name, content] : cases) {
     const std::string path = (dir.path / ("bad " + name + ".mvcmap")).string();
@@ -276,6 +286,12 @@ TEST(SemanticVolumeFile, DamagedFilesAreErrorsNamingThem) {
     } catch (const std::runtime_error& e) {
       EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << name << ": " << e.what();
     }
+  }
+  try {
+    map::SemanticVolume::load((dir.path / "bad 2^28 class names.mvcmap").string());
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("names 268435456 classes for 13"), std::string::npos)
+        << e.what();
   }
   EXPECT_THROW(map::SemanticVolume::load((dir.path / "missing.mvcmap").string()),
                std::runtime_error);
