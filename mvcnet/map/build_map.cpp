@@ -196,11 +196,10 @@ void check_memory(const std::vector<DepthView>& views, const std::vector<DepthVi
       "map.voxel_size=" + std::to_string(o.map.volume.voxel_size) + ": the map of " +
       std::to_string(keys.size()) + " keyframes" +
       (others.empty() ? std::string() : " and " + std::to_string(others.size()) + " other frames") +
-      " would take more than " + gigabytes(e.bytes) +
-      " (counted up to the bound: " + std::to_string(e.label_blocks) +
-      " blocks of 8^3 voxels), more than the " + gigabytes(available) +
-      " available (" + bound + "); map.voxel_size " + std::to_string(larger.voxel_size) +
-      " or larger would fit; no map was written");
+      " would take more than " + gigabytes(e.bytes) + " (counted up to the bound: " +
+      std::to_string(e.label_blocks) + " blocks of 8^3 voxels), more than the " +
+      gigabytes(available) + " available (" + bound + "); map.voxel_size " +
+      std::to_string(larger.voxel_size) + " or larger would fit; no map was written");
 }
 
 std::string probability_file(const BuildMapOptions& o, const std::string& name) {
@@ -362,7 +361,7 @@ BuildMapSummary map_scene(const BuildMapOptions& o, const std::string& scene,
 
   std::unique_ptr<SemanticVolume> volume;
   std::vector<std::string> class_names;
-  std::set<std::string> resumed;  // the keyframes the --resume map holds
+  std::set<std::string> resumed;        // the keyframes the --resume map holds
   std::vector<std::string> integrated;  // in order, as the map file records them
   if (!o.resume.empty()) {
     if (o.map.geometry != "keyframes")
@@ -390,9 +389,10 @@ BuildMapSummary map_scene(const BuildMapOptions& o, const std::string& scene,
     int64_t unlisted = 0;
     for (const auto& name : integrated) unlisted += !listed.count(name);
     if (unlisted > 0)
-      spdlog::warn("--resume {}: {} of its {} keyframes are not in these sequences (they stay "
-                   "in the map; the scores see only the keyframes listed)",
-                   o.resume, unlisted, integrated.size());
+      spdlog::warn(
+          "--resume {}: {} of its {} keyframes are not in these sequences (they stay "
+          "in the map; the scores see only the keyframes listed)",
+          o.resume, unlisted, integrated.size());
   }
   std::vector<LabelledView> views, vote_views;
   Eigen::Vector3d up_sum = Eigen::Vector3d::Zero(), eye_sum = Eigen::Vector3d::Zero();
@@ -525,7 +525,8 @@ BuildMapSummary map_scene(const BuildMapOptions& o, const std::string& scene,
   progress.finish();
 
   const auto t_extract = Clock::now();
-  if (o.save_volume) volume->save((fs::path(o.out) / "volume.mvcmap").string(), class_names, integrated);
+  if (o.save_volume)
+    volume->save((fs::path(o.out) / "volume.mvcmap").string(), class_names, integrated);
   const io::LabelledMesh mesh = volume->extract_mesh();
   const io::LabelledMesh points = volume->extract_points();
   if (!o.label_mesh.empty()) {

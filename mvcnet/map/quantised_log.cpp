@@ -20,8 +20,7 @@ float float_of(uint32_t b) {
 
 }  // namespace
 
-QuantisedLog::QuantisedLog(double floor)
-    : floor_(std::max(floor, std::exp(kMin * kStep))) {
+QuantisedLog::QuantisedLog(double floor) : floor_(std::max(floor, std::exp(kMin * kStep))) {
   first_bin_ = bits_of(float(floor_)) >> kDroppedBits;
   last_bin_ = bits_of(1.0f) >> kDroppedBits;
   table_.resize(last_bin_ - first_bin_ + 1);

@@ -19,9 +19,9 @@ namespace mvcnet::map {
 
 class QuantisedLog {
  public:
-  static constexpr double kStep = 1.0 / 512;                   // nats per unit
-  static constexpr int32_t kMin = -32768;                      // -64 nats: int16's range
-  static constexpr double kLookupError = 1.0 / 4096;           // of the table, nats
+  static constexpr double kStep = 1.0 / 512;          // nats per unit
+  static constexpr int32_t kMin = -32768;             // -64 nats: int16's range
+  static constexpr double kLookupError = 1.0 / 4096;  // of the table, nats
   static constexpr double kErrorPerView = kStep / 2 + kLookupError;
   // Probabilities are clamped to at least `floor` (map.probability_floor; a floor below
   // e^-64 acts as e^-64) and at most 1.

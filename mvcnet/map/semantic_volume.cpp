@@ -83,7 +83,8 @@ std::vector<int64_t> touched_blocks(const cv::Mat& depth, const geometry::Pinhol
       for (int u = 0; u < W; ++u) {
         if (!sampled(u, W) || row[u] <= 0) continue;
         const float d = row[u];
-        const Eigen::Vector3d ray = R * Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
+        const Eigen::Vector3d ray =
+            R * Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
         for (int k = 0; k <= steps; ++k) {
           const double z = d - trunc + 2 * trunc * k / steps;
           if (z <= 0) continue;
@@ -116,11 +117,10 @@ std::vector<int64_t> touched_blocks(const cv::Mat& depth, const geometry::Pinhol
   return keys;
 }
 
-
 struct BlockPass {
   const cv::Mat& depth;
   const float* ray_length;
-  const int16_t* log_p;  // [pixel][log_p_stride], nullptr: depth only
+  const int16_t* log_p;      // [pixel][log_p_stride], nullptr: depth only
   const int64_t* log_p_row;  // per depth pixel: the offset of its probabilities' row
   Eigen::Isometry3d T_cw;
   double voxel_size;
@@ -184,7 +184,8 @@ void integrate_blocks(const std::vector<VoxelBlock*>& work, const BlockPass& p) 
         if (q.z() <= 0) continue;
         // The nearest pixel (rounding half up; both are >= -0.5 once in the image).
         const float inv_z = 1 / q.z();
-        const float fu = p.fx * q.x() * inv_z + p.cx + 0.5f, fv = p.fy * q.y() * inv_z + p.cy + 0.5f;
+        const float fu = p.fx * q.x() * inv_z + p.cx + 0.5f,
+                    fv = p.fy * q.y() * inv_z + p.cy + 0.5f;
         if (!(fu >= 0 && fv >= 0 && fu < float(p.W) && fv < float(p.H))) continue;
         const int u = int(fu), v = int(fv);
         const float d = p.depth.ptr<float>(v)[u];
@@ -228,13 +229,15 @@ std::vector<int64_t> SemanticVolume::Impl::sorted_keys() const {
 }
 
 int64_t BlockSlabs::slab_blocks(int classes) {
-  const size_t block = sizeof(VoxelBlock) + size_t(kBlockVoxels) * size_t(classes) * sizeof(int16_t);
+  const size_t block =
+      sizeof(VoxelBlock) + size_t(kBlockVoxels) * size_t(classes) * sizeof(int16_t);
   return std::max<int64_t>(1, int64_t(kSlabBytes / block));
 }
 
 int64_t BlockSlabs::bytes_of(int64_t blocks, int classes) {
   const int64_t n = slab_blocks(classes);
-  const size_t block = sizeof(VoxelBlock) + size_t(kBlockVoxels) * size_t(classes) * sizeof(int16_t);
+  const size_t block =
+      sizeof(VoxelBlock) + size_t(kBlockVoxels) * size_t(classes) * sizeof(int16_t);
   const int64_t slab = int64_t(std::max(kSlabBytes, block));
   return (blocks + n - 1) / n * slab;
 }
@@ -249,8 +252,8 @@ VoxelBlock* BlockSlabs::allocate() {
     // Anonymous pages arrive zero-filled: the blocks need no clearing of their own.
     const size_t length = slab_length(classes_), huge = size_t(2) << 20;
     // Aligned to 2 MiB, so that the kernel can back the slab with huge pages.
-    void* raw = mmap(nullptr, length + huge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS,
-                     -1, 0);
+    void* raw =
+        mmap(nullptr, length + huge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
     if (raw == MAP_FAILED) throw std::bad_alloc();
     const uintptr_t start = uintptr_t(raw), aligned = (start + huge - 1) / huge * huge;
     if (aligned > start) munmap(raw, aligned - start);
@@ -403,7 +406,8 @@ VoxelPosterior SemanticVolume::posterior(const Eigen::Vector3i& voxel) const {
   const int16_t* s = b->labels + size_t(local) * size_t(K_);
   double z = 0;
   for (int k = 0; k < K_; ++k) z += std::exp(s[k] * QuantisedLog::kStep);
-  for (int k = 0; k < K_; ++k) out.log_probability.push_back(s[k] * QuantisedLog::kStep - std::log(z));
+  for (int k = 0; k < K_; ++k)
+    out.log_probability.push_back(s[k] * QuantisedLog::kStep - std::log(z));
   return out;
 }
 

@@ -21,10 +21,10 @@ inline constexpr int kBlockVoxels =
 // and their labels live in slabs of zero-filled pages (BlockSlabs), so a block is all
 // zeros until integrated, and nothing is written twice to make it so.
 struct VoxelBlock {
-  Eigen::Vector3i index;               // block coordinates: origin = index * kBlock
-  float tsdf[kBlockVoxels];            // signed distance / truncation, in [-1, 1]
-  float weight[kBlockVoxels];          // views averaged into tsdf (Open3D's rule)
-  uint16_t count[kBlockVoxels];        // views that added labels (saturating)
+  Eigen::Vector3i index;         // block coordinates: origin = index * kBlock
+  float tsdf[kBlockVoxels];      // signed distance / truncation, in [-1, 1]
+  float weight[kBlockVoxels];    // views averaged into tsdf (Open3D's rule)
+  uint16_t count[kBlockVoxels];  // views that added labels (saturating)
   // [voxel][class]: quantised log p(c | views) less the voxel's best class's (<= 0).
   int16_t* labels;
 };
@@ -58,7 +58,7 @@ struct SemanticVolume::Impl {
   std::unordered_map<int64_t, VoxelBlock*> blocks;
   BlockSlabs slabs;
   QuantisedLog log;
-  std::vector<int16_t> log_p;  // the view being integrated, [pixel][class] (reused)
+  std::vector<int16_t> log_p;      // the view being integrated, [pixel][class] (reused)
   std::vector<int64_t> log_p_row;  // per depth pixel, its row of log_p
   // The camera's ray length per unit depth at each pixel (Open3D's
   // depth-to-camera-distance multiplier), for the camera it was computed for.

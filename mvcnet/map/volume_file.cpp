@@ -131,16 +131,16 @@ std::unique_ptr<SemanticVolume> SemanticVolume::load(const std::string& path,
   uint64_t stored;
   std::memcpy(&stored, bytes.data() + bytes.size() - 8, 8);
   if (stored != fnv1a64(bytes.data(), bytes.size() - 8))
-    throw std::runtime_error(path + ": the map file's checksum does not match its contents "
-                                    "(corrupted, truncated or extended)");
+    throw std::runtime_error(path +
+                             ": the map file's checksum does not match its contents "
+                             "(corrupted, truncated or extended)");
   r.set_end(bytes.size() - 8);
   const uint32_t side = r.get<uint32_t>("block side"), K = r.get<uint32_t>("class count");
   if (side != uint32_t(kBlock) || K < 1 || K > 65535)
     throw std::runtime_error(path + ": the map file's blocks (" + std::to_string(side) +
                              " voxels, " + std::to_string(K) + " classes) are not readable here");
   VolumeOptions o;
-  for (double* x : {&o.voxel_size, &o.truncation, &o.depth_min, &o.depth_max,
-                    &o.probability_floor})
+  for (double* x : {&o.voxel_size, &o.truncation, &o.depth_min, &o.depth_max, &o.probability_floor})
     *x = r.get<double>("settings");
   if (!(o.voxel_size > 0 && o.truncation >= o.voxel_size && std::isfinite(o.truncation) &&
         o.depth_min >= 0 && o.depth_max > o.depth_min && o.probability_floor > 0 &&

@@ -63,7 +63,8 @@ double ms_since(Clock::time_point t0) {
 double cpu_ms() {  // of every thread of the process
   rusage u;
   getrusage(RUSAGE_SELF, &u);
-  return 1e3 * (u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-3 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+  return 1e3 * (u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-3 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 double box_volume(const std::vector<Eigen::Vector3d>& points) {
@@ -150,7 +151,8 @@ int main(int argc, char** argv) {
       for (const auto& k : frames)
         volume.integrate({k.depth, camera, k.T, k.probabilities.data(), H, W}, "bench");
       if (timed) rows[0].ms_per_keyframe.push_back(ms_since(t0) / keyframes);
-      if (only_ours) std::printf("ours: %.2f ms of CPU per keyframe\n", (cpu_ms() - cpu0) / keyframes);
+      if (only_ours)
+        std::printf("ours: %.2f ms of CPU per keyframe\n", (cpu_ms() - cpu0) / keyframes);
       const auto t1 = Clock::now();
       const auto mesh = volume.extract_mesh();
       if (timed) rows[0].extract_ms.push_back(ms_since(t1));
@@ -162,7 +164,8 @@ int main(int argc, char** argv) {
       rows[0].box_m3 = box_volume(pts);
     }
     if (only_ours) {
-      std::printf("ours %.2f ms per keyframe\n", rows[0].ms_per_keyframe.empty() ? 0.0 : rows[0].ms_per_keyframe.back());
+      std::printf("ours %.2f ms per keyframe\n",
+                  rows[0].ms_per_keyframe.empty() ? 0.0 : rows[0].ms_per_keyframe.back());
       continue;
     }
     {  // the reference implementation, and the labels' agreement with ours

@@ -44,9 +44,10 @@ std::vector<std::string> class_names() {
 struct TempDir {
   fs::path path;
   TempDir() {
-    path = fs::temp_directory_path() /
-           ("mvcnet_volume_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-            "_" + std::to_string(std::random_device{}()));
+    path =
+        fs::temp_directory_path() /
+        ("mvcnet_volume_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+         "_" + std::to_string(std::random_device{}()));
     fs::create_directories(path);
   }
   ~TempDir() { fs::remove_all(path); }
@@ -170,8 +171,8 @@ struct RoomViews {
     }
   }
   map::MapView view(size_t i) const {
-    return {frames[i].depth, camera, poses[i], probabilities[i].data(), camera.height,
-            camera.width};
+    return {frames[i].depth,         camera,        poses[i],
+            probabilities[i].data(), camera.height, camera.width};
   }
 };
 
@@ -262,7 +263,8 @@ TEST(SemanticVolumeFile, DamagedFilesAreErrorsNamingThem) {
   const uint32_t huge = 1u << 28;
   std::memcpy(many_names.data() + 60, &huge, 4);
   uint64_t h = 14695981039346656037ull;
-  for (size_t i = 0; i + 8 < many_names.size(); ++i) h = (h ^ uint8_t(many_names[i])) * 1099511628211ull;
+  for (size_t i = 0; i + 8 < many_names.size(); ++i)
+    h = (h ^ uint8_t(many_names[i])) * 1099511628211ull;
   std::memcpy(many_names.data() + many_names.size() - 8, &h, 8);
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"empty", ""},
@@ -297,8 +299,7 @@ TEST(SemanticVolumeFile, DamagedFilesAreErrorsNamingThem) {
                std::runtime_error);
   EXPECT_THROW(map::SemanticVolume::load(dir.path.string()), std::runtime_error);
   // A save never leaves a half-written file: the old one stays until the new one is whole.
-  EXPECT_THROW(volume.save((dir.path / "nofolder" / "x.mvcmap").string(),
-                           class_names(), {}),
+  EXPECT_THROW(volume.save((dir.path / "nofolder" / "x.mvcmap").string(), class_names(), {}),
                std::runtime_error);
   EXPECT_THROW(volume.save(good, {"one class"}, {}), std::invalid_argument);
   EXPECT_EQ(read_bytes(good), bytes);
