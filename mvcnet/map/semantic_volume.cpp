@@ -13,8 +13,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <stdexcept>
 #include <string>
+#include <unordered_map>
 #include <unordered_set>
 
 #include "mvcnet/map/semantic_volume_impl.h"
@@ -508,23 +510,39 @@ std::vector<float> SemanticVolume::label_any_mesh(io::LabelledMesh& mesh,
 
 namespace {
 
-// The TSDF as an Open3D volume of 8^3-voxel units, for its marching cubes and points;
-// filled in key order, so that the same blocks give the same mesh.
-std::unique_ptr<integration::ScalableTSDFVolume> open3d_copy(const SemanticVolume::Impl& I,
-                                                             const VolumeOptions& o) {
+// A box of chunk x chunk x chunk blocks, in voxels: [lo, hi].
+struct ChunkBox {
+  Eigen::Vector3i lo, hi;
+  bool contains(const Eigen::Vector3i& v) const {
+    return (v.array() >= lo.array()).all() && (v.array() <= hi.array()).all();
+  }
+};
+
+// The TSDF of one chunk as an Open3D volume of 8^3-voxel units, for its marching cubes or
+// points: the chunk's blocks whole, and of the blocks around them the voxels within
+// [lo - before, hi + after] (the others keep weight 0, which Open3D skips). Units are
+// filled in key order, so the same blocks give the same result.
+std::unique_ptr<integration::ScalableTSDFVolume> open3d_chunk(const SemanticVolume::Impl& I,
+                                                              const VolumeOptions& o,
+                                                              const ChunkBox& box,
+                                                              const std::vector<int64_t>& keys,
+                                                              int before, int after) {
   auto volume = std::make_unique<integration::ScalableTSDFVolume>(
       o.voxel_size, o.truncation, integration::TSDFVolumeColorType::NoColor, kBlock);
   const double length = o.voxel_size * kBlock;
-  for (const int64_t key : I.sorted_keys()) {
+  const Eigen::Vector3i lo = box.lo.array() - before, hi = box.hi.array() + after;
+  for (const int64_t key : keys) {
     const VoxelBlock& b = *I.blocks.at(key);
     auto unit = std::make_shared<integration::UniformTSDFVolume>(
         length, kBlock, o.truncation, integration::TSDFVolumeColorType::NoColor,
         b.index.cast<double>() * length);
     for (int i = 0; i < kBlockVoxels; ++i) {
-      const int x = i % kBlock, y = (i / kBlock) % kBlock, z = i / (kBlock * kBlock);
-      auto& voxel = unit->voxels_[size_t(unit->IndexOf(x, y, z))];
-      voxel.tsdf_ = b.tsdf[size_t(i)];
-      voxel.weight_ = b.weight[size_t(i)];
+      const Eigen::Vector3i l(i % kBlock, (i / kBlock) % kBlock, i / (kBlock * kBlock));
+      const Eigen::Vector3i v = b.index * kBlock + l;
+      if (!((v.array() >= lo.array()).all() && (v.array() <= hi.array()).all())) continue;
+      auto& voxel = unit->voxels_[size_t(unit->IndexOf(l.x(), l.y(), l.z()))];
+      voxel.tsdf_ = b.tsdf[i];
+      voxel.weight_ = b.weight[i];
     }
     auto& slot = volume->volume_units_[b.index];
     slot.volume_ = std::move(unit);
@@ -533,25 +551,112 @@ std::unique_ptr<integration::ScalableTSDFVolume> open3d_copy(const SemanticVolum
   return volume;
 }
 
+// Calls visit(box, volume) for each chunk of `chunk`^3 blocks in key order, with the
+// blocks within `reach` blocks of it (open3d_chunk's window: before, after voxels). One
+// chunk's copy exists at a time: Open3D's voxels take 48 bytes to our 10.
+template <typename Visit>
+void for_each_chunk(const SemanticVolume::Impl& I, const VolumeOptions& o, int chunk, int before,
+                    int after, Visit&& visit) {
+  std::map<std::array<int, 3>, std::vector<int64_t>> chunks;
+  for (const int64_t key : I.sorted_keys()) {
+    const Eigen::Vector3i b = SemanticVolume::Impl::index_of(key);
+    chunks[{int(floor_div(b.x(), chunk)), int(floor_div(b.y(), chunk)),
+            int(floor_div(b.z(), chunk))}]
+        .push_back(key);
+  }
+  const int reach = before > 0 ? 1 : 0;
+  for (const auto& [c, core] : chunks) {
+    const Eigen::Vector3i first = Eigen::Vector3i(c[0], c[1], c[2]) * chunk;
+    const ChunkBox box{first * kBlock,
+                       (first.array() + chunk).matrix() * kBlock - Eigen::Vector3i::Ones()};
+    std::vector<int64_t> keys = core;
+    for (const int64_t key : core) {
+      const Eigen::Vector3i b = SemanticVolume::Impl::index_of(key);
+      for (int dz = -reach; dz <= 1; ++dz)
+        for (int dy = -reach; dy <= 1; ++dy)
+          for (int dx = -reach; dx <= 1; ++dx) {
+            const Eigen::Vector3i n = b + Eigen::Vector3i(dx, dy, dz);
+            int64_t k;
+            if (!SemanticVolume::Impl::key_of(n, k) || !I.blocks.count(k)) continue;
+            if ((n.array() >= first.array()).all() && (n.array() < first.array() + chunk).all())
+              continue;  // in the chunk already
+            keys.push_back(k);
+          }
+    }
+    std::sort(keys.begin(), keys.end());
+    keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+    visit(box, *open3d_chunk(I, o, box, keys, before, after));
+  }
+}
+
+struct PositionHash {
+  size_t operator()(const std::array<double, 3>& p) const {
+    size_t h = 0;
+    for (const double x : p) h = h * 1000003u ^ std::hash<double>()(x);
+    return h;
+  }
+};
+
 }  // namespace
 
-io::LabelledMesh SemanticVolume::extract_mesh() const {
-  auto o3d = open3d_copy(*impl_, options_)->ExtractTriangleMesh();
-  o3d->ComputeVertexNormals();
+// Marching cubes a chunk at a time: a chunk's cubes reach one voxel into the blocks on its
+// upper sides, so those get their first voxel layer (no cube based there has all eight
+// corners, so none is made twice); vertices on a chunk's faces are made by both chunks at
+// the same position and merged by it.
+io::LabelledMesh SemanticVolume::extract_mesh(int chunk_blocks) const {
+  if (chunk_blocks < 1)
+    throw std::invalid_argument("SemanticVolume::extract_mesh: chunk_blocks must be positive");
+  open3d::geometry::TriangleMesh merged;
+  std::unordered_map<std::array<double, 3>, int, PositionHash> index;
+  for_each_chunk(*impl_, options_, chunk_blocks, 0, 1,
+                 [&](const ChunkBox&, integration::ScalableTSDFVolume& volume) {
+                   const auto part = volume.ExtractTriangleMesh();
+                   std::vector<int> to(part->vertices_.size());
+                   for (size_t i = 0; i < part->vertices_.size(); ++i) {
+                     const auto& p = part->vertices_[i];
+                     const auto [it, fresh] = index.emplace(
+                         std::array<double, 3>{p.x(), p.y(), p.z()}, int(merged.vertices_.size()));
+                     if (fresh) merged.vertices_.push_back(p);
+                     to[i] = it->second;
+                   }
+                   for (const auto& t : part->triangles_)
+                     merged.triangles_.emplace_back(to[size_t(t[0])], to[size_t(t[1])],
+                                                    to[size_t(t[2])]);
+                 });
+  merged.ComputeVertexNormals();
   io::LabelledMesh mesh;
-  for (const auto& p : o3d->vertices_) mesh.positions.push_back(p.cast<float>());
-  for (const auto& n : o3d->vertex_normals_) mesh.normals.push_back(n.cast<float>());
-  for (const auto& t : o3d->triangles_) mesh.triangles.push_back(t);
+  for (const auto& p : merged.vertices_) mesh.positions.push_back(p.cast<float>());
+  for (const auto& n : merged.vertex_normals_) mesh.normals.push_back(n.cast<float>());
+  for (const auto& t : merged.triangles_) mesh.triangles.push_back(t);
   label_vertices(mesh);
   return mesh;
 }
 
-io::LabelledMesh SemanticVolume::extract_points() const {
-  auto o3d = open3d_copy(*impl_, options_)->ExtractPointCloud();
+// Points a chunk at a time: each chunk sees two voxel layers of its neighbours on every
+// side (Open3D's normals interpolate the TSDF around a point) and keeps the points whose
+// lower voxel lies in it.
+io::LabelledMesh SemanticVolume::extract_points(int chunk_blocks) const {
+  if (chunk_blocks < 1)
+    throw std::invalid_argument("SemanticVolume::extract_points: chunk_blocks must be positive");
   io::LabelledMesh cloud;
-  for (const auto& p : o3d->points_) cloud.positions.push_back(p.cast<float>());
-  if (o3d->HasNormals())
-    for (const auto& n : o3d->normals_) cloud.normals.push_back(n.cast<float>());
+  const double vs = options_.voxel_size;
+  for_each_chunk(*impl_, options_, chunk_blocks, 2, 2,
+                 [&](const ChunkBox& box, integration::ScalableTSDFVolume& volume) {
+                   const auto part = volume.ExtractPointCloud();
+                   for (size_t i = 0; i < part->points_.size(); ++i) {
+                     // A point lies between two voxel centres along one axis.
+                     const Eigen::Vector3d t =
+                         part->points_[i] / vs - Eigen::Vector3d::Constant(0.5);
+                     Eigen::Vector3i lower;
+                     for (int a = 0; a < 3; ++a)
+                       lower[a] = std::abs(t[a] - std::round(t[a])) < 1e-4 ? int(std::round(t[a]))
+                                                                           : int(std::floor(t[a]));
+                     if (!box.contains(lower)) continue;
+                     cloud.positions.push_back(part->points_[i].cast<float>());
+                     if (part->HasNormals())
+                       cloud.normals.push_back(part->normals_[i].cast<float>());
+                   }
+                 });
   label_vertices(cloud);
   return cloud;
 }

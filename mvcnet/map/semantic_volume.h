@@ -77,9 +77,13 @@ class SemanticVolume {
   // trilinearly weighted sum of its eight neighbouring voxels' log-probabilities (those
   // observed): label = argmax + 1, confidence = that class's posterior; 0 and 0 where no
   // neighbour was observed.
-  io::LabelledMesh extract_mesh() const;
+  // Extracted a chunk of `chunk_blocks`^3 blocks at a time (Open3D's marching cubes need
+  // a copy of the TSDF at 48 bytes a voxel: one chunk's at a time); any chunk size gives
+  // the same triangles.
+  static constexpr int kExtractChunk = 8;
+  io::LabelledMesh extract_mesh(int chunk_blocks = kExtractChunk) const;
   // The zero crossing as points (Open3D's ExtractPointCloud), labelled the same way.
-  io::LabelledMesh extract_points() const;
+  io::LabelledMesh extract_points(int chunk_blocks = kExtractChunk) const;
   // Labels any mesh's vertices (mvcnet-map --label-mesh): a vertex with an observed
   // neighbour voxel as extract_mesh labels its own; else the nearest observed voxel whose
   // centre lies within `max_distance` metres; else label 0. Returns each vertex's

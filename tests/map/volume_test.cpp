@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -330,6 +331,58 @@ TEST(SemanticVolumeFile, AFileWrittenFromTheDocumentedFormatReads) {
   const auto mesh = volume->extract_mesh();
   ASSERT_FALSE(mesh.positions.empty());
   for (const auto& p : mesh.positions) EXPECT_NEAR(p.z(), 20 * 0.05, 1e-5);
+}
+
+// Extraction a chunk at a time gives the mesh and points of extraction in one piece (a
+// chunk bigger than the map): the same triangles (as position triples), vertices, points
+// and labels, for chunks from one block up.
+TEST(SemanticVolumeExtraction, AnyChunkSizeGivesTheSameMeshAndPoints) {
+  const RoomViews room(4);
+  map::VolumeOptions o;
+  o.voxel_size = 0.04;
+  map::SemanticVolume volume(o, data::synth::kNumClasses);
+  for (size_t i = 0; i < room.frames.size(); ++i) volume.integrate(room.view(i), "view");
+  using Triangle = std::array<std::array<float, 3>, 3>;
+  auto triangles = [](const io::LabelledMesh& m) {
+    std::vector<Triangle> out;
+    for (const auto& t : m.triangles) {
+      Triangle x;
+      for (int k = 0; k < 3; ++k) {
+        const auto& p = m.positions[size_t(t[k])];
+        x[size_t(k)] = {p.x(), p.y(), p.z()};
+      }
+      std::rotate(x.begin(), std::min_element(x.begin(), x.end()), x.end());  // keep winding
+      out.push_back(x);
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  auto points = [](const io::LabelledMesh& m) {
+    std::vector<std::array<float, 7>> out;
+    for (size_t i = 0; i < m.positions.size(); ++i)
+      out.push_back({m.positions[i].x(), m.positions[i].y(), m.positions[i].z(),
+                     m.normals.empty() ? 0.f : m.normals[i].x(),
+                     m.normals.empty() ? 0.f : m.normals[i].y(),
+                     m.normals.empty() ? 0.f : m.normals[i].z(), float(m.labels[i])});
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  const auto whole = volume.extract_mesh(1 << 20);
+  const auto whole_points = volume.extract_points(1 << 20);
+  ASSERT_GT(whole.triangles.size(), 5000u);
+  ASSERT_GT(whole_points.positions.size(), 2000u);
+  const auto expected = triangles(whole);
+  const auto expected_points = points(whole_points);
+  for (const int chunk : {1, 2, 8}) {
+    const auto mesh = volume.extract_mesh(chunk);
+    EXPECT_EQ(mesh.positions.size(), whole.positions.size()) << chunk;
+    EXPECT_TRUE(triangles(mesh) == expected) << chunk;
+    std::vector<int32_t> a = mesh.labels, b = whole.labels;
+    std::sort(a.begin(), a.end());
+    std::sort(b.begin(), b.end());
+    EXPECT_EQ(a, b) << chunk;
+    EXPECT_TRUE(points(volume.extract_points(chunk)) == expected_points) << chunk;
+  }
 }
 
 }  // namespace
