@@ -1,4 +1,5 @@
 #include "mvcnet/map/reference_volume.h"
+#include "mvcnet/map/vertex_labelling.h"
 
 #include <open3d/camera/PinholeCameraIntrinsic.h>
 #include <open3d/geometry/Image.h>
@@ -251,99 +252,33 @@ VoxelPosterior ReferenceVolume::posterior(const Eigen::Vector3i& voxel) const {
   return out;
 }
 
-double ReferenceVolume::neighbour_log_sum(const Eigen::Vector3f& position,
-                                         std::vector<double>& L) const {
-  // Voxel centres sit at integer coordinates of f.
-  const Eigen::Vector3d f =
-      position.cast<double>() / options_.voxel_size - Eigen::Vector3d::Constant(0.5);
-  const Eigen::Vector3d base = f.array().floor();
-  const Eigen::Vector3d t = f - base;
-  std::fill(L.begin(), L.end(), 0.0);
-  double weight = 0;
-  for (int c = 0; c < 8; ++c) {
-    const Eigen::Vector3i corner(int(base.x()) + (c & 1), int(base.y()) + ((c >> 1) & 1),
-                                 int(base.z()) + ((c >> 2) & 1));
-    const double w = ((c & 1) ? t.x() : 1 - t.x()) * (((c >> 1) & 1) ? t.y() : 1 - t.y()) *
-                     (((c >> 2) & 1) ? t.z() : 1 - t.z());
+namespace {
+
+// The float sums as vertex_labelling.h reads them.
+struct FloatVoxels {
+  const ReferenceVolume::Impl& I;
+  int K;
+  bool observed(const Eigen::Vector3i& v) const {
     int local = 0;
-    const Block* b = impl_->find(corner, local);
-    if (!b || b->count[size_t(local)] == 0 || w <= 0) continue;
-    const float* s = b->log_sum.data() + size_t(local) * K_;
-    for (int k = 0; k < K_; ++k) L[size_t(k)] += w * s[k];
-    weight += w;
+    const Block* b = I.find(v, local);
+    return b && b->count[size_t(local)] > 0;
   }
-  return weight;
-}
+  void add(const Eigen::Vector3i& v, double w, std::vector<double>& L) const {
+    int local = 0;
+    const float* s = I.find(v, local)->log_sum.data() + size_t(local) * size_t(K);
+    for (int k = 0; k < K; ++k) L[size_t(k)] += w * s[k];
+  }
+};
+
+}  // namespace
 
 void ReferenceVolume::label_vertices(io::LabelledMesh& mesh) const {
-  const size_t n = mesh.positions.size();
-  mesh.labels.assign(n, 0);
-  mesh.confidence.assign(n, 0.f);
-#pragma omp parallel
-  {
-    std::vector<double> L(static_cast<size_t>(K_), 0.0);  // one per thread, not per vertex
-#pragma omp for schedule(static)
-    for (size_t i = 0; i < n; ++i) {
-      const double weight = neighbour_log_sum(mesh.positions[i], L);
-      if (weight <= 0) continue;
-      const int best = int(std::max_element(L.begin(), L.end()) - L.begin());
-      double z = 0;
-      for (const double l : L) z += std::exp((l - L[size_t(best)]) / weight);
-      mesh.labels[i] = best + 1;
-      mesh.confidence[i] = float(1.0 / z);
-    }
-  }
+  map::label_vertices(FloatVoxels{*impl_, K_}, options_.voxel_size, K_, mesh);
 }
 
 std::vector<float> ReferenceVolume::label_any_mesh(io::LabelledMesh& mesh,
-                                                  double max_distance) const {
-  const size_t n = mesh.positions.size();
-  mesh.labels.assign(n, 0);
-  mesh.confidence.assign(n, 0.f);
-  std::vector<float> posterior(n * size_t(K_), 0.f);
-  const double vs = options_.voxel_size;
-  const int reach = int(std::ceil(max_distance / vs));
-#pragma omp parallel
-  {
-    std::vector<double> L(static_cast<size_t>(K_), 0.0);
-#pragma omp for schedule(dynamic, 256)
-    for (size_t i = 0; i < n; ++i) {
-      // The map's own rule (label_vertices), with log-probabilities scaled by 1 / weight.
-      double weight = neighbour_log_sum(mesh.positions[i], L);
-      if (weight <= 0) {
-        weight = 1;
-        const Eigen::Vector3d p = mesh.positions[i].cast<double>();
-        const Eigen::Vector3d f = p / vs - Eigen::Vector3d::Constant(0.5);
-        const Eigen::Vector3i centre = f.array().round().cast<int>();
-        double best = max_distance * max_distance;
-        const float* nearest = nullptr;
-        for (int dz = -reach; dz <= reach; ++dz)
-          for (int dy = -reach; dy <= reach; ++dy)
-            for (int dx = -reach; dx <= reach; ++dx) {
-              const Eigen::Vector3i v = centre + Eigen::Vector3i(dx, dy, dz);
-              const double d2 =
-                  ((v.cast<double>() + Eigen::Vector3d::Constant(0.5)) * vs - p).squaredNorm();
-              if (d2 > best) continue;
-              int local = 0;
-              const Block* b = impl_->find(v, local);
-              if (!b || b->count[size_t(local)] == 0) continue;
-              best = d2;
-              nearest = b->log_sum.data() + size_t(local) * K_;
-            }
-        if (!nearest) continue;
-        for (int k = 0; k < K_; ++k) L[size_t(k)] = nearest[k];
-      }
-      const int best = int(std::max_element(L.begin(), L.end()) - L.begin());
-      double z = 0;
-      for (const double l : L) z += std::exp((l - L[size_t(best)]) / weight);
-      for (int k = 0; k < K_; ++k)
-        posterior[i * size_t(K_) + size_t(k)] =
-            float(std::exp((L[size_t(k)] - L[size_t(best)]) / weight) / z);
-      mesh.labels[i] = best + 1;
-      mesh.confidence[i] = float(1.0 / z);
-    }
-  }
-  return posterior;
+                                                   double max_distance) const {
+  return map::label_any_mesh(FloatVoxels{*impl_, K_}, options_.voxel_size, K_, mesh, max_distance);
 }
 
 io::LabelledMesh ReferenceVolume::extract_mesh() const {

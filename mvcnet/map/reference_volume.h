@@ -54,13 +54,10 @@ class ReferenceVolume {
   VolumeStatistics statistics() const;
   int classes() const { return K_; }
   const VolumeOptions& options() const { return options_; }
+  struct Impl;  // in reference_volume.cpp
 
  private:
   void label_vertices(io::LabelledMesh& mesh) const;
-  // The log-probabilities of the observed voxels among the eight around `position`,
-  // summed with trilinear weights into L (K entries); returns the weights' sum (0: none).
-  double neighbour_log_sum(const Eigen::Vector3f& position, std::vector<double>& L) const;
-  struct Impl;
   std::unique_ptr<Impl> impl_;
   VolumeOptions options_;
   int K_;

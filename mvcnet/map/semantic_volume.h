@@ -111,9 +111,6 @@ class SemanticVolume {
  private:
   void integrate_view(const MapView& view, const std::string& where, bool labels);
   void label_vertices(io::LabelledMesh& mesh) const;
-  // The log-probabilities of the observed voxels among the eight around `position`,
-  // summed with trilinear weights into L (K entries); returns the weights' sum (0: none).
-  double neighbour_log_sum(const Eigen::Vector3f& position, std::vector<double>& L) const;
   std::unique_ptr<Impl> impl_;
   VolumeOptions options_;
   int K_;
