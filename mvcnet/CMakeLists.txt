@@ -10,8 +10,10 @@
 #     data ------+------------+      dist (on io): fusion and train link it too
 #    /    \                   |
 #  model  eval               pose
-#    |  \   |  \
-# fusion train map
+#    |  \   |  \               |
+# fusion train map             |
+#    \_________\______________/
+#                 live         (mvcnet-live: the three above on a stream)
 #
 # (ops and cpu_features, in ../ops, sit below model and pose.)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
@@ -61,3 +63,4 @@ add_subdirectory(eval)
 add_subdirectory(train)
 add_subdirectory(fusion)
 add_subdirectory(map)
+add_subdirectory(live)

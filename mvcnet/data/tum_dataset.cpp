@@ -21,10 +21,15 @@ namespace fs = std::filesystem;
 
 namespace {
 template <typename Fn>
-void for_each_line(const std::string& path, Fn&& fn) {
+void for_each_line(const std::string& path, Fn&& fn, bool only_complete_lines = false) {
   if (fs::is_directory(path)) throw std::runtime_error(path + ": is a folder, not a list");
-  std::ifstream f(path);
-  if (!f) throw std::runtime_error(path + ": cannot open");
+  std::ifstream file(path);
+  if (!file) throw std::runtime_error(path + ": cannot open");
+  std::stringstream text;
+  text << file.rdbuf();
+  std::string all = text.str();
+  if (only_complete_lines) all.erase(all.rfind('\n') == std::string::npos ? 0 : all.rfind('\n') + 1);
+  std::istringstream f(all);
   std::string line;
   int number = 0;
   while (std::getline(f, line)) {
@@ -78,15 +83,19 @@ std::optional<geometry::Pose> interpolate_pose(
 
 }  // namespace
 
-std::vector<std::pair<double, std::string>> read_tum_list(const std::string& path) {
+std::vector<std::pair<double, std::string>> read_tum_list(const std::string& path,
+                                                          bool only_complete_lines) {
   std::vector<std::pair<double, std::string>> out;
-  for_each_line(path, [&](std::istringstream& s) {
-    double t;
-    std::string file;
-    if (!(s >> t >> file) || !std::isfinite(t)) return false;
-    out.emplace_back(t, file);
-    return true;
-  });
+  for_each_line(
+      path,
+      [&](std::istringstream& s) {
+        double t;
+        std::string file;
+        if (!(s >> t >> file) || !std::isfinite(t)) return false;
+        out.emplace_back(t, file);
+        return true;
+      },
+      only_complete_lines);
   std::sort(out.begin(), out.end());
   // One entry per frame: a repeated timestamp (or image) would drop or double a frame.
   for (size_t i = 1; i < out.size(); ++i)
@@ -220,7 +229,7 @@ bool camera_assumed(const TumDataset& d) {
          d.intrinsics_source == "fr3" || d.intrinsics_source == "default";
 }
 
-TumDataset read_tum_dataset(const std::string& dir, double max_dt, const std::string& camera_file) {
+TumDataset read_tum_camera(const std::string& dir, const std::string& camera_file) {
   TumDataset d;
   d.dir = dir;
   if (!fs::is_directory(dir)) throw std::runtime_error(dir + ": dataset folder does not exist");
@@ -241,6 +250,11 @@ TumDataset read_tum_dataset(const std::string& dir, double max_dt, const std::st
   } else {
     d.camera = tum_intrinsics(fs::absolute(dir).lexically_normal().string(), &d.intrinsics_source);
   }
+  return d;
+}
+
+TumDataset read_tum_dataset(const std::string& dir, double max_dt, const std::string& camera_file) {
+  TumDataset d = read_tum_camera(dir, camera_file);
   const auto rgb = read_tum_list((fs::path(dir) / "rgb.txt").string());
   const auto depth = read_tum_list((fs::path(dir) / "depth.txt").string());
   std::vector<std::pair<double, geometry::Pose>> gt;

@@ -31,7 +31,10 @@ struct TumDataset {
 using io::format_timestamp;  // "%.6f" seconds, as the TUM lists and file names write it
 
 // "timestamp filename" lines ('#' comments); errors name the file and the line.
-std::vector<std::pair<double, std::string>> read_tum_list(const std::string& path);
+// only_complete_lines: a last line without its newline is left out (a list a recorder is
+// still writing: mvcnet-live --follow).
+std::vector<std::pair<double, std::string>> read_tum_list(const std::string& path,
+                                                          bool only_complete_lines = false);
 // "timestamp tx ty tz qx qy qz qw" lines (camera to world).
 std::vector<std::pair<double, geometry::Pose>> read_tum_trajectory(const std::string& path);
 // Writes the same format, atomically.
@@ -55,6 +58,8 @@ std::vector<std::pair<size_t, size_t>> associate(
 // from another sensor would be read with TUM's 5000 units per metre and 525 px.
 bool camera_assumed(const TumDataset& dataset);
 
+// The folder's camera alone (read_tum_dataset's rule below; no frames read).
+TumDataset read_tum_camera(const std::string& dir, const std::string& camera_file = "");
 // Reads a folder: `camera_file` when given (a camera.yaml elsewhere, mvcnet-track's
 // --camera), else camera.yaml beside the lists, else the name rule; pairs rgb and
 // depth frames with associate() (unpaired frames are dropped); adds

@@ -130,6 +130,7 @@ struct BlockPass {
   float trunc, fx, fy, cx, cy;
   int W, H;
   int K;
+  bool tsdf;  // false: the labels alone (SemanticVolume::integrate_labels)
 };
 
 // A voxel's K quantised log-posteriors l (relative to its best class) take a view's lp:
@@ -195,7 +196,7 @@ void integrate_blocks(const std::vector<VoxelBlock*>& work, const BlockPass& p) 
         if (d <= 0) continue;
         const float along_axis = d - q.z();
         const float sdf = along_axis * p.ray_length[size_t(v) * size_t(p.W) + size_t(u)];
-        if (sdf > -p.trunc) {
+        if (p.tsdf && sdf > -p.trunc) {
           const float tsdf = std::min(1.0f, sdf * inv_trunc), w = block.weight[i];
           block.tsdf[i] = (block.tsdf[i] * w + tsdf) / (w + 1);
           block.weight[i] = w + 1;
@@ -308,15 +309,23 @@ void SemanticVolume::integrate(const MapView& view, const std::string& where) {
   check_view(view, where);
   if (!view.probabilities || view.rows < 1 || view.cols < 1)
     throw std::invalid_argument(where + ": no class probabilities");
-  integrate_view(view, where, true);
+  integrate_view(view, where, true, true);
+}
+
+void SemanticVolume::integrate_labels(const MapView& view, const std::string& where) {
+  check_view(view, where);
+  if (!view.probabilities || view.rows < 1 || view.cols < 1)
+    throw std::invalid_argument(where + ": no class probabilities");
+  integrate_view(view, where, false, true);
 }
 
 void SemanticVolume::integrate_depth(const MapView& view, const std::string& where) {
   check_view(view, where);
-  integrate_view(view, where, false);
+  integrate_view(view, where, true, false);
 }
 
-void SemanticVolume::integrate_view(const MapView& view, const std::string& where, bool labels) {
+void SemanticVolume::integrate_view(const MapView& view, const std::string& where, bool tsdf,
+                                    bool labels) {
   const auto& cam = view.camera;
   const int W = int(cam.width), H = int(cam.height);
   const double trunc = options_.truncation, vs = options_.voxel_size;
@@ -390,7 +399,8 @@ void SemanticVolume::integrate_view(const MapView& view, const std::string& wher
                        float(cam.cy),
                        W,
                        H,
-                       K_};
+                       K_,
+                       tsdf};
   // The class count known at compile time for the paper's two label sets.
   if (K_ == 13)
     integrate_blocks<13>(work, pass);

@@ -73,6 +73,13 @@ class SemanticVolume {
   // The depth alone into the TSDF (view.probabilities unused): geometry from frames whose
   // labels are not integrated (SemanticFusion's split of geometry and semantics).
   void integrate_depth(const MapView& view, const std::string& where);
+  // The labels alone (the TSDF untouched): integrate_depth(v) and later
+  // integrate_labels(v), with other views' passes between them, leave the map that
+  // integrate(v) in the depth pass's place leaves, bit for bit (neither part reads the
+  // other's, and the label pass opens no block the depth pass did not).
+  // mvcnet-live puts a keyframe's depth in the map when it is tracked and its labels once
+  // the views around it are fused.
+  void integrate_labels(const MapView& view, const std::string& where);
   // The zero crossing as triangles, with vertex normals; each vertex labelled by the
   // trilinearly weighted sum of its eight neighbouring voxels' log-probabilities (those
   // observed): label = argmax + 1, confidence = that class's posterior; 0 and 0 where no
@@ -109,7 +116,7 @@ class SemanticVolume {
   struct Impl;  // semantic_volume_impl.h: the blocks, shared with volume_file.cpp
 
  private:
-  void integrate_view(const MapView& view, const std::string& where, bool labels);
+  void integrate_view(const MapView& view, const std::string& where, bool tsdf, bool labels);
   void label_vertices(io::LabelledMesh& mesh) const;
   std::unique_ptr<Impl> impl_;
   VolumeOptions options_;

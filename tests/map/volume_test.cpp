@@ -243,6 +243,38 @@ TEST(SemanticVolumeFile, SaveLoadAndContinueEqualsOneRunByteForByte) {
   EXPECT_EQ(m1.confidence, m2.confidence);
 }
 
+// mvcnet-live's split: each view's depth when it is tracked, its labels later, other
+// views' depth passes between them. The same map file as one pass per view.
+TEST(SemanticVolumeSplitPasses, DepthNowLabelsLaterEqualsOnePass) {
+  const RoomViews room(6);
+  const TempDir dir;
+  map::VolumeOptions o;
+  const std::vector<std::string> classes = class_names();
+  std::vector<std::string> names;
+  for (size_t i = 0; i < room.frames.size(); ++i) names.push_back("kf" + std::to_string(i));
+  map::SemanticVolume one(o, data::synth::kNumClasses), split(o, data::synth::kNumClasses);
+  for (size_t i = 0; i < room.frames.size(); ++i) one.integrate(room.view(i), names[i]);
+  // Labels trail the depth by two views.
+  for (size_t i = 0; i < room.frames.size() + 2; ++i) {
+    if (i < room.frames.size()) split.integrate_depth(room.view(i), names[i]);
+    if (i >= 2) split.integrate_labels(room.view(i - 2), names[i - 2]);
+  }
+  one.save((dir.path / "one.mvcmap").string(), classes, names);
+  split.save((dir.path / "split.mvcmap").string(), classes, names);
+  const std::string a = read_bytes((dir.path / "one.mvcmap").string()),
+                    b = read_bytes((dir.path / "split.mvcmap").string());
+  ASSERT_GT(a.size(), 100000u);
+  EXPECT_TRUE(a == b) << a.size() << " vs " << b.size() << " bytes";
+  // Without the label passes the labels are missing (the test can tell the two apart).
+  map::SemanticVolume depth_only(o, data::synth::kNumClasses);
+  for (size_t i = 0; i < room.frames.size(); ++i) depth_only.integrate_depth(room.view(i), names[i]);
+  EXPECT_EQ(depth_only.statistics().label_voxels, 0);
+  EXPECT_GT(split.statistics().label_voxels, 0);
+  map::MapView no_labels = room.view(0);
+  no_labels.probabilities = nullptr;
+  EXPECT_THROW(split.integrate_labels(no_labels, "view 0"), std::invalid_argument);
+}
+
 TEST(SemanticVolumeFile, DamagedFilesAreErrorsNamingThem) {
   const RoomViews room(2);
   const TempDir dir;

@@ -1,0 +1,71 @@
+// One keyframe's Bayesian fusion while its views arrive (paper eq. 8, the rule of
+// model/bayesian_fusion.h): the keyframe's class scores plus every view's scores warped
+// into it. Views are taken in offset order, in chunks of `batch` views summed by one
+// model::warped_score_sum call, as mvcnet-fuse sums them: a chunk is fused as soon as all
+// its views are known, so at most one chunk of scores waits at any time. A view skipped
+// for labels (not segmented) is left out of the chunks.
+#pragma once
+
+#include <ATen/ATen.h>
+#include <Eigen/Core>
+
+#include <functional>
+#include <optional>
+#include <vector>
+
+#include "mvcnet/io/sequence_file.h"
+
+namespace mvcnet::live {
+
+// A segmented frame at the model's resolution, on the predictor's device.
+struct ViewScores {
+  at::Tensor scores;  // [1,K,h,w]
+  at::Tensor depth;   // [1,1,h,w] metres (nearest-neighbour resized, the network's input)
+};
+
+enum class ViewStatus { kUnknown, kSkipped, kReady };
+// The segmentation status of frame `index` (and its scores when kReady).
+using ScoresLookup = std::function<std::pair<ViewStatus, const ViewScores*>(int index)>;
+
+class KeyframeFusion {
+ public:
+  // `K` [3,3] the intrinsics at the model's resolution (on the predictor's device).
+  KeyframeFusion(int keyframe, at::Tensor K, double occlusion_tol, int batch);
+  int keyframe() const { return keyframe_; }
+
+  // The views in offset order (sequence frames, offsets relative to the keyframe): one at
+  // a time (chained poses) or all at once (aligned), then views_final().
+  void add_view(const io::SequenceFrame& view);
+  void views_final() { views_final_ = true; }
+  bool has_final_views() const { return views_final_; }
+
+  // Fuses every complete chunk that can be fused now; true once the keyframe is done:
+  // its own status known, its views final and each of them known (the last, partial
+  // chunk fused too). Call again whenever a status may have changed.
+  bool advance(const ScoresLookup& lookup);
+
+  bool labelled() const { return key_.has_value(); }  // the keyframe itself was segmented
+  const at::Tensor& single_scores() const { return key_->scores; }  // [1,K,h,w]
+  const at::Tensor& fused_scores() const { return fused_; }         // [1,K,h,w]
+  // The views whose scores were fused, in offset order (the sequence file's frames).
+  const std::vector<io::SequenceFrame>& fused_views() const { return fused_views_; }
+  int skipped_views() const { return skipped_views_; }
+
+ private:
+  void fuse(const std::vector<const ViewScores*>& chunk, const std::vector<io::SequenceFrame>& views);
+  int keyframe_;
+  at::Tensor K_;
+  double occlusion_tol_;
+  int batch_;
+  bool views_final_ = false, key_known_ = false;
+  std::optional<ViewScores> key_;
+  at::Tensor fused_;
+  std::vector<io::SequenceFrame> views_, fused_views_;
+  size_t next_ = 0;  // views_[0, next_) are fused or skipped
+  int skipped_views_ = 0;
+};
+
+// T_frame_key as mvcnet-fuse gives it to the warp: the inverse of T_key_frame, float.
+at::Tensor frame_key_pose(const Eigen::Matrix4d& T_key_frame);
+
+}  // namespace mvcnet::live
