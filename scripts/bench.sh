@@ -7,7 +7,7 @@
 # MALLOC_MMAP_THRESHOLD_ raised so freed memory is reused, as a long training run with
 # jemalloc/tcmalloc (or these variables) would. Both peers see the same setting.
 #
-# Usage: bash scripts/bench.sh [ops] [data] [odometry] [fuse] [train] [map] [map_house] [dist_float32]
+# Usage: bash scripts/bench.sh [ops] [data] [odometry] [fuse] [train] [map] [map_house] [dist_float32] [live]
 # (default: all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -133,11 +133,19 @@ bench_dist_float32() {
     --json "$build/bench/dist_float32.json"
 }
 
+bench_live() {
+  echo
+  echo "== mvcnet-live beside the offline tools on the same streams (needs the demo's model: bash scripts/demo.sh) =="
+  cmake --build "$build" --target mvcnet-live mvcnet-synth mvcnet-track mvcnet-fuse mvcnet-map \
+    mvcnet_bench_live_model
+  bash scripts/bench_live.sh "$build" "$threads"
+}
+
 sections=("$@")
-[[ ${#sections[@]} -gt 0 ]] || sections=(ops data odometry fuse train map map_house dist_float32)
+[[ ${#sections[@]} -gt 0 ]] || sections=(ops data odometry fuse train map map_house dist_float32 live)
 for section in "${sections[@]}"; do
   case "$section" in
-    ops | data | odometry | fuse | train | map | map_house | dist_float32) "bench_$section" ;;
-    *) echo "scripts/bench.sh: unknown section '$section' (ops data odometry fuse train map map_house dist_float32)" >&2; exit 2 ;;
+    ops | data | odometry | fuse | train | map | map_house | dist_float32 | live) "bench_$section" ;;
+    *) echo "scripts/bench.sh: unknown section '$section' (ops data odometry fuse train map map_house dist_float32 live)" >&2; exit 2 ;;
   esac
 done

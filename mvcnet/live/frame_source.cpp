@@ -12,7 +12,8 @@ namespace fs = std::filesystem;
 
 FrameSource::FrameSource(const SourceOptions& options, const std::atomic<bool>& stop)
     : o_(options), stop_(stop) {
-  if (!(o_.rate >= 0)) throw std::invalid_argument("--rate must be 0 (as fast as possible) or above");
+  if (!(o_.rate >= 0))
+    throw std::invalid_argument("--rate must be 0 (as fast as possible) or above");
   if (!o_.follow) {
     dataset_ = data::read_tum_dataset(o_.folder, kMaxPairDt, o_.camera_file);
     if (dataset_.frames.size() < 2)
@@ -103,9 +104,9 @@ std::optional<StreamFrame> FrameSource::next() {
     start_ = Clock::now();
   }
   if (!o_.follow && o_.rate > 0) {
-    const auto due = start_ + std::chrono::duration_cast<Clock::duration>(
-                                  std::chrono::duration<double>((entry->rgb_time - first_time_) /
-                                                                o_.rate));
+    const auto due =
+        start_ + std::chrono::duration_cast<Clock::duration>(
+                     std::chrono::duration<double>((entry->rgb_time - first_time_) / o_.rate));
     while (Clock::now() < due && !stop_)
       std::this_thread::sleep_until(std::min(due, Clock::now() + std::chrono::milliseconds(50)));
     if (stop_) return std::nullopt;

@@ -27,10 +27,10 @@ namespace mvcnet::live {
 using Clock = std::chrono::steady_clock;
 
 struct StreamFrame {
-  int index = 0;  // in arrival order, from 0
-  data::TumFrame entry;  // timestamps and the paths relative to the folder
-  cv::Mat bgr;           // CV_8UC3
-  cv::Mat depth;         // CV_32F metres (0 = missing), as io::read_depth gives it
+  int index = 0;              // in arrival order, from 0
+  data::TumFrame entry;       // timestamps and the paths relative to the folder
+  cv::Mat bgr;                // CV_8UC3
+  cv::Mat depth;              // CV_32F metres (0 = missing), as io::read_depth gives it
   Clock::time_point arrival;  // when the frame was due (playback) or seen (follow)
 };
 

@@ -14,10 +14,14 @@ void read_live_config(config::Section root, LiveOptions& o) {
   if (o.map.geometry != "keyframes")
     throw config::ConfigError(root.section("map").where("geometry") +
                               ": mvcnet-live maps the keyframes' depth (map.geometry keyframes)");
-  auto s = root.section("live");
-  o.view_poses = s.choice("view_poses", to_string(o.view_poses), {"chained", "aligned"}) == "chained"
-                     ? ViewPoses::kChained
-                     : ViewPoses::kAligned;
+  read_live_section(root.section("live"), o);
+}
+
+void read_live_section(config::Section s, LiveOptions& o) {
+  o.view_poses =
+      s.choice("view_poses", to_string(o.view_poses), {"chained", "aligned"}) == "chained"
+          ? ViewPoses::kChained
+          : ViewPoses::kAligned;
   o.fuse_batch = s.integer("fuse_batch", o.fuse_batch, 1, 1024);
   o.frame_queue = s.integer("frame_queue", o.frame_queue, 1, 100000);
   o.segment_queue = s.integer("segment_queue", o.segment_queue, 1, 100000);

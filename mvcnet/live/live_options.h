@@ -58,5 +58,7 @@ struct LiveOptions {
 // Reads the `live`, `tracker`, `map`, `render` and `evaluate` sections into `o`; errors
 // name the file and key.
 void read_live_config(config::Section root, LiveOptions& o);
+// The `live` section alone (configs/live.yaml documents it).
+void read_live_section(config::Section live, LiveOptions& o);
 
 }  // namespace mvcnet::live

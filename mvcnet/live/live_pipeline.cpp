@@ -6,6 +6,7 @@
 #include <deque>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <thread>
 #include <variant>
 
@@ -38,7 +39,7 @@ struct Tracked {
   StreamFrame frame;
   pose::RgbdFrame rgbd;
   geometry::Pose T_world = geometry::Pose::Identity();  // chained frame to frame
-  pose::OdometryResult pair;                             // to the previous frame
+  pose::OdometryResult pair;                            // to the previous frame
   bool keyframe = false;
 };
 using TrackedPtr = std::shared_ptr<const Tracked>;
@@ -56,6 +57,7 @@ struct SkipEvent {
 struct PosesEvent {
   int keyframe;
   pose::KeyframeTrack track;
+  std::vector<data::TumFrame> entries;  // of track.frames, in their order
 };
 using Event = std::variant<FrameEvent, ScoresEvent, SkipEvent, PosesEvent>;
 
@@ -106,12 +108,13 @@ class Mapper {
         last_snapshot_(Clock::now()) {
     const auto c = d.camera.resized(info_.width, info_.height);
     K_model_ = model::to_device(
-        torch::tensor({c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0}, torch::kFloat).view({3, 3}),
+        torch::tensor({c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0}, torch::kFloat)
+            .view({3, 3}),
         device_);
     fs::create_directories(fs::path(o.out) / "sequences");
     fusion::create_output_folders((fs::path(o.out) / "fused").string(), true);
-    dataset_rel_ = fs::relative(fs::absolute(d.dir), fs::absolute(fs::path(o.out) / "sequences"))
-                       .string();
+    dataset_rel_ =
+        fs::relative(fs::absolute(d.dir), fs::absolute(fs::path(o.out) / "sequences")).string();
   }
 
   void handle(Event& e) {
@@ -130,7 +133,8 @@ class Mapper {
         k.fusion.views_final();
     advance();
     if (!open_.empty())
-      throw std::logic_error("mvcnet-live: keyframe " + std::to_string(open_.front().fusion.keyframe()) +
+      throw std::logic_error("mvcnet-live: keyframe " +
+                             std::to_string(open_.front().fusion.keyframe()) +
                              " still waits for its views at the end of the stream");
   }
 
@@ -160,8 +164,9 @@ class Mapper {
                 .set("keyframes", int64_t(sequence_files_.size()))
                 .set("labelled_keyframes", labelled_keyframes_)
                 .set("classes", info_.class_names)
-                .set("views_per_keyframe",
-                     sequence_files_.empty() ? 0.0 : double(s_.views_fused) / sequence_files_.size())
+                .set("views_per_keyframe", sequence_files_.empty()
+                                               ? 0.0
+                                               : double(s_.views_fused) / sequence_files_.size())
                 .set("model_kind", predictor.kind())
                 .set("graph", model::to_string(predictor.graph()))
                 .set("variant", info_.variant)
@@ -194,7 +199,14 @@ class Mapper {
       integrated_.push_back(name_of(*f));
       up_sum_ += f->T_world.linear() * Eigen::Vector3d(0, -1, 0);  // cameras are held upright
       eye_sum_ += f->T_world.translation();
-      open_.push_back({f, KeyframeFusion(i, K_model_, info_.occlusion_tol, o_.fuse_batch)});
+      // The warp's occlusion test takes the network's input depth (mvcnet-fuse's).
+      const at::Tensor key_depth =
+          model::to_device(data::depth_tensor(data::resize_nearest(f->frame.depth, int(info_.width),
+                                                                   int(info_.height)))
+                               .unsqueeze(0),
+                           device_);
+      open_.push_back({f, KeyframeFusion(i, std::max(0, i - radius_), key_depth, K_model_,
+                                         info_.occlusion_tol, o_.fuse_batch)});
       if (o_.view_poses == ViewPoses::kChained)  // the views before it, already tracked
         for (int j = std::max(0, i - radius_); j < i; ++j) add_chained_view(open_.back(), j);
     }
@@ -223,13 +235,14 @@ class Mapper {
   void on_poses(const PosesEvent& p) {
     for (auto& k : open_) {
       if (k.fusion.keyframe() != p.keyframe) continue;
-      for (const auto& tf : p.track.frames) {
-        const Tracked& f = *frames_.at(tf.index);
+      for (size_t n = 0; n < p.track.frames.size(); ++n) {
+        const auto& tf = p.track.frames[n];
+        const data::TumFrame& entry = p.entries.at(n);
         io::SequenceFrame v;
-        v.timestamp = f.frame.entry.rgb_time;
+        v.timestamp = entry.rgb_time;
         v.offset = tf.index - p.keyframe;
-        v.rgb = f.frame.entry.rgb;
-        v.depth = f.frame.entry.depth;
+        v.rgb = entry.rgb;
+        v.depth = entry.depth;
         v.T_key_frame = tf.T_key_frame.matrix();
         v.quality = quality_of(tf.result);
         k.fusion.add_view(v);
@@ -245,7 +258,8 @@ class Mapper {
     return io::keyframe_name(sequence_file(f).string(), seq);
   }
   fs::path sequence_file(const Tracked& f) const {
-    return fs::path(o_.out) / "sequences" / (data::format_timestamp(f.frame.entry.rgb_time) + ".yaml");
+    return fs::path(o_.out) / "sequences" /
+           (data::format_timestamp(f.frame.entry.rgb_time) + ".yaml");
   }
 
   void advance() {
@@ -277,8 +291,11 @@ class Mapper {
     }
     const at::Tensor probabilities = k.fusion.fused_scores()[0].softmax(0).contiguous().cpu();
     const auto t0 = Clock::now();
-    const map::MapView view{f.frame.depth, d_.camera, Eigen::Isometry3d(f.T_world.matrix()),
-                            probabilities.data_ptr<float>(), probabilities.size(1),
+    const map::MapView view{f.frame.depth,
+                            d_.camera,
+                            Eigen::Isometry3d(f.T_world.matrix()),
+                            probabilities.data_ptr<float>(),
+                            probabilities.size(1),
                             probabilities.size(2)};
     volume_.integrate_labels(view, (fs::path(d_.dir) / f.frame.entry.depth).string());
     s_.integrate_labels.add(ms_since(t0));
@@ -303,8 +320,9 @@ class Mapper {
     const std::string name = name_of(f);
     at::Tensor labels;
     if (!seq.keyframe_labels.empty()) {
-      labels = data::label_tensor(data::resize_nearest(io::read_labels((fs::path(d_.dir) / label).string()),
-                                                       int(info_.width), int(info_.height)));
+      labels = data::label_tensor(
+          data::resize_nearest(io::read_labels((fs::path(d_.dir) / label).string()),
+                               int(info_.width), int(info_.height)));
       ++labelled_keyframes_;
     }
     fusion::write_keyframe_outputs((fs::path(o_.out) / "fused").string(), name,
@@ -318,17 +336,29 @@ class Mapper {
     const int K = o_.keyframe_every;
     int next_key = last_tracked_ + 1;
     while (!is_keyframe(next_key, K)) ++next_key;
-    int keep_from = next_key - radius_;
-    if (!open_.empty()) keep_from = std::min(keep_from, open_.front().fusion.keyframe() - radius_);
-    status_.erase(status_.begin(), status_.lower_bound(keep_from));
-    frames_.erase(frames_.begin(), frames_.lower_bound(std::min(keep_from, last_tracked_)));
+    // Frames: the next keyframe's earlier views (chained poses); the open keyframes hold
+    // what they need of theirs. Scores: what an open keyframe may still ask for.
+    const int frames_from = std::min(next_key - radius_, last_tracked_);
+    int scores_from = frames_from;
+    std::set<int> pending_keys;  // open keyframes whose own scores are not in yet
+    for (const auto& k : open_) {
+      scores_from = std::min(scores_from, k.fusion.lowest_needed());
+      if (k.fusion.key_pending()) pending_keys.insert(k.fusion.keyframe());
+    }
+    for (auto it = status_.begin(); it != status_.end() && it->first < scores_from;)
+      it = pending_keys.count(it->first) ? std::next(it) : status_.erase(it);
+    frames_.erase(frames_.begin(), frames_.lower_bound(frames_from));
+    size_t held = 0;  // segmented frames (a skipped one's entry holds no scores)
+    for (const auto& [index, scores] : status_) held += scores.has_value();
+    s_.peak_held_scores = std::max(s_.peak_held_scores, held);
+    s_.peak_held_frames = std::max(s_.peak_held_frames, frames_.size());
   }
 
   void maybe_snapshot() {
     if (s_.keyframes == 0 || keyframes_since_snapshot_ == 0) return;
-    const bool by_time = o_.snapshot_seconds > 0 &&
-                         std::chrono::duration<double>(Clock::now() - last_snapshot_).count() >=
-                             o_.snapshot_seconds;
+    const bool by_time =
+        o_.snapshot_seconds > 0 &&
+        std::chrono::duration<double>(Clock::now() - last_snapshot_).count() >= o_.snapshot_seconds;
     const bool by_count =
         o_.snapshot_keyframes > 0 && keyframes_since_snapshot_ >= o_.snapshot_keyframes;
     if (!by_time && !by_count) return;
@@ -345,8 +375,7 @@ class Mapper {
     const fs::path out(o_.out);
     io::write_ply((out / "map.ply").string(), mesh);
     if (mesh.triangles.empty()) return;
-    const Eigen::Vector3d up =
-        up_sum_.norm() > 0 ? up_sum_.normalized() : Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d up = up_sum_.norm() > 0 ? up_sum_.normalized() : Eigen::Vector3d::UnitZ();
     io::write_png((out / "map.png").string(),
                   map::render_map(mesh, up, eye_sum_ / double(s_.keyframes), info_.class_names,
                                   o_.map.render, (out / "map.png").string()));
@@ -420,8 +449,8 @@ std::unique_ptr<LiveSummary> run_live(const LiveOptions& o, model::Predictor& pr
     throw std::runtime_error(o.model + ": the model predicts at " + std::to_string(info.width) +
                              "x" + std::to_string(info.height) + ", not the aspect ratio of " +
                              o.source.folder + "'s camera (" + std::to_string(d.camera.width) +
-                             "x" + std::to_string(d.camera.height) +
-                             ", from " + d.intrinsics_source + "): export one at its aspect");
+                             "x" + std::to_string(d.camera.height) + ", from " +
+                             d.intrinsics_source + "): export one at its aspect");
   const torch::Device device = predictor.device();
 
   BoundedQueue<StreamFrame> frames(size_t(o.frame_queue));
@@ -514,7 +543,8 @@ std::unique_ptr<LiveSummary> run_live(const LiveOptions& o, model::Predictor& pr
         bool queued = det ? to_segment.push(item) : to_segment.try_push(item);
         if (!queued && frame->keyframe) {
           // A keyframe takes the place of the newest frame that is not one.
-          if (auto evicted = to_segment.take_newest_if([](const TrackedPtr& q) { return !q->keyframe; })) {
+          if (auto evicted =
+                  to_segment.take_newest_if([](const TrackedPtr& q) { return !q->keyframe; })) {
             events.push(SkipEvent{(*evicted)->frame.index});
             ++skipped_frames;
             queued = to_segment.try_push(item);
@@ -547,11 +577,14 @@ std::unique_ptr<LiveSummary> run_live(const LiveOptions& o, model::Predictor& pr
     while (auto w = windows.pop()) {
       const auto t0 = Clock::now();
       const int first = w->frames.front()->frame.index;
-      auto track = pose::track_keyframe(
-          [&](int i) { return w->frames.at(size_t(i - first))->rgbd; }, w->count, w->keyframe,
-          o.tracker);
+      auto track =
+          pose::track_keyframe([&](int i) { return w->frames.at(size_t(i - first))->rgbd; },
+                               w->count, w->keyframe, o.tracker);
       s.align.add(ms_since(t0));
-      if (!events.push(PosesEvent{w->keyframe, std::move(track)})) break;
+      std::vector<data::TumFrame> entries;
+      for (const auto& tf : track.frames)
+        entries.push_back(w->frames.at(size_t(tf.index - first))->frame.entry);
+      if (!events.push(PosesEvent{w->keyframe, std::move(track), std::move(entries)})) break;
     }
   }));
 
@@ -589,16 +622,16 @@ std::unique_ptr<LiveSummary> run_live(const LiveOptions& o, model::Predictor& pr
   while (!tracking_done && !failure.failed()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (stop) source_stop = true;
-    if (o.progress_seconds > 0 && std::chrono::duration<double>(Clock::now() - last_line).count() >=
-                                      o.progress_seconds) {
+    if (o.progress_seconds > 0 &&
+        std::chrono::duration<double>(Clock::now() - last_line).count() >= o.progress_seconds) {
       last_line = Clock::now();
       const double wall = std::chrono::duration<double>(Clock::now() - t_start).count();
       spdlog::info(
           "stream {:.1f} s, wall {:.1f} s, {:.2f}x real time; frames tracked {}, segmented {}, "
           "skipped for labels {}; keyframes {}; queues: frames {}/{}, segment {}/{}, map {}/{}",
           streamed.load(), wall, wall > 0 ? streamed / wall : 0.0, tracked.load(), segmented.load(),
-          skipped_frames.load(), keyframes_tracked.load(), frames.size(), frames.capacity(), to_segment.size(),
-          to_segment.capacity(), events.size(), events.capacity());
+          skipped_frames.load(), keyframes_tracked.load(), frames.size(), frames.capacity(),
+          to_segment.size(), to_segment.capacity(), events.size(), events.capacity());
     }
   }
   source_thread.join();
@@ -624,58 +657,60 @@ std::unique_ptr<LiveSummary> run_live(const LiveOptions& o, model::Predictor& pr
   mapper.write_fused_summary(predictor);
   data::write_tum_trajectory((fs::path(o.out) / "trajectory.txt").string(), trajectory);
 
-  auto json =
-      io::Json::object()
-          .set("tool", "mvcnet-live")
-          .set("provenance", io::provenance_json())
-          .set("folder", o.source.folder)
-          .set("model", o.model)
-          .set("mode", o.source.follow ? "follow" : "playback")
-          .set("rate", o.source.rate)
-          .set("deterministic", o.deterministic)
-          .set("cut", s.cut)
-          .set("view_poses", to_string(o.view_poses))
-          .set("keyframe_every", int64_t(o.keyframe_every))
-          .set("radius", int64_t(o.tracker.radius))
-          .set("model_resolution", std::vector<int64_t>{info.width, info.height})
-          .set("camera_resolution", std::vector<int64_t>{d.camera.width, d.camera.height})
-          .set("frames_tracked", int64_t(s.frames))
-          .set("odometry_failures", int64_t(s.odometry_failures))
-          .set("frames_segmented", int64_t(s.segmented))
-          .set("frames_skipped_for_labels", int64_t(s.skipped))
-          .set("keyframes", int64_t(s.keyframes))
-          .set("keyframes_labelled", int64_t(s.keyframes_labelled))
-          .set("keyframes_unlabelled", int64_t(s.keyframes_unlabelled))
-          .set("views_fused", int64_t(s.views_fused))
-          .set("views_skipped", int64_t(s.views_skipped))
-          .set("late_pairs_left_out", int64_t(source.late_pairs()))
-          .set("snapshots", int64_t(s.snapshots))
-          .set("stream_seconds", s.stream_seconds)
-          .set("wall_seconds", s.wall_seconds)
-          .set("real_time_factor", s.real_time_factor())
-          .set("queue_peaks", io::Json::object()
-                                  .set("frames", int64_t(s.peak_frame_queue))
-                                  .set("segment", int64_t(s.peak_segment_queue))
-                                  .set("map", int64_t(s.peak_map_queue)))
-          .set("queue_capacities", io::Json::object()
-                                       .set("frames", int64_t(o.frame_queue))
-                                       .set("segment", int64_t(o.segment_queue))
-                                       .set("map", int64_t(o.map_queue)))
-          .set("latency_ms",
-               io::Json::object()
-                   .set("arrival_to_tracked", stage_json(s.arrival_to_tracked))
-                   .set("track", stage_json(s.track))
-                   .set("segment", stage_json(s.segment))
-                   .set("align", stage_json(s.align))
-                   .set("fuse", stage_json(s.fuse))
-                   .set("integrate_depth", stage_json(s.integrate_depth))
-                   .set("integrate_labels", stage_json(s.integrate_labels))
-                   .set("arrival_to_depth_in_map", stage_json(s.depth_in_map))
-                   .set("arrival_to_labels_in_map", stage_json(s.labels_in_map)))
-          .set("map", io::Json::object()
-                          .set("bytes", s.map_bytes)
-                          .set("vertices", s.vertices)
-                          .set("file", "volume.mvcmap"));
+  auto json = io::Json::object()
+                  .set("tool", "mvcnet-live")
+                  .set("provenance", io::provenance_json())
+                  .set("folder", o.source.folder)
+                  .set("model", o.model)
+                  .set("mode", o.source.follow ? "follow" : "playback")
+                  .set("rate", o.source.rate)
+                  .set("deterministic", o.deterministic)
+                  .set("cut", s.cut)
+                  .set("view_poses", to_string(o.view_poses))
+                  .set("keyframe_every", int64_t(o.keyframe_every))
+                  .set("radius", int64_t(o.tracker.radius))
+                  .set("model_resolution", std::vector<int64_t>{info.width, info.height})
+                  .set("camera_resolution", std::vector<int64_t>{d.camera.width, d.camera.height})
+                  .set("frames_tracked", int64_t(s.frames))
+                  .set("odometry_failures", int64_t(s.odometry_failures))
+                  .set("frames_segmented", int64_t(s.segmented))
+                  .set("frames_skipped_for_labels", int64_t(s.skipped))
+                  .set("keyframes", int64_t(s.keyframes))
+                  .set("keyframes_labelled", int64_t(s.keyframes_labelled))
+                  .set("keyframes_unlabelled", int64_t(s.keyframes_unlabelled))
+                  .set("views_fused", int64_t(s.views_fused))
+                  .set("views_skipped", int64_t(s.views_skipped))
+                  .set("late_pairs_left_out", int64_t(source.late_pairs()))
+                  .set("snapshots", int64_t(s.snapshots))
+                  .set("stream_seconds", s.stream_seconds)
+                  .set("wall_seconds", s.wall_seconds)
+                  .set("real_time_factor", s.real_time_factor())
+                  .set("queue_peaks", io::Json::object()
+                                          .set("frames", int64_t(s.peak_frame_queue))
+                                          .set("segment", int64_t(s.peak_segment_queue))
+                                          .set("map", int64_t(s.peak_map_queue)))
+                  .set("held_by_fusion_peak", io::Json::object()
+                                                  .set("frames", int64_t(s.peak_held_frames))
+                                                  .set("scores", int64_t(s.peak_held_scores)))
+                  .set("queue_capacities", io::Json::object()
+                                               .set("frames", int64_t(o.frame_queue))
+                                               .set("segment", int64_t(o.segment_queue))
+                                               .set("map", int64_t(o.map_queue)))
+                  .set("latency_ms",
+                       io::Json::object()
+                           .set("arrival_to_tracked", stage_json(s.arrival_to_tracked))
+                           .set("track", stage_json(s.track))
+                           .set("segment", stage_json(s.segment))
+                           .set("align", stage_json(s.align))
+                           .set("fuse", stage_json(s.fuse))
+                           .set("integrate_depth", stage_json(s.integrate_depth))
+                           .set("integrate_labels", stage_json(s.integrate_labels))
+                           .set("arrival_to_depth_in_map", stage_json(s.depth_in_map))
+                           .set("arrival_to_labels_in_map", stage_json(s.labels_in_map)))
+                  .set("map", io::Json::object()
+                                  .set("bytes", s.map_bytes)
+                                  .set("vertices", s.vertices)
+                                  .set("file", "volume.mvcmap"));
   if (!o.config_yaml.empty()) json.set("config", o.config_yaml);
   io::write_text_atomically((fs::path(o.out) / "summary.json").string(), json.dump(2) + "\n");
   return summary;

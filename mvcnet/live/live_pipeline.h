@@ -30,12 +30,12 @@
 namespace mvcnet::live {
 
 struct LiveSummary {
-  int frames = 0;             // tracked (every frame the source gave)
-  int odometry_failures = 0;  // pairs that kept the previous motion
-  int keyframes = 0;          // their depth in the map
+  int frames = 0;                                        // tracked (every frame the source gave)
+  int odometry_failures = 0;                             // pairs that kept the previous motion
+  int keyframes = 0;                                     // their depth in the map
   int keyframes_labelled = 0, keyframes_unlabelled = 0;  // labels in the map, or skipped
-  int segmented = 0;          // frames the network ran on
-  int skipped = 0;            // frames skipped for labels (the segmentation queue was full)
+  int segmented = 0;                                     // frames the network ran on
+  int skipped = 0;  // frames skipped for labels (the segmentation queue was full)
   int views_fused = 0, views_skipped = 0;  // views of labelled keyframes
   int snapshots = 0;
   bool cut = false;           // stopped (SIGINT / SIGTERM) before the stream ended
@@ -43,6 +43,9 @@ struct LiveSummary {
   double wall_seconds = 0;    // from the first frame's arrival to the last tracked
   double real_time_factor() const { return wall_seconds > 0 ? stream_seconds / wall_seconds : 0; }
   size_t peak_frame_queue = 0, peak_segment_queue = 0, peak_map_queue = 0;
+  // The most frames and segmented frames fusion held at once (the open keyframes' views):
+  // bounded by the radius and the queues, not by the stream's length.
+  size_t peak_held_frames = 0, peak_held_scores = 0;
   int64_t map_bytes = 0, vertices = 0;
   LatencyStats arrival_to_tracked, track, segment, align, fuse, integrate_depth, integrate_labels;
   // From a keyframe's arrival: to its depth in the map, and to its labels in the map.

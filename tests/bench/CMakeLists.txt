@@ -43,3 +43,9 @@ add_executable(mvcnet_bench_dist_drift bench_dist_drift.cpp)
 target_link_libraries(mvcnet_bench_dist_drift PRIVATE mvcnet_model mvcnet_warnings)
 target_compile_definitions(mvcnet_bench_dist_drift PRIVATE MVCNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(mvcnet_bench_dist_drift mvcnet-train)
+
+# mvcnet-live's benchmark (scripts/bench_live.sh): an untrained full-width export for the
+# 320x240 timing.
+find_package(CLI11 CONFIG REQUIRED)
+add_executable(mvcnet_bench_live_model bench_live_model.cpp)
+target_link_libraries(mvcnet_bench_live_model PRIVATE mvcnet_model CLI11::CLI11 mvcnet_warnings)

@@ -17,6 +17,7 @@
 #include <sstream>
 #include <thread>
 
+#include "../common/documented_defaults.h"
 #include "../common/shared_data.h"
 #include "../common/synthetic_world.h"
 #include "../model/model_fixtures.h"
@@ -56,7 +57,8 @@ std::string bytes_of(const fs::path& p) {
 }
 
 fs::path fresh_dir(const std::string& name) {
-  const auto dir = fs::temp_directory_path() / ("mvcnet_live_" + name + "_" + std::to_string(::getpid()));
+  const auto dir =
+      fs::temp_directory_path() / ("mvcnet_live_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
@@ -114,17 +116,17 @@ TEST(KeyframeFusionTest, ChunkedSumsAsMvcnetFuseMakesThem) {
   const auto Kmat = test::pinhole(H, W);
   std::vector<Eigen::Matrix4d> T_key_frame(N + 1, Eigen::Matrix4d::Identity());
   for (int64_t j = 1; j <= N; ++j) T_key_frame[size_t(j)](0, 3) = 0.004 * double(j);
-  live::KeyframeFusion fusion(10, Kmat, 0.05, 3);
+  live::KeyframeFusion fusion(10, 0, depth.slice(0, 0, 1), Kmat, 0.05, 3);
   std::map<int, live::ViewScores> ready;
   std::set<int> skipped{12};  // the second view is skipped
-  const live::ScoresLookup lookup = [&](int index) -> std::pair<live::ViewStatus, const live::ViewScores*> {
+  const live::ScoresLookup lookup =
+      [&](int index) -> std::pair<live::ViewStatus, const live::ViewScores*> {
     if (skipped.count(index)) return {live::ViewStatus::kSkipped, nullptr};
     const auto it = ready.find(index);
     if (it == ready.end()) return {live::ViewStatus::kUnknown, nullptr};
     return {live::ViewStatus::kReady, &it->second};
   };
   EXPECT_FALSE(fusion.advance(lookup));  // not even the keyframe's scores yet
-  ready[10] = {scores.slice(0, 0, 1), depth.slice(0, 0, 1)};
   for (int64_t j = 1; j <= N; ++j) {
     io::SequenceFrame v;
     v.offset = int(j);
@@ -134,6 +136,12 @@ TEST(KeyframeFusionTest, ChunkedSumsAsMvcnetFuseMakesThem) {
     EXPECT_FALSE(fusion.advance(lookup));
   }
   fusion.views_final();
+  // Every view is in, the keyframe's own scores are not: the chunks wait, warped.
+  EXPECT_FALSE(fusion.advance(lookup));
+  EXPECT_EQ(fusion.fused_views().size(), 6u);
+  EXPECT_TRUE(fusion.key_pending());
+  EXPECT_EQ(fusion.lowest_needed(), INT32_MAX);  // no view is still wanted
+  ready[10] = {scores.slice(0, 0, 1), depth.slice(0, 0, 1)};
   ASSERT_TRUE(fusion.advance(lookup));
   // Hand-made: views 1, 3, 4 | 5, 6, 7 (view 2 skipped), each chunk one warped sum.
   auto chunk = [&](std::vector<int64_t> js) {
@@ -143,8 +151,8 @@ TEST(KeyframeFusionTest, ChunkedSumsAsMvcnetFuseMakesThem) {
       d.push_back(depth[j].unsqueeze(0));
       T.push_back(live::frame_key_pose(T_key_frame[size_t(j)]));
     }
-    return model::warped_score_sum(at::cat(s), depth.slice(0, 0, 1), at::cat(d), at::stack(T),
-                                   Kmat, 0.05);
+    return model::warped_score_sum(at::cat(s), depth.slice(0, 0, 1), at::cat(d), at::stack(T), Kmat,
+                                   0.05);
   };
   at::Tensor expected = scores.slice(0, 0, 1).clone();
   expected += chunk({1, 3, 4});
@@ -157,16 +165,42 @@ TEST(KeyframeFusionTest, ChunkedSumsAsMvcnetFuseMakesThem) {
   auto idx = torch::tensor(used);
   std::vector<at::Tensor> T;
   for (auto j : used) T.push_back(live::frame_key_pose(T_key_frame[size_t(j)]));
-  const auto one_call = model::bayesian_fuse(scores.index_select(0, idx), depth.index_select(0, idx),
-                                             at::stack(T), Kmat, 0.05);
+  const auto one_call = model::bayesian_fuse(scores.index_select(0, idx),
+                                             depth.index_select(0, idx), at::stack(T), Kmat, 0.05);
   EXPECT_TRUE(torch::allclose(fusion.fused_scores(), one_call, 1e-5, 1e-5));
   // Views must come in offset order.
-  live::KeyframeFusion f2(0, Kmat, 0.05, 2);
+  live::KeyframeFusion f2(0, 0, depth.slice(0, 0, 1), Kmat, 0.05, 2);
   io::SequenceFrame v;
   v.offset = 2;
   f2.add_view(v);
   v.offset = 1;
   EXPECT_THROW(f2.add_view(v), std::logic_error);
+}
+
+TEST(LiveConfigTest, ConfigsLiveYamlDocumentsEveryDefaultAndBadValuesNameTheKey) {
+  const std::string file = std::string(MVCNET_SOURCE_DIR) + "/configs/live.yaml";
+  auto c = config::Config::load(file);
+  live::LiveOptions o;
+  live::read_live_section(c.root().section("live"), o);
+  EXPECT_NO_THROW(c.check_all_read());
+  test::expect_documents_defaults(YAML::LoadFile(file), c, file);
+  auto bad = config::Config::load(file);
+  bad.set("live.view_poses=guessed");
+  try {
+    live::read_live_config(bad.root(), o);
+    ADD_FAILURE();
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("live.view_poses"), std::string::npos) << e.what();
+  }
+  // The live map takes the keyframes' depth: map.geometry all_frames is refused, named.
+  auto geometry = config::Config::empty("--set");
+  geometry.set("map.geometry=all_frames");
+  try {
+    live::read_live_config(geometry.root(), o);
+    ADD_FAILURE();
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("map.geometry"), std::string::npos) << e.what();
+  }
 }
 
 // A tiny exported model (random weights, 13 classes) at the model resolution.
@@ -322,7 +356,8 @@ TEST_F(LiveSynthetic, DeterministicModeWithBatchesOfEightAgreesWithinItsToleranc
   for (const auto& e : fs::directory_iterator(fs::path(f.out) / "probabilities")) {
     if (!e.is_regular_file()) continue;
     const auto a = io::read_npy_floats(e.path().string());
-    const auto b = io::read_npy_floats((online / "fused" / "probabilities" / e.path().filename()).string());
+    const auto b =
+        io::read_npy_floats((online / "fused" / "probabilities" / e.path().filename()).string());
     ASSERT_EQ(a.shape, b.shape);
     for (size_t i = 0; i < a.values.size(); ++i)
       worst = std::max(worst, double(std::abs(a.values[i] - b.values[i])));
@@ -333,7 +368,8 @@ TEST_F(LiveSynthetic, DeterministicModeWithBatchesOfEightAgreesWithinItsToleranc
   ASSERT_NEAR(double(x.positions.size()), double(y.positions.size()), 0.001 * y.positions.size());
   EXPECT_EQ(x.positions.size(), y.positions.size());  // the same TSDF: geometry is exact
   int64_t same = 0;
-  for (size_t i = 0; i < std::min(x.labels.size(), y.labels.size()); ++i) same += x.labels[i] == y.labels[i];
+  for (size_t i = 0; i < std::min(x.labels.size(), y.labels.size()); ++i)
+    same += x.labels[i] == y.labels[i];
   EXPECT_GE(double(same), 0.999 * double(y.labels.size()));
 }
 
@@ -384,6 +420,11 @@ TEST_F(LiveSynthetic, ASlowSegmenterSkipsLabelsAndTracksEveryFrame) {
   EXPECT_EQ(s->keyframes_labelled, 2);  // keyframes displace other frames
   EXPECT_LE(s->peak_segment_queue, size_t(o.segment_queue));
   EXPECT_LE(s->peak_frame_queue, size_t(o.frame_queue));
+  // What fusion holds, however late the network is: the frames before the next keyframe
+  // (the radius), and the scores of one unfinished chunk per open keyframe plus the
+  // next keyframe's earlier views (75 frames here: a leak would hold them all).
+  EXPECT_LE(s->peak_held_frames, size_t(o.tracker.radius + 2));
+  EXPECT_LE(s->peak_held_scores, size_t(o.tracker.radius + 2 * o.fuse_batch));
   // Tracking kept up with the stream: within 20 % of real time.
   EXPECT_GT(s->real_time_factor(), 0.8);
   EXPECT_TRUE(fs::exists(out / "map.ply"));
@@ -420,17 +461,24 @@ TEST_F(LiveSynthetic, AFollowedFolderGivesThePlaybacksTrajectory) {
   const auto s = run(o);
   recorder.join();
   EXPECT_EQ(s->frames, n);
-  // The first n frames of the playback's trajectory.
-  const auto played = data::read_tum_trajectory(
-      (dir_ / "chained" / "scene_000" / "trajectory.txt").string());
-  const auto followed = data::read_tum_trajectory(
-      (dir_ / "followed" / "scene_000" / "trajectory.txt").string());
+  // The first n frames of mvcnet-track's chained trajectory of the whole folder (the
+  // chain is causal: later frames do not change earlier poses).
+  pose::TrackDatasetOptions t;
+  t.dataset = scene().string();
+  t.out = (dir_ / "followed_track").string();
+  t.tracker.graph.enabled = false;
+  t.progress = false;
+  pose::track_dataset(t);
+  const auto played =
+      data::read_tum_trajectory((dir_ / "followed_track" / "trajectory.txt").string());
+  const auto followed =
+      data::read_tum_trajectory((dir_ / "followed" / "scene_000" / "trajectory.txt").string());
   ASSERT_EQ(followed.size(), size_t(n));
-  if (played.size() >= size_t(n))
-    for (int i = 0; i < n; ++i) {
-      EXPECT_EQ(followed[size_t(i)].first, played[size_t(i)].first);
-      EXPECT_TRUE(followed[size_t(i)].second.isApprox(played[size_t(i)].second, 1e-12));
-    }
+  ASSERT_GE(played.size(), size_t(n));
+  for (int i = 0; i < n; ++i) {
+    EXPECT_EQ(followed[size_t(i)].first, played[size_t(i)].first);
+    EXPECT_TRUE(followed[size_t(i)].second.isApprox(played[size_t(i)].second, 1e-12)) << i;
+  }
 }
 
 // SIGINT while the stream plays: exit 0, the stream marked cut, a whole map written.
@@ -461,6 +509,33 @@ TEST_F(LiveSynthetic, SigintWritesAWholeMapAndExitsZero) {
   const auto trajectory = data::read_tum_trajectory((out / "trajectory.txt").string());
   EXPECT_GT(trajectory.size(), 30u);
   EXPECT_LT(trajectory.size(), 75u);
+}
+
+// kill -9 while snapshots are being written: the last snapshot is a whole mesh.
+TEST_F(LiveSynthetic, KillNineLeavesTheLastSnapshotWhole) {
+  const fs::path out = dir_ / "killed" / "scene_000", log = dir_ / "killed.log";
+  fs::create_directories(out.parent_path());
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const std::string cmd = std::string(MVCNET_LIVE_TOOL) + " --tum " + scene().string() +
+                            " --model " + model_.string() + " --out " + out.string() +
+                            " --rate 0.5 --snapshot-every 0.2 --no-progress --threads 1 > " +
+                            log.string() + " 2>&1";
+    ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // Past the first keyframe (frame 15, 1 s into the half-speed stream), snapshots due
+  // every 0.2 s.
+  std::this_thread::sleep_for(std::chrono::milliseconds(3500));
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFSIGNALED(status)) << bytes_of(log);
+  ASSERT_TRUE(fs::exists(out / "map.ply")) << bytes_of(log);
+  const auto mesh = io::read_ply((out / "map.ply").string());  // throws on a torn file
+  EXPECT_GT(mesh.triangles.size(), 100u);
+  EXPECT_FALSE(fs::exists(out / "summary.json"));  // the run did not finish
 }
 
 // The TUM sample (640x480, 60 frames of fr1_rpy): every frame tracked, the trajectory

@@ -61,8 +61,9 @@ int main(int argc, char** argv) {
   app.add_flag("--deterministic", o.deterministic,
                "process every frame, skip nothing: the outputs equal mvcnet-track (graph off) + "
                "mvcnet-fuse + mvcnet-map on the same frames");
-  app.add_option("--snapshot-every", o.snapshot_seconds,
-                 "seconds between map snapshots (map.ply, map.png; 0: none; default live.snapshot_seconds)")
+  app.add_option(
+         "--snapshot-every", o.snapshot_seconds,
+         "seconds between map snapshots (map.ply, map.png; 0: none; default live.snapshot_seconds)")
       ->check(CLI::Range(0.0, 1e9));
   app.add_option("--device", device, "cpu, cuda, cuda:1, ... (the network and the fusion)")
       ->capture_default_str();
@@ -82,7 +83,8 @@ int main(int argc, char** argv) {
   tool.apply_threads();
   mvcnet::model::reuse_freed_heap_memory();
   o.progress = tool.progress();
-  o.threads = tool.threads() > 0 ? tool.threads() : int(std::max(1u, std::thread::hardware_concurrency()));
+  o.threads =
+      tool.threads() > 0 ? tool.threads() : int(std::max(1u, std::thread::hardware_concurrency()));
   return tool.run([&] {
     const double snapshot_flag = o.snapshot_seconds;
     const bool snapshot_given = app.count("--snapshot-every") > 0;
@@ -110,8 +112,9 @@ int main(int argc, char** argv) {
     std::signal(SIGTERM, on_signal);
     const auto s = mvcnet::live::run_live(o, *predictor, g_stop);
     if (s->cut)
-      spdlog::warn("stopped by signal {}: the stream was cut after {} frames; the map so far is in {}",
-                   g_signal.load(), s->frames, o.out);
+      spdlog::warn(
+          "stopped by signal {}: the stream was cut after {} frames; the map so far is in {}",
+          g_signal.load(), s->frames, o.out);
     spdlog::info(
         "{} frames tracked in {:.1f} s of stream, {:.1f} s wall: {:.2f}x real time; {} segmented, "
         "{} skipped for labels; {} keyframes ({} labelled); keyframe depth in the map p95 {:.1f} "
