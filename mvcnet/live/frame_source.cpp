@@ -31,8 +31,10 @@ bool FrameSource::refresh_lists(bool final_pass) {
   const fs::path dir(o_.folder);
   std::error_code ec;
   if (!fs::exists(dir / "rgb.txt", ec) || !fs::exists(dir / "depth.txt", ec)) return false;
-  const auto rgb = data::read_tum_list((dir / "rgb.txt").string(), true);
-  const auto depth = data::read_tum_list((dir / "depth.txt").string(), true);
+  // The last pass also takes a last line without its newline: the recorder has finished.
+  const auto rgb = data::read_tum_list((dir / "rgb.txt").string(), !final_pass);
+  const auto depth = data::read_tum_list((dir / "depth.txt").string(), !final_pass);
+  last_poll_ = Clock::now();
   if (rgb.size() != rgb_lines_ || depth.size() != depth_lines_) last_growth_ = Clock::now();
   rgb_lines_ = rgb.size();
   depth_lines_ = depth.size();
@@ -43,25 +45,40 @@ bool FrameSource::refresh_lists(bool final_pass) {
     const double t = rgb[i].first;
     if (released_.count(t)) continue;
     if (!final_pass && std::max(t, depth[j].first) > settled) continue;
-    if (t < last_released_) {  // paired only after a later frame went out: left out
+    // Paired only after a later frame went out, or with a depth image already used: left
+    // out (the association changed under entries that came late).
+    if (t < last_released_ || released_depth_.count(depth[j].first)) {
       released_.insert(t);
       ++late_pairs_;
-      spdlog::warn("{}/rgb.txt: the frame at {} paired after a later one was processed; left out",
-                   o_.folder, data::format_timestamp(t));
+      spdlog::warn(
+          "{}/rgb.txt: the frame at {} paired after a later one was processed, or with a depth "
+          "image already used; left out",
+          o_.folder, data::format_timestamp(t));
       continue;
     }
-    pending_.push_back({t, depth[j].first, rgb[i].second, depth[j].second, std::nullopt});
+    pending_.push_back(
+        {{t, depth[j].first, rgb[i].second, depth[j].second, std::nullopt}, Clock::now()});
     released_.insert(t);
+    released_depth_.insert(depth[j].first);
     last_released_ = t;
     released = true;
   }
   return released;
 }
 
-std::optional<data::TumFrame> FrameSource::next_entry() {
+std::optional<FrameSource::Pending> FrameSource::next_entry() {
   if (!o_.follow) {
     if (next_ >= dataset_.frames.size()) return std::nullopt;
-    return dataset_.frames[next_++];
+    return Pending{dataset_.frames[next_++], Clock::now()};
+  }
+  // Frames still pending: the lists are read again once a poll interval has passed, so
+  // that each frame's arrival is stamped near the moment its line appeared.
+  if (!pending_.empty() && !ended_ &&
+      std::chrono::duration<double>(Clock::now() - last_poll_).count() >= o_.poll_seconds) {
+    std::error_code ec;
+    const bool end = fs::exists(fs::path(o_.folder) / kEndMarker, ec);
+    refresh_lists(end);
+    ended_ = end;
   }
   while (pending_.empty()) {
     if (ended_ || stop_) return std::nullopt;
@@ -86,15 +103,17 @@ std::optional<data::TumFrame> FrameSource::next_entry() {
     }
   }
   if (pending_.empty()) return std::nullopt;
-  const data::TumFrame f = pending_.front();
+  const Pending f = pending_.front();
   pending_.erase(pending_.begin());
   return f;
 }
 
 std::optional<StreamFrame> FrameSource::next() {
   if (stop_) return std::nullopt;
-  const auto entry = next_entry();
-  if (!entry || stop_) return std::nullopt;
+  const auto pending = next_entry();
+  if (!pending) exhausted_ = !stop_;
+  if (!pending || stop_) return std::nullopt;
+  const data::TumFrame* entry = &pending->entry;
   StreamFrame f;
   f.index = index_++;
   f.entry = *entry;
@@ -112,7 +131,7 @@ std::optional<StreamFrame> FrameSource::next() {
     if (stop_) return std::nullopt;
     f.arrival = due;
   } else {
-    f.arrival = Clock::now();
+    f.arrival = o_.follow ? pending->released : Clock::now();
   }
   const fs::path dir(o_.folder);
   f.bgr = io::read_color((dir / entry->rgb).string());

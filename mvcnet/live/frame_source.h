@@ -7,9 +7,14 @@
 // complete lines count (a recorder writes each image before the line naming it).
 // Colour and depth are paired by the TUM association rule (data::associate); a pair is
 // released once both lists reach kSettleSeconds past it, so that no later entry could
-// still change it. The recording has ended when the folder holds a file named
-// kEndMarker (then every remaining pair is released), or when neither list has grown for
-// `idle_timeout` seconds.
+// still change it (at 30 Hz entries are 33 ms apart, beyond the 0.02 s window; a pair
+// that would reuse a released frame's colour or depth, or that comes before one, is left
+// out with a warning and counted). The lists are polled every `poll_seconds` while frames
+// are pending too, and a frame's arrival is when a poll first released it. The recording
+// has ended when the folder holds a file named kEndMarker (then every remaining pair is
+// released, a last line without its newline included), or when neither list has grown
+// for `idle_timeout` seconds. The lists are read whole at each poll (their length is the
+// recording's), and the released timestamps are kept (16 bytes a frame).
 #pragma once
 
 #include <atomic>
@@ -61,19 +66,26 @@ class FrameSource {
   std::optional<StreamFrame> next();
   // Pairs the follow mode saw only after a later one had been released (left out).
   int late_pairs() const { return late_pairs_; }
+  // Whether next() returned nullopt because the stream ended (not because of `stop`).
+  bool exhausted() const { return exhausted_; }
 
  private:
-  std::optional<data::TumFrame> next_entry();
+  struct Pending {
+    data::TumFrame entry;
+    Clock::time_point released;
+  };
+  std::optional<Pending> next_entry();
   bool refresh_lists(bool final_pass);  // follow: true when new pairs were released
   SourceOptions o_;
   const std::atomic<bool>& stop_;
   data::TumDataset dataset_;
-  std::vector<data::TumFrame> pending_;  // follow: released, not yet handed out
-  size_t next_ = 0;                      // playback: the next frame of dataset_.frames
-  double last_released_ = -1e300;        // follow: the rgb time of the last pair released
-  std::set<double> released_;
+  std::vector<Pending> pending_;   // follow: released, not yet handed out
+  size_t next_ = 0;                // playback: the next frame of dataset_.frames
+  double last_released_ = -1e300;  // follow: the rgb time of the last pair released
+  std::set<double> released_, released_depth_;
+  Clock::time_point last_poll_;
   size_t rgb_lines_ = 0, depth_lines_ = 0;
-  bool ended_ = false;
+  bool ended_ = false, exhausted_ = false;
   int index_ = 0, late_pairs_ = 0;
   Clock::time_point start_, last_growth_;
   double first_time_ = 0;

@@ -97,9 +97,8 @@ bool KeyframeFusion::advance(const ScoresLookup& lookup) {
       break;
     }
   }
-  if (key_known_ && !key_) {  // skipped: nothing to fuse into
+  if (key_known_ && !key_) {  // skipped: nothing to fuse into (its views go unused)
     if (!views_final_) return false;
-    skipped_views_ += int(views_.size() - next_);
     next_ = views_.size();
     chunk_sums_.clear();
     return done_ = true;

@@ -59,7 +59,7 @@ class KeyframeFusion {
   const at::Tensor& fused_scores() const { return fused_; }         // [1,K,h,w]
   // The views whose scores were fused, in offset order (the sequence file's frames).
   const std::vector<io::SequenceFrame>& fused_views() const { return fused_views_; }
-  int skipped_views() const { return skipped_views_; }
+  int skipped_views() const { return skipped_views_; }  // views not segmented (left out)
 
  private:
   void fuse(const std::vector<const ViewScores*>& chunk,

@@ -44,8 +44,17 @@ struct Tracked {
 };
 using TrackedPtr = std::shared_ptr<const Tracked>;
 
+// What fusion keeps of a frame that is not a keyframe (its images stay with the stages
+// that need them): a few hundred bytes.
+struct FrameInfo {
+  int index = 0;
+  data::TumFrame entry;
+  geometry::Pose T_world = geometry::Pose::Identity();
+  io::TrackingQuality quality;
+};
 struct FrameEvent {
-  TrackedPtr frame;
+  FrameInfo info;
+  TrackedPtr keyframe;  // the whole frame, for a keyframe only (its depth goes to the map)
 };
 struct ScoresEvent {
   int index;
@@ -118,7 +127,7 @@ class Mapper {
   }
 
   void handle(Event& e) {
-    if (auto* f = std::get_if<FrameEvent>(&e)) on_frame(f->frame);
+    if (auto* f = std::get_if<FrameEvent>(&e)) on_frame(f->info, f->keyframe);
     if (auto* sc = std::get_if<ScoresEvent>(&e)) status_[sc->index] = std::move(sc->scores);
     if (auto* sk = std::get_if<SkipEvent>(&e)) status_[sk->index] = std::nullopt;
     if (auto* p = std::get_if<PosesEvent>(&e)) on_poses(*p);
@@ -183,11 +192,11 @@ class Mapper {
     KeyframeFusion fusion;
   };
 
-  void on_frame(const TrackedPtr& f) {
-    const int i = f->frame.index;
+  void on_frame(const FrameInfo& info, const TrackedPtr& f) {
+    const int i = info.index;
     last_tracked_ = i;
-    frames_[i] = f;
-    if (f->keyframe) {
+    frames_[i] = info;
+    if (f) {
       const auto t0 = Clock::now();
       const map::MapView view{f->frame.depth, d_.camera, Eigen::Isometry3d(f->T_world.matrix())};
       const std::string where = (fs::path(d_.dir) / f->frame.entry.depth).string();
@@ -221,14 +230,14 @@ class Mapper {
   void add_chained_view(OpenKeyframe& k, int j) {
     const auto it = frames_.find(j);
     if (it == frames_.end()) return;
-    const Tracked& f = *it->second;
+    const FrameInfo& f = it->second;
     io::SequenceFrame v;
-    v.timestamp = f.frame.entry.rgb_time;
+    v.timestamp = f.entry.rgb_time;
     v.offset = j - k.fusion.keyframe();
-    v.rgb = f.frame.entry.rgb;
-    v.depth = f.frame.entry.depth;
+    v.rgb = f.entry.rgb;
+    v.depth = f.entry.depth;
     v.T_key_frame = (k.frame->T_world.inverse() * f.T_world).matrix();
-    v.quality = quality_of(f.pair);
+    v.quality = f.quality;
     k.fusion.add_view(v);
   }
 
@@ -273,8 +282,10 @@ class Mapper {
     std::vector<bool> done;
     for (auto& k : open_) {
       const auto t0 = Clock::now();
+      const size_t before = k.fusion.fused_views().size();
       done.push_back(k.fusion.advance(lookup));
-      s_.fuse.add(ms_since(t0));
+      // A call that warped a chunk or finished the keyframe (most calls find nothing new).
+      if (done.back() || k.fusion.fused_views().size() != before) s_.fuse.add(ms_since(t0));
     }
     size_t n = 0;
     while (n < open_.size() && done[n]) complete(open_[n++]);
@@ -284,11 +295,11 @@ class Mapper {
 
   void complete(OpenKeyframe& k) {
     const Tracked& f = *k.frame;
-    s_.views_skipped += k.fusion.skipped_views();
     if (!k.fusion.labelled()) {
       ++s_.keyframes_unlabelled;
       return;
     }
+    s_.views_skipped += k.fusion.skipped_views();
     const at::Tensor probabilities = k.fusion.fused_scores()[0].softmax(0).contiguous().cpu();
     const auto t0 = Clock::now();
     const map::MapView view{f.frame.depth,
@@ -392,7 +403,7 @@ class Mapper {
   std::string dataset_rel_;
   std::deque<OpenKeyframe> open_;
   std::map<int, std::optional<ViewScores>> status_;  // nullopt: skipped
-  std::map<int, TrackedPtr> frames_;
+  std::map<int, FrameInfo> frames_;
   int last_tracked_ = -1;
   std::vector<std::string> integrated_;
   std::map<std::string, std::string> sequence_files_;
@@ -455,7 +466,7 @@ std::unique_ptr<LiveSummary> run_live(const LiveOptions& o, model::Predictor& pr
 
   BoundedQueue<StreamFrame> frames(size_t(o.frame_queue));
   BoundedQueue<TrackedPtr> to_segment(size_t(det ? std::max(o.segment_queue, 1) : o.segment_queue));
-  BoundedQueue<Window> windows(4);
+  BoundedQueue<Window> windows(2);
   BoundedQueue<Event> events(size_t(o.map_queue));
   Failure failure;
   Mapper mapper(o, predictor, d, s);
@@ -489,7 +500,7 @@ std::unique_ptr<LiveSummary> run_live(const LiveOptions& o, model::Predictor& pr
       if (!f) break;
       if (!frames.push(std::move(*f))) break;
     }
-    if (stop) s.cut = true;
+    s.cut = !source.exhausted();
     frames.close();
   }));
 
@@ -512,7 +523,14 @@ std::unique_ptr<LiveSummary> run_live(const LiveOptions& o, model::Predictor& pr
       auto t = std::make_shared<Tracked>();
       t->frame = std::move(*next);
       const int i = t->frame.index;
-      t->rgbd = pose::RgbdFrame::from_bgr(t->frame.bgr, t->frame.depth, d.camera);
+      try {
+        t->rgbd = pose::RgbdFrame::from_bgr(t->frame.bgr, t->frame.depth, d.camera);
+      } catch (const std::invalid_argument& e) {
+        // Sizes that disagree with the camera (camera.yaml, or the intrinsics' default).
+        throw std::runtime_error((fs::path(d.dir) / t->frame.entry.rgb).string() + " and " +
+                                 (fs::path(d.dir) / t->frame.entry.depth).string() +
+                                 " (camera from " + d.intrinsics_source + "): " + e.what());
+      }
       t->rgbd.time = t->frame.entry.rgb_time;
       t->rgbd.depth_delay = t->frame.entry.depth_time - t->frame.entry.rgb_time;
       if (previous) {
@@ -536,11 +554,14 @@ std::unique_ptr<LiveSummary> run_live(const LiveOptions& o, model::Predictor& pr
       keyframes_tracked += t->keyframe;
       TrackedPtr frame = t;
       previous = frame;
-      if (!events.push(FrameEvent{frame})) break;
+      FrameInfo info{i, frame->frame.entry, frame->T_world, quality_of(frame->pair)};
+      if (!events.push(FrameEvent{std::move(info), frame->keyframe ? frame : nullptr})) break;
       ++tracked;
       if (in_some_window(i, K, R)) {
         TrackedPtr item = frame;
         bool queued = det ? to_segment.push(item) : to_segment.try_push(item);
+        // The segmenter may have taken one meanwhile: try again before displacing a frame.
+        if (!queued && frame->keyframe) queued = to_segment.try_push(item);
         if (!queued && frame->keyframe) {
           // A keyframe takes the place of the newest frame that is not one.
           if (auto evicted =
@@ -651,7 +672,10 @@ std::unique_ptr<LiveSummary> run_live(const LiveOptions& o, model::Predictor& pr
   s.peak_segment_queue = to_segment.peak();
   s.peak_map_queue = events.peak();
   if (s.frames == 0)
-    throw std::runtime_error(o.source.folder + ": the stream ended before its first frame");
+    throw std::runtime_error(o.source.folder +
+                             (s.cut ? ": stopped before its first frame was tracked"
+                                    : ": the stream ended before its first frame") +
+                             "; nothing written");
   mapper.finish();
   mapper.write_final_outputs();
   mapper.write_fused_summary(predictor);

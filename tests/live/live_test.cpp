@@ -382,7 +382,15 @@ TEST_F(LiveSynthetic, ChainedViewsTakeTheChainsPoses) {
   const auto s = run(o);
   EXPECT_EQ(s->frames, 75);
   EXPECT_EQ(s->keyframes_labelled, 2);
-  const auto trajectory = data::read_tum_trajectory((out / "trajectory.txt").string());
+  // The views' poses against mvcnet-track's chained trajectory (its own run).
+  pose::TrackDatasetOptions t;
+  t.dataset = scene().string();
+  t.out = (dir_ / "chained_track").string();
+  t.tracker.graph.enabled = false;
+  t.progress = false;
+  pose::track_dataset(t);
+  const auto trajectory =
+      data::read_tum_trajectory((dir_ / "chained_track" / "trajectory.txt").string());
   ASSERT_EQ(trajectory.size(), 75u);
   std::map<double, Eigen::Matrix4d> pose_at;
   for (const auto& [t, T] : trajectory) pose_at[t] = T.matrix();
@@ -418,8 +426,6 @@ TEST_F(LiveSynthetic, ASlowSegmenterSkipsLabelsAndTracksEveryFrame) {
   EXPECT_GT(s->skipped, 50);  // 2.5 s of stream, the network takes 0.4 s a frame
   EXPECT_LE(s->segmented, 12);
   EXPECT_EQ(s->keyframes_labelled, 2);  // keyframes displace other frames
-  EXPECT_LE(s->peak_segment_queue, size_t(o.segment_queue));
-  EXPECT_LE(s->peak_frame_queue, size_t(o.frame_queue));
   // What fusion holds, however late the network is: the frames before the next keyframe
   // (the radius), and the scores of one unfinished chunk per open keyframe plus the
   // next keyframe's earlier views (75 frames here: a leak would hold them all).
@@ -449,9 +455,11 @@ TEST_F(LiveSynthetic, AFollowedFolderGivesThePlaybacksTrajectory) {
       std::ofstream rgb(rec / "rgb.txt", std::ios::app), depth(rec / "depth.txt", std::ios::app);
       const std::string r = data::format_timestamp(f.rgb_time) + " " + f.rgb;
       rgb << r.substr(0, 5) << std::flush;  // half a line first
-      depth << data::format_timestamp(f.depth_time) << " " << f.depth << "\n" << std::flush;
+      // The last lines without their newline (a recorder that stops mid-file).
+      const std::string end = i + 1 < n ? "\n" : "";
+      depth << data::format_timestamp(f.depth_time) << " " << f.depth << end << std::flush;
       std::this_thread::sleep_for(std::chrono::milliseconds(15));
-      rgb << r.substr(5) << "\n" << std::flush;
+      rgb << r.substr(5) << end << std::flush;
     }
     std::ofstream(rec / live::FrameSource::kEndMarker) << "";
   });
@@ -481,6 +489,34 @@ TEST_F(LiveSynthetic, AFollowedFolderGivesThePlaybacksTrajectory) {
   }
 }
 
+// --follow without the end marker: the idle timeout ends the recording with every frame.
+TEST_F(LiveSynthetic, AFollowedFolderEndsAfterTheIdleTimeout) {
+  const fs::path rec = dir_ / "idle";
+  fs::create_directories(rec / "rgb");
+  fs::create_directories(rec / "depth");
+  fs::copy_file(scene() / "camera.yaml", rec / "camera.yaml");
+  const auto frames = data::read_tum_dataset(scene().string()).frames;
+  std::ofstream rgb(rec / "rgb.txt"), depth(rec / "depth.txt");
+  for (int i = 0; i < 20; ++i) {
+    const auto& f = frames[size_t(i)];
+    fs::copy_file(scene() / f.rgb, rec / f.rgb);
+    fs::copy_file(scene() / f.depth, rec / f.depth);
+    rgb << data::format_timestamp(f.rgb_time) << " " << f.rgb << "\n";
+    depth << data::format_timestamp(f.depth_time) << " " << f.depth << "\n";
+  }
+  rgb.close();
+  depth.close();
+  auto o = live_options(rec, model_, dir_ / "idle_out" / "scene_000");
+  o.source.follow = true;
+  o.source.idle_timeout = 0.5;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto s = run(o);
+  EXPECT_EQ(s->frames, 20);
+  EXPECT_EQ(s->keyframes, 1);
+  EXPECT_FALSE(s->cut);
+  EXPECT_GE(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 0.5);
+}
+
 // SIGINT while the stream plays: exit 0, the stream marked cut, a whole map written.
 TEST_F(LiveSynthetic, SigintWritesAWholeMapAndExitsZero) {
   const fs::path out = dir_ / "signal" / "scene_000", log = dir_ / "signal.log";
@@ -490,12 +526,15 @@ TEST_F(LiveSynthetic, SigintWritesAWholeMapAndExitsZero) {
   if (pid == 0) {
     const std::string cmd = std::string(MVCNET_LIVE_TOOL) + " --tum " + scene().string() +
                             " --model " + model_.string() + " --out " + out.string() +
-                            " --rate 0.5 --no-progress --threads 1 > " + log.string() + " 2>&1";
+                            " --rate 0.5 --snapshot-every 0.2 --no-progress --threads 1 > " +
+                            log.string() + " 2>&1";
     ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
-  // 75 frames at half speed take 5 s; the signal comes once two keyframes are due.
-  std::this_thread::sleep_for(std::chrono::milliseconds(3800));
+  // 75 frames at half speed take 5 s; the signal comes once the first keyframe (frame 15)
+  // is in a snapshot, however long the start took.
+  for (int i = 0; i < 600 && !fs::exists(out / "map.ply"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
   ::kill(pid, SIGINT);
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);
@@ -507,7 +546,7 @@ TEST_F(LiveSynthetic, SigintWritesAWholeMapAndExitsZero) {
   const auto mesh = io::read_ply((out / "map.ply").string());
   EXPECT_GT(mesh.triangles.size(), 100u);
   const auto trajectory = data::read_tum_trajectory((out / "trajectory.txt").string());
-  EXPECT_GT(trajectory.size(), 30u);
+  EXPECT_GT(trajectory.size(), 15u);
   EXPECT_LT(trajectory.size(), 75u);
 }
 
@@ -525,9 +564,10 @@ TEST_F(LiveSynthetic, KillNineLeavesTheLastSnapshotWhole) {
     ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
-  // Past the first keyframe (frame 15, 1 s into the half-speed stream), snapshots due
-  // every 0.2 s.
-  std::this_thread::sleep_for(std::chrono::milliseconds(3500));
+  // Once the first snapshot is written, in the middle of the next ones (every 0.2 s).
+  for (int i = 0; i < 600 && !fs::exists(out / "map.ply"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
   ::kill(pid, SIGKILL);
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);

@@ -25,6 +25,9 @@ extern "C" void on_signal(int signal) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // From the start: a signal while the model loads is a clean stop too (before any frame).
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
   mvcnet::cli::Tool tool("mvcnet-live",
                          "Online semantic mapping: an RGB-D stream tracked, segmented, fused and "
                          "mapped while it runs");
@@ -59,8 +62,10 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   app.add_flag("--deterministic", o.deterministic,
-               "process every frame, skip nothing: the outputs equal mvcnet-track (graph off) + "
-               "mvcnet-fuse + mvcnet-map on the same frames");
+               "process every frame, skip nothing: the trajectory and the TSDF equal "
+               "mvcnet-track's (graph off) and mvcnet-map's; with live.view_poses=aligned and "
+               "live.fuse_batch=1 every output equals mvcnet-track + mvcnet-fuse --batch 1 + "
+               "mvcnet-map byte for byte (docs/live.md)");
   app.add_option(
          "--snapshot-every", o.snapshot_seconds,
          "seconds between map snapshots (map.ply, map.png; 0: none; default live.snapshot_seconds)")
@@ -108,8 +113,6 @@ int main(int argc, char** argv) {
     const auto lock = mvcnet::io::claim_output_folder(o.out, "--out", "mvcnet-live", inputs);
     auto predictor = mvcnet::model::Predictor::load(
         o.model, where, mvcnet::model::inference_graph_from_string(graph));
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
     const auto s = mvcnet::live::run_live(o, *predictor, g_stop);
     if (s->cut)
       spdlog::warn(
