@@ -54,14 +54,15 @@ for name in sorted(os.listdir(out)):
             "queue_peaks": s["queue_peaks"],
         })
         ev = os.path.join(base, case, "eval", "summary.json")
-        if os.path.isfile(ev):
+        # The 320x240 network is untrained (timing only): its maps are not scored.
+        if os.path.isfile(ev) and name != "synth320":
             quality.append((name, "mvcnet-live " + case, load(ev)))
     if stream_s:
         rows.append({"stream": name, "case": "offline: track + fuse + map",
                      "frames": None, "stream_s": stream_s, "wall_s": offline_s,
                      "real_time_factor": stream_s / offline_s, "offline_times_s": times})
     ev = os.path.join(base, "offline", "map", "summary.json")
-    if os.path.isfile(ev) and "evaluation" in load(ev):
+    if os.path.isfile(ev) and "evaluation" in load(ev) and name != "synth320":
         quality.append((name, "offline tools", load(ev)))
 
 
