@@ -67,10 +67,10 @@ std::vector<fs::path> replaced_entries(const std::string& out, const std::string
                              ") and was not written by " + tool +
                              "; choose an empty or new folder");
   // Replacing this tool's earlier output must not take another run with it: a folder
-  // inside it that a tool wrote (mvcnet-eval's default PRED/eval, a map, a training run).
-  for (const auto& p : old) {
+  // inside it, at any depth, that a tool wrote (mvcnet-eval's default PRED/eval, also
+  // under mvcnet-live's OUT/fused; a map; a training run).
+  auto check_folder = [&](const fs::path& p) {
     std::error_code ec;
-    if (!fs::is_directory(p, ec)) continue;
     std::string inner;
     if (std::ifstream m(p / kMarker); m) std::getline(m, inner);
     if (inner.empty() && (fs::exists(p / ".lock", ec) || fs::exists(p / "checkpoints", ec)))
@@ -80,6 +80,14 @@ std::vector<fs::path> replaced_entries(const std::string& out, const std::string
                                inner + ", which replacing " + tool +
                                "'s earlier output would remove: move it out of " + out +
                                ", or choose another " + option);
+  };
+  for (const auto& p : old) {
+    std::error_code ec;
+    if (!fs::is_directory(p, ec) || fs::is_symlink(p, ec)) continue;
+    check_folder(p);
+    for (auto it = fs::recursive_directory_iterator(p, ec); !ec && it != fs::end(it);
+         it.increment(ec))
+      if (it->is_directory(ec) && !it->is_symlink(ec)) check_folder(it->path());
   }
   return old;
 }

@@ -123,9 +123,10 @@ std::optional<StreamFrame> FrameSource::next() {
     start_ = Clock::now();
   }
   if (!o_.follow && o_.rate > 0) {
+    // Capped at a year: a tiny rate must not overflow the clock.
+    const double wait = std::min((entry->rgb_time - first_time_) / o_.rate, 3.2e7);
     const auto due =
-        start_ + std::chrono::duration_cast<Clock::duration>(
-                     std::chrono::duration<double>((entry->rgb_time - first_time_) / o_.rate));
+        start_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(wait));
     while (Clock::now() < due && !stop_)
       std::this_thread::sleep_until(std::min(due, Clock::now() + std::chrono::milliseconds(50)));
     if (stop_) return std::nullopt;

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "mvcnet/config/config.h"
+#include "mvcnet/io/output_paths.h"
 #include "mvcnet/live/frame_source.h"
 #include "mvcnet/map/map_options.h"
 #include "mvcnet/pose/keyframe_tracker.h"
@@ -53,6 +54,9 @@ struct LiveOptions {
   int threads = 1;              // OpenMP threads of each stage
   bool progress = true;
   std::string config_yaml;  // the resolved configuration, recorded in summary.json
+  // The run's inputs, which --out must not be or hold (io::claim_output_folder; claimed
+  // once the stream and the model are checked).
+  std::vector<io::InputPath> inputs;
 };
 
 // Reads the `live`, `tracker`, `map`, `render` and `evaluate` sections into `o`; errors

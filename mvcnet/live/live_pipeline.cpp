@@ -3,6 +3,7 @@
 #include <omp.h>
 #include <spdlog/spdlog.h>
 
+#include <cmath>
 #include <deque>
 #include <filesystem>
 #include <map>
@@ -78,6 +79,12 @@ struct Window {  // a keyframe and the frames within the radius of it (view_pose
 
 // Keyframe rule of mvcnet-track (--keyframe-every K): frames K/2, K/2 + K, ...
 bool is_keyframe(int i, int K) { return i >= K / 2 && (i - K / 2) % K == 0; }
+// The first keyframe at or after frame i.
+int next_keyframe(int i, int K) {
+  if (i <= K / 2) return K / 2;
+  const int64_t m = (int64_t(i) - K / 2 + K - 1) / K;
+  return int(std::min<int64_t>(INT32_MAX, K / 2 + m * K));
+}
 // Whether frame i is within `radius` of some keyframe (so its labels are wanted).
 bool in_some_window(int i, int K, int radius) {
   if (is_keyframe(i, K)) return true;
@@ -345,11 +352,10 @@ class Mapper {
   // Scores and frames no open or future keyframe can still use.
   void prune() {
     const int K = o_.keyframe_every;
-    int next_key = last_tracked_ + 1;
-    while (!is_keyframe(next_key, K)) ++next_key;
+    const int next_key = next_keyframe(last_tracked_ + 1, K);
     // Frames: the next keyframe's earlier views (chained poses); the open keyframes hold
     // what they need of theirs. Scores: what an open keyframe may still ask for.
-    const int frames_from = std::min(next_key - radius_, last_tracked_);
+    const int frames_from = int(std::min<int64_t>(int64_t(next_key) - radius_, last_tracked_));
     int scores_from = frames_from;
     std::set<int> pending_keys;  // open keyframes whose own scores are not in yet
     for (const auto& k : open_) {
@@ -439,6 +445,13 @@ io::Json stage_json(const LatencyStats& s) { return s.json(); }
 std::unique_ptr<LiveSummary> run_live(const LiveOptions& o, model::Predictor& predictor,
                                       const std::atomic<bool>& stop) {
   if (o.keyframe_every < 1) throw std::invalid_argument("--keyframe-every must be at least 1");
+  if (!std::isfinite(o.source.rate) || o.source.rate < 0 ||
+      (o.source.rate > 0 && o.source.rate < 1e-3))
+    throw std::invalid_argument("--rate must be 0 (as fast as possible) or from 0.001 up");
+  if (!(o.source.idle_timeout >= 0 && o.source.idle_timeout <= 1e9))
+    throw std::invalid_argument("--idle-timeout must be a number of seconds from 0 to 1e9");
+  if (!(o.snapshot_seconds >= 0 && o.snapshot_seconds <= 1e9))
+    throw std::invalid_argument("--snapshot-every must be a number of seconds from 0 to 1e9");
   auto summary = std::make_unique<LiveSummary>();
   LiveSummary& s = *summary;
   std::atomic<bool> halt{false};  // a stage failed: the others stop too
@@ -462,6 +475,15 @@ std::unique_ptr<LiveSummary> run_live(const LiveOptions& o, model::Predictor& pr
                              o.source.folder + "'s camera (" + std::to_string(d.camera.width) +
                              "x" + std::to_string(d.camera.height) + ", from " +
                              d.intrinsics_source + "): export one at its aspect");
+  if (!o.source.follow && int64_t(d.frames.size()) <= o.keyframe_every / 2)
+    throw std::runtime_error(o.source.folder + ": " + std::to_string(d.frames.size()) +
+                             " frames, and the first keyframe is frame " +
+                             std::to_string(o.keyframe_every / 2) + " (--keyframe-every " +
+                             std::to_string(o.keyframe_every) +
+                             "): nothing would be mapped; use a smaller --keyframe-every");
+  // The output folder is claimed (an earlier run's outputs replaced) only now that the
+  // stream and the model are known to fit.
+  const auto lock = io::claim_output_folder(o.out, "--out", "mvcnet-live", o.inputs);
   const torch::Device device = predictor.device();
 
   BoundedQueue<StreamFrame> frames(size_t(o.frame_queue));
@@ -671,13 +693,28 @@ std::unique_ptr<LiveSummary> run_live(const LiveOptions& o, model::Predictor& pr
   s.peak_frame_queue = frames.peak();
   s.peak_segment_queue = to_segment.peak();
   s.peak_map_queue = events.peak();
-  if (s.frames == 0)
-    throw std::runtime_error(o.source.folder +
-                             (s.cut ? ": stopped before its first frame was tracked"
-                                    : ": the stream ended before its first frame") +
-                             "; nothing written");
+  if (s.frames == 0 && !s.cut)
+    throw std::runtime_error(o.source.folder + ": the stream ended before its first frame");
   mapper.finish();
+  if (s.keyframes == 0 && !s.cut)
+    throw std::runtime_error(o.source.folder + ": no keyframe among its " +
+                             std::to_string(s.frames) + " frames (the first is frame " +
+                             std::to_string(o.keyframe_every / 2) + " with --keyframe-every " +
+                             std::to_string(o.keyframe_every) +
+                             "): nothing mapped; use a smaller --keyframe-every");
+  if (s.frames > 1 && s.odometry_failures == s.frames - 1)
+    spdlog::warn(
+        "{}: not one of its {} frame pairs could be tracked (no depth? the depth scale or the "
+        "camera wrong?): every pose is the first frame's",
+        o.source.folder, s.frames - 1);
   mapper.write_final_outputs();
+  if (s.keyframes > 0 && s.vertices == 0 && !s.cut)
+    throw std::runtime_error(o.source.folder +
+                             ": the map is empty: no depth within [depth_min, depth_max] was "
+                             "integrated (the depth images, the depth scale or map.depth_max?)");
+  if (s.cut && s.keyframes == 0)
+    spdlog::warn(
+        "the stream was cut before its first keyframe: no map, the trajectory so far only");
   mapper.write_fused_summary(predictor);
   data::write_tum_trajectory((fs::path(o.out) / "trajectory.txt").string(), trajectory);
 

@@ -517,6 +517,45 @@ TEST_F(LiveSynthetic, AFollowedFolderEndsAfterTheIdleTimeout) {
   EXPECT_GE(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 0.5);
 }
 
+// Reruns into an earlier output: a model that does not fit leaves it as it was; a
+// folder another tool wrote inside it (mvcnet-eval's default under fused/) is refused;
+// a stream with no keyframe is an error before anything is written.
+TEST_F(LiveSynthetic, ARerunNeverTakesOtherFilesAndBadInputLeavesTheOutputAsItWas) {
+  const fs::path out = dir_ / "rerun" / "scene_000";
+  run(live_options(scene(), model_, out));
+  ASSERT_TRUE(fs::exists(out / "map.ply"));
+  const std::string map_before = bytes_of(out / "map.ply");
+  auto error_of = [&](live::LiveOptions o) {
+    try {
+      run(o);
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  // A model of another aspect ratio: refused naming it, the earlier map still there.
+  fs::create_directories(dir_ / "square");
+  const auto square = tiny_model(dir_ / "square", 32, 32);
+  auto o = live_options(scene(), square, out);
+  std::string e = error_of(o);
+  EXPECT_NE(e.find(square.string()), std::string::npos) << e;
+  EXPECT_EQ(bytes_of(out / "map.ply"), map_before);
+  // No keyframe in the stream: refused before anything is replaced.
+  o = live_options(scene(), model_, out);
+  o.keyframe_every = 1000;
+  e = error_of(o);
+  EXPECT_NE(e.find("--keyframe-every"), std::string::npos) << e;
+  EXPECT_EQ(bytes_of(out / "map.ply"), map_before);
+  // Another tool's output inside it, two levels down: refused, naming it, kept.
+  fs::create_directories(out / "fused" / "eval");
+  std::ofstream(out / "fused" / "eval" / ".mvcnet-output") << "mvcnet-eval\n";
+  std::ofstream(out / "fused" / "eval" / "report.json") << "{}\n";
+  e = error_of(live_options(scene(), model_, out));
+  EXPECT_NE(e.find("mvcnet-eval"), std::string::npos) << e;
+  EXPECT_TRUE(fs::exists(out / "fused" / "eval" / "report.json"));
+  EXPECT_EQ(bytes_of(out / "map.ply"), map_before);
+}
+
 // SIGINT while the stream plays: exit 0, the stream marked cut, a whole map written.
 TEST_F(LiveSynthetic, SigintWritesAWholeMapAndExitsZero) {
   const fs::path out = dir_ / "signal" / "scene_000", log = dir_ / "signal.log";

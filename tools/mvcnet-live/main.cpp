@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 
@@ -60,7 +61,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1e9));
   app.add_option("--keyframe-every", o.keyframe_every, "a keyframe every K frames (from K/2)")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1, 100000000));
   app.add_flag("--deterministic", o.deterministic,
                "process every frame, skip nothing: the trajectory and the TSDF equal "
                "mvcnet-track's (graph off) and mvcnet-map's; with live.view_poses=aligned and "
@@ -110,18 +111,27 @@ int main(int argc, char** argv) {
     std::vector<mvcnet::io::InputPath> inputs{{o.source.folder, "--tum"}, {o.model, "--model"}};
     if (!o.source.camera_file.empty()) inputs.push_back({o.source.camera_file, "--camera"});
     if (!config_file.empty()) inputs.push_back({config_file, "--config"});
-    const auto lock = mvcnet::io::claim_output_folder(o.out, "--out", "mvcnet-live", inputs);
+    o.inputs = inputs;
+    for (const auto& [flag, value] : {std::pair<const char*, double>{"--rate", o.source.rate},
+                                      {"--idle-timeout", o.source.idle_timeout},
+                                      {"--snapshot-every", o.snapshot_seconds}})
+      if (!std::isfinite(value))
+        throw mvcnet::cli::UsageError(std::string(flag) + ": not a number of seconds");
+    if (o.source.rate > 0 && o.source.rate < 1e-3)
+      throw mvcnet::cli::UsageError("--rate: 0 (as fast as possible) or from 0.001 up");
     auto predictor = mvcnet::model::Predictor::load(
         o.model, where, mvcnet::model::inference_graph_from_string(graph));
     const auto s = mvcnet::live::run_live(o, *predictor, g_stop);
-    if (s->cut)
+    if (s->cut && s->frames == 0)
+      spdlog::warn("stopped by signal {} before the first frame: nothing tracked", g_signal.load());
+    else if (s->cut)
       spdlog::warn(
           "stopped by signal {}: the stream was cut after {} frames; the map so far is in {}",
           g_signal.load(), s->frames, o.out);
     spdlog::info(
         "{} frames tracked in {:.1f} s of stream, {:.1f} s wall: {:.2f}x real time; {} segmented, "
         "{} skipped for labels; {} keyframes ({} labelled); keyframe depth in the map p95 {:.1f} "
-        "ms, labels p95 {:.1f} ms; {}/map.ply",
+        "ms, labels p95 {:.1f} ms; outputs in {}",
         s->frames, s->stream_seconds, s->wall_seconds, s->real_time_factor(), s->segmented,
         s->skipped, s->keyframes, s->keyframes_labelled, s->depth_in_map.percentile(0.95),
         s->labels_in_map.percentile(0.95), o.out);
