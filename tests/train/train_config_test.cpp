@@ -29,10 +29,10 @@ TEST(TrainConfig, EveryShippedConfigReadsCleanly) {
   for (const auto& dir : {"", "demo", "study"})
     for (const auto& e : fs::directory_iterator(fs::path(MVCNET_SOURCE_DIR) / "configs" / dir)) {
       const std::string name = e.path().filename().string();
-      // Fragments other configs name under base: (schedules), and the tracker's and the
-      // map's configs (their own tests read them).
+      // Fragments other configs name under base: (schedules), and the tracker's, the
+      // map's and mvcnet-live's configs (their own tests read them).
       if (e.path().extension() != ".yaml" || name == "track.yaml" || name == "map.yaml" ||
-          name == "common.yaml" || name == "finetune.yaml")
+          name == "live.yaml" || name == "common.yaml" || name == "finetune.yaml")
         continue;
       SCOPED_TRACE(e.path().string());
       // base.yaml lists no training data: a run names its own.
