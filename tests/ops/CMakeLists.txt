@@ -24,4 +24,24 @@ if(MVCNET_PYTHON)
            COMMAND ${MVCNET_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/../python/test_ops.py
                    $<TARGET_FILE:mvcnet_ops>)
   set_tests_properties(python_ops_roundtrip PROPERTIES ENVIRONMENT "${MVCNET_PYTHON_TEST_ENV}")
+  # The pip package, built from ops/ alone against the interpreter's torch (the
+  # standalone ops build): about 2 minutes of compiling on 2 cores. Not under
+  # sanitizers (the package is built without them).
+  if(NOT MVCNET_SANITIZE)
+    add_test(NAME python_ops_package
+             COMMAND ${MVCNET_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/../python/test_ops_package.py
+                     ${PROJECT_SOURCE_DIR}/ops ${CMAKE_CURRENT_SOURCE_DIR}/../python/test_ops.py)
+    set_tests_properties(python_ops_package PROPERTIES TIMEOUT 1200)
+  endif()
+endif()
+
+# The CUDA kernels (ops/src/cuda/) type-checked by the host compiler on this CUDA-less
+# machine (scripts/check_cuda_sources.sh: launches as calls, tests/cuda_shim/ for CUDA's
+# headers), so that they keep compiling against the shared math and the op schemas. What
+# they compute is checked on a GPU only (scripts/gpu_check.sh).
+find_program(MVCNET_BASH bash)
+if(MVCNET_BASH AND NOT MVCNET_SANITIZE)
+  add_test(NAME cuda_sources_typecheck
+           COMMAND ${MVCNET_BASH} ${PROJECT_SOURCE_DIR}/scripts/check_cuda_sources.sh)
+  set_tests_properties(cuda_sources_typecheck PROPERTIES TIMEOUT 600)
 endif()

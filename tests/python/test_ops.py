@@ -1,6 +1,9 @@
-"""Loads libmvcnet_ops.so into Python with torch.ops.load_library, calls every op,
-checks them against stock PyTorch and backpropagates. Run by ctest with the path of
-the library as the only argument."""
+"""Calls every op from Python, checks it against stock PyTorch and backpropagates.
+Run by ctest two ways: `test_ops.py LIBRARY` loads the build's libmvcnet_ops.so with
+torch.ops.load_library and calls torch.ops.mvcnet.*; `test_ops.py --package SITE` imports
+the mvcnet_ops package installed into SITE (tests/python/test_ops_package.py installs
+it) and calls its typed wrappers, also from TorchScript."""
+import os
 import sys
 
 import torch
@@ -12,9 +15,7 @@ def intrinsics(batch, fx, fy, cx, cy):
     return K.expand(batch, 3, 3).contiguous()
 
 
-def main(library):
-    torch.ops.load_library(library)
-    ops = torch.ops.mvcnet
+def check(ops):
     torch.manual_seed(0)
     B, H, W = 2, 12, 16
 
@@ -103,8 +104,49 @@ def main(library):
         assert "'grid'" in str(e), str(e)
     else:
         raise AssertionError("dtype mismatch was accepted")
+
+
+def check_package(site):
+    import mvcnet_ops
+
+    where = os.path.realpath(mvcnet_ops.__file__)
+    assert where.startswith(os.path.realpath(site) + os.sep), f"imported {where}, not from {site}"
+    assert os.path.realpath(mvcnet_ops.library_path()).startswith(os.path.realpath(site))
+    check(mvcnet_ops)
+    for name in mvcnet_ops.__all__:
+        assert getattr(mvcnet_ops, name).__doc__, f"mvcnet_ops.{name} has no docstring"
+    if torch.version.cuda is None:  # a CPU-only torch: no CUDA kernels can be in
+        assert not mvcnet_ops.has_cuda_kernels()
+
+    # The typed wrappers compile into TorchScript and give the eager results.
+    @torch.jit.script
+    def warp_and_pool(src: torch.Tensor, grid: torch.Tensor, valid: torch.Tensor):
+        warped = mvcnet_ops.warp_bilinear(src, grid, valid)
+        coarse, coarse_valid = mvcnet_ops.pool_grid(grid, valid, 2)
+        pooled, index = mvcnet_ops.view_max_pool(warped.unsqueeze(0), valid.unsqueeze(0))
+        return pooled, coarse, coarse_valid
+
+    B, H, W = 1, 6, 8
+    src = torch.randn(B, 3, H, W)
+    grid = torch.rand(B, H, W, 2) * 2 - 1
+    valid = torch.rand(B, H, W) > 0.2
+    got = warp_and_pool(src, grid, valid)
+    warped = mvcnet_ops.warp_bilinear(src, grid, valid)
+    want = (mvcnet_ops.view_max_pool(warped.unsqueeze(0), valid.unsqueeze(0))[0],
+            *mvcnet_ops.pool_grid(grid, valid, 2))
+    for a, b in zip(got, want):
+        assert torch.equal(a, b)
+    assert "mvcnet::warp_bilinear" in str(warp_and_pool.inlined_graph)
+
+
+def main(argv):
+    if argv[0] == "--package":
+        check_package(argv[1])
+    else:
+        torch.ops.load_library(argv[0])
+        check(torch.ops.mvcnet)
     print("python ops test: all checks passed")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    main(sys.argv[1:])
