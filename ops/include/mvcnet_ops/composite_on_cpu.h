@@ -3,7 +3,9 @@
 // (CUDA, MPS, XPU, meta, ...) runs. Switching CPU tensors to the composite path checks
 // the device-generic code on a machine without a GPU: the tests compare the two, and a
 // whole training run can use it. Start-up value: on when the environment variable
-// MVCNET_OPS_COMPOSITE is 1, off otherwise; the switch holds for the whole process.
+// MVCNET_OPS_COMPOSITE is 1, off otherwise; the switch holds for the whole process. In a
+// build with the CUDA kernels (ops/src/cuda/) it sends CUDA tensors to the composite path
+// as well, which is how scripts/gpu_check.sh compares the two there.
 #pragma once
 
 namespace mvcnet::ops {
