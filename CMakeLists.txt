@@ -62,11 +62,13 @@ find_package(OpenMP REQUIRED)
 # Warnings for our code only; torch headers are system headers and stay quiet.
 add_library(mvcnet_warnings INTERFACE)
 # -Winvalid-pch: a precompiled header reused with other flags would silently be parsed again.
-target_compile_options(mvcnet_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-unused-parameter -Winvalid-pch)
+# (C++ only: nvcc, compiling the ops' CUDA kernels where there are any, refuses them.)
+target_compile_options(mvcnet_warnings INTERFACE
+                       "$<$<COMPILE_LANGUAGE:CXX>:-Wall;-Wextra;-Wpedantic;-Wno-unused-parameter;-Winvalid-pch>")
 # A unity file #includes the sources, so GCC takes a source's anonymous-namespace types as
 # a header's and warns of their linkage (-Wsubobject-linkage): about the build, not the code.
 if(MVCNET_UNITY_BUILD AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  target_compile_options(mvcnet_warnings INTERFACE -Wno-subobject-linkage)
+  target_compile_options(mvcnet_warnings INTERFACE "$<$<COMPILE_LANGUAGE:CXX>:-Wno-subobject-linkage>")
 endif()
 
 # Linking strictly: shared libraries refuse undefined symbols (a layer that uses one it

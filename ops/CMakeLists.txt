@@ -17,7 +17,8 @@ if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
   find_package(Torch 1.13 REQUIRED)
   find_package(OpenMP REQUIRED)
   add_library(mvcnet_warnings INTERFACE)
-  target_compile_options(mvcnet_warnings INTERFACE -Wall -Wextra -Wno-unused-parameter)
+  target_compile_options(mvcnet_warnings INTERFACE
+                         "$<$<COMPILE_LANGUAGE:CXX>:-Wall;-Wextra;-Wno-unused-parameter>")
   add_library(mvcnet_no_undefined INTERFACE)
   if(CMAKE_SYSTEM_NAME MATCHES "Linux|BSD")
     target_link_options(mvcnet_no_undefined INTERFACE LINKER:--no-undefined)
@@ -64,6 +65,8 @@ file(GLOB MVCNET_OPS_SOURCES CONFIGURE_DEPENDS
 if(mvcnet_ops_cuda)
   file(GLOB MVCNET_OPS_CUDA_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cuda/*.cu)
   list(APPEND MVCNET_OPS_SOURCES ${MVCNET_OPS_CUDA_SOURCES})
+  # The precompiled header is the C++ sources' (nvcc compiles its own headers).
+  set_source_files_properties(${MVCNET_OPS_CUDA_SOURCES} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 endif()
 
 add_library(mvcnet_ops SHARED ${MVCNET_OPS_SOURCES})
@@ -74,12 +77,12 @@ target_compile_options(mvcnet_ops PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-O3>)
 if(mvcnet_ops_cuda)
   # nvcc would contract a * b + c into FMAs the CPU kernels do not use (src/math/host_device.h).
   target_compile_options(mvcnet_ops PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -O3>)
-  set_target_properties(mvcnet_ops PROPERTIES CUDA_STANDARD 17)
-  target_compile_definitions(mvcnet_ops PRIVATE MVCNET_OPS_WITH_CUDA)
+  # The GPU architectures are torch's (TORCH_CUDA_ARCH_LIST, or the GPU it detects); the
+  # CUDA runtime is the shared one torch itself uses.
+  set_target_properties(mvcnet_ops PROPERTIES CUDA_STANDARD 17 CUDA_RUNTIME_LIBRARY Shared)
 endif()
 # The torch headers dominate compile time: parse them once per target.
-target_precompile_headers(mvcnet_ops PRIVATE $<$<COMPILE_LANGUAGE:CXX>:<ATen/ATen.h>>
-                          $<$<COMPILE_LANGUAGE:CXX>:<torch/library.h>> $<$<COMPILE_LANGUAGE:CXX>:<torch/autograd.h>>)
+target_precompile_headers(mvcnet_ops PRIVATE <ATen/ATen.h> <torch/library.h> <torch/autograd.h>)
 
 # Consumers that use the ops only through the dispatcher (TorchScript, torch.ops) still
 # need the library's static registrations: keep it linked even without a direct symbol

@@ -6,11 +6,11 @@
 #include <cmath>
 #include <cstring>
 
+#include "../composite/composite.h"
+#include "../cpu/route.h"
 #include "../depth_warp_grid.h"
 #include "../math/depth_projection.h"
 #include "../math/grid_math.h"
-#include "../composite/composite.h"
-#include "../cpu/route.h"
 #include "launch.cuh"
 
 namespace mvcnet::ops::cuda {
@@ -53,6 +53,7 @@ std::tuple<at::Tensor, at::Tensor> depth_warp_grid_cuda(
     const c10::optional<at::Tensor>& depth_src, double occlusion_tol) {
   detail::check_depth_warp_grid_args(depth_key, T_src_key, K_key, K_src, src_height, src_width,
                                      depth_src, occlusion_tol);
+  detail::check_depth_warp_grid_devices(depth_key, T_src_key, K_key, K_src, depth_src);
   const c10::cuda::CUDAGuard guard(depth_key.device());
   const int64_t B = depth_key.size(0), H = depth_key.size(2), W = depth_key.size(3);
   auto depth = depth_key.contiguous();
@@ -70,8 +71,8 @@ std::tuple<at::Tensor, at::Tensor> depth_warp_grid_cuda(
   AT_DISPATCH_FLOATING_TYPES(depth.scalar_type(), "depth_warp_grid_cuda", [&] {
     depth_warp_grid_kernel<scalar_t><<<blocks_for(B * H * W), kThreads, 0, stream()>>>(
         depth.data_ptr<scalar_t>(), dsrc.defined() ? dsrc.data_ptr<scalar_t>() : nullptr,
-        reinterpret_cast<const Projection*>(proj_bytes.data_ptr()), B, H, W, src_height,
-        src_width, occlusion_tol, grid.data_ptr<scalar_t>(), valid.data_ptr<bool>());
+        reinterpret_cast<const Projection*>(proj_bytes.data_ptr()), B, H, W, src_height, src_width,
+        occlusion_tol, grid.data_ptr<scalar_t>(), valid.data_ptr<bool>());
   });
   check_launch("mvcnet::depth_warp_grid");
   return {grid, valid};
@@ -84,6 +85,6 @@ std::tuple<at::Tensor, at::Tensor> depth_warp_grid_cuda(
 // comparisons of scripts/gpu_check.sh): the router of the CPU kernels.
 TORCH_LIBRARY_IMPL(mvcnet, CUDA, m) {
   using mvcnet::ops::detail::CpuRoute;
-  m.impl("depth_warp_grid",
-         &CpuRoute<&mvcnet::ops::cuda::depth_warp_grid_cuda, &mvcnet::ops::composite::depth_warp_grid>::call);
+  m.impl("depth_warp_grid", &CpuRoute<&mvcnet::ops::cuda::depth_warp_grid_cuda,
+                                      &mvcnet::ops::composite::depth_warp_grid>::call);
 }

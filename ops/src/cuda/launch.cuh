@@ -20,6 +20,26 @@ inline unsigned int blocks_for(int64_t n) {
 
 inline cudaStream_t stream() { return at::cuda::getCurrentCUDAStream(); }
 
+// atomicAdd, also for double below sm_60 (where the hardware has none): a compare-and-swap
+// loop there, the same sums.
+template <typename T>
+__device__ inline void atomic_add(T* address, T value) {
+  atomicAdd(address, value);
+}
+#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ < 600
+template <>
+__device__ inline void atomic_add(double* address, double value) {
+  auto* bits = reinterpret_cast<unsigned long long*>(address);
+  unsigned long long old = *bits, assumed;
+  do {
+    assumed = old;
+    old = atomicCAS(
+        bits, assumed,
+        __double_as_longlong(value + __longlong_as_double(static_cast<long long>(assumed))));
+  } while (assumed != old);
+}
+#endif
+
 inline void check_launch(const char* op) {
   const cudaError_t e = cudaGetLastError();
   TORCH_CHECK(e == cudaSuccess, op, ": CUDA kernel launch failed: ", cudaGetErrorString(e));

@@ -2,11 +2,11 @@
 // CPU kernel's loops (ceil mode, all-valid rule, -2 where invalid). No atomics.
 #include <torch/library.h>
 
+#include "../composite/composite.h"
+#include "../cpu/route.h"
 #include "../math/grid_math.h"
 #include "../math/size_math.h"
 #include "../pool_grid.h"
-#include "../composite/composite.h"
-#include "../cpu/route.h"
 #include "launch.cuh"
 
 namespace mvcnet::ops::cuda {
@@ -41,9 +41,10 @@ __global__ void pool_grid_kernel(const scalar_t* __restrict__ g, const bool* __r
 }
 
 template <typename scalar_t>
-__global__ void pool_grid_backward_kernel(const scalar_t* __restrict__ g, const bool* __restrict__ v,
-                                          int64_t B, int64_t H, int64_t W, int64_t f, int64_t Hc,
-                                          int64_t Wc, scalar_t* __restrict__ out) {
+__global__ void pool_grid_backward_kernel(const scalar_t* __restrict__ g,
+                                          const bool* __restrict__ v, int64_t B, int64_t H,
+                                          int64_t W, int64_t f, int64_t Hc, int64_t Wc,
+                                          scalar_t* __restrict__ out) {
   const int64_t n = B * H * W;
   for (int64_t i = blockIdx.x * int64_t(blockDim.x) + threadIdx.x; i < n;
        i += int64_t(blockDim.x) * gridDim.x) {
@@ -60,6 +61,7 @@ __global__ void pool_grid_backward_kernel(const scalar_t* __restrict__ g, const 
 std::tuple<at::Tensor, at::Tensor> pool_grid_cuda(const at::Tensor& grid_in,
                                                   const at::Tensor& valid_in, int64_t f) {
   detail::check_pool_grid_args(grid_in, valid_in, f);
+  detail::check_pool_grid_devices(grid_in, valid_in);
   const c10::cuda::CUDAGuard guard(grid_in.device());
   auto grid = grid_in.contiguous();
   auto valid = valid_in.contiguous();
@@ -81,6 +83,7 @@ at::Tensor pool_grid_backward_cuda(const at::Tensor& grad_coarse_in,
                                    const at::Tensor& valid_coarse_in, int64_t H, int64_t W,
                                    int64_t f) {
   detail::check_pool_grid_backward_args(grad_coarse_in, valid_coarse_in, H, W, f);
+  detail::check_pool_grid_devices(grad_coarse_in, valid_coarse_in);
   const c10::cuda::CUDAGuard guard(grad_coarse_in.device());
   auto gc = grad_coarse_in.contiguous();
   auto vc = valid_coarse_in.contiguous();
@@ -105,6 +108,6 @@ TORCH_LIBRARY_IMPL(mvcnet, CUDA, m) {
   using mvcnet::ops::detail::CpuRoute;
   m.impl("pool_grid",
          &CpuRoute<&mvcnet::ops::cuda::pool_grid_cuda, &mvcnet::ops::composite::pool_grid>::call);
-  m.impl("_pool_grid_backward",
-         &CpuRoute<&mvcnet::ops::cuda::pool_grid_backward_cuda, &mvcnet::ops::composite::pool_grid_backward>::call);
+  m.impl("_pool_grid_backward", &CpuRoute<&mvcnet::ops::cuda::pool_grid_backward_cuda,
+                                          &mvcnet::ops::composite::pool_grid_backward>::call);
 }

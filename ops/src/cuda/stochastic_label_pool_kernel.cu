@@ -3,11 +3,11 @@
 // same labels on the GPU as on the CPU, whatever the launch shape.
 #include <torch/library.h>
 
+#include "../composite/composite.h"
+#include "../cpu/route.h"
 #include "../math/counter_hash.h"
 #include "../math/size_math.h"
 #include "../stochastic_label_pool.h"
-#include "../composite/composite.h"
-#include "../cpu/route.h"
 #include "launch.cuh"
 
 namespace mvcnet::ops::cuda {
@@ -46,6 +46,7 @@ __global__ void label_pool_kernel(const int64_t* __restrict__ in, int64_t B, int
 at::Tensor stochastic_label_pool_cuda(const at::Tensor& labels_in, int64_t f, int64_t void_label,
                                       int64_t seed) {
   detail::check_stochastic_label_pool_args(labels_in, f, seed);
+  detail::check_stochastic_label_pool_devices(labels_in);
   const c10::cuda::CUDAGuard guard(labels_in.device());
   auto labels = labels_in.contiguous();
   const int64_t B = labels.size(0), H = labels.size(1), W = labels.size(2);
@@ -66,6 +67,6 @@ at::Tensor stochastic_label_pool_cuda(const at::Tensor& labels_in, int64_t f, in
 // comparisons of scripts/gpu_check.sh): the router of the CPU kernels.
 TORCH_LIBRARY_IMPL(mvcnet, CUDA, m) {
   using mvcnet::ops::detail::CpuRoute;
-  m.impl("stochastic_label_pool",
-         &CpuRoute<&mvcnet::ops::cuda::stochastic_label_pool_cuda, &mvcnet::ops::composite::stochastic_label_pool>::call);
+  m.impl("stochastic_label_pool", &CpuRoute<&mvcnet::ops::cuda::stochastic_label_pool_cuda,
+                                            &mvcnet::ops::composite::stochastic_label_pool>::call);
 }

@@ -5,9 +5,10 @@
 // the input's layout.
 #include <torch/library.h>
 
-#include "../view_max_pool.h"
+#include "../checks.h"
 #include "../composite/composite.h"
 #include "../cpu/route.h"
+#include "../view_max_pool.h"
 #include "launch.cuh"
 
 namespace mvcnet::ops::cuda {
@@ -42,15 +43,19 @@ __global__ void view_max_backward_kernel(const scalar_t* __restrict__ g,
     for (int64_t v = 0; v < V; ++v) out[v * N + i] = idx[i] == v ? g[i] : scalar_t(0);
 }
 
+// The CPU kernel's test (cpu/view_max_pool_kernel.cpp): every view of feats [V,B,C,H,W]
+// channels-last ([V,B,H,W,C] in memory) and not also NCHW-contiguous.
 bool channels_last_views(const at::Tensor& feats) {
-  // Each view [B,C,H,W] channels-last in memory (what a channels-last network gives).
-  return feats.size(0) > 0 && !feats.is_contiguous() &&
-         feats.select(0, 0).is_contiguous(at::MemoryFormat::ChannelsLast);
+  const int64_t B = feats.size(1), C = feats.size(2), H = feats.size(3), W = feats.size(4);
+  const auto s = feats.strides();
+  return !feats.is_contiguous() && s[4] == C && s[3] == W * C && s[2] == 1 && s[1] == H * W * C &&
+         (feats.size(0) == 1 || s[0] == B * H * W * C);
 }
 
 std::tuple<at::Tensor, at::Tensor> view_max_pool_cuda(const at::Tensor& feats_in,
                                                       const at::Tensor& valid_in) {
   detail::check_view_max_pool_args(feats_in, valid_in);
+  detail::check_view_max_pool_devices(feats_in, valid_in);
   const c10::cuda::CUDAGuard guard(feats_in.device());
   const bool nhwc = channels_last_views(feats_in);
   auto feats = feats_in.contiguous();
@@ -84,7 +89,12 @@ at::Tensor view_max_pool_backward_cuda(const at::Tensor& grad_in, const at::Tens
   // would synchronise the GPU on every backward); this kernel compares, never indexes,
   // so such an index gets no gradient.
   detail::check_view_max_pool_backward_args(grad_in, index_in, V);
+  detail::check_same_device("mvcnet::_view_max_pool_backward", "view_index", index_in,
+                            "grad_pooled", grad_in);
   const c10::cuda::CUDAGuard guard(grad_in.device());
+  // The CPU kernel's layout: channels-last views where the forward pass's were.
+  const bool nhwc =
+      !index_in.is_contiguous() && index_in.is_contiguous(at::MemoryFormat::ChannelsLast);
   auto g = grad_in.contiguous();
   auto index = index_in.contiguous();
   const auto& z = g.sizes();
@@ -92,11 +102,10 @@ at::Tensor view_max_pool_backward_cuda(const at::Tensor& grad_in, const at::Tens
   if (grad.numel() == 0) return grad;
   AT_DISPATCH_FLOATING_TYPES(g.scalar_type(), "view_max_pool_backward_cuda", [&] {
     view_max_backward_kernel<scalar_t><<<blocks_for(g.numel()), kThreads, 0, stream()>>>(
-        g.data_ptr<scalar_t>(), index.data_ptr<int64_t>(), V, g.numel(),
-        grad.data_ptr<scalar_t>());
+        g.data_ptr<scalar_t>(), index.data_ptr<int64_t>(), V, g.numel(), grad.data_ptr<scalar_t>());
   });
   check_launch("mvcnet::_view_max_pool_backward");
-  return grad;
+  return nhwc ? grad.permute({0, 1, 3, 4, 2}).contiguous().permute({0, 1, 4, 2, 3}) : grad;
 }
 
 }  // namespace
@@ -106,8 +115,9 @@ at::Tensor view_max_pool_backward_cuda(const at::Tensor& grad_in, const at::Tens
 // comparisons of scripts/gpu_check.sh): the router of the CPU kernels.
 TORCH_LIBRARY_IMPL(mvcnet, CUDA, m) {
   using mvcnet::ops::detail::CpuRoute;
-  m.impl("view_max_pool",
-         &CpuRoute<&mvcnet::ops::cuda::view_max_pool_cuda, &mvcnet::ops::composite::view_max_pool>::call);
+  m.impl("view_max_pool", &CpuRoute<&mvcnet::ops::cuda::view_max_pool_cuda,
+                                    &mvcnet::ops::composite::view_max_pool>::call);
   m.impl("_view_max_pool_backward",
-         &CpuRoute<&mvcnet::ops::cuda::view_max_pool_backward_cuda, &mvcnet::ops::composite::view_max_pool_backward>::call);
+         &CpuRoute<&mvcnet::ops::cuda::view_max_pool_backward_cuda,
+                   &mvcnet::ops::composite::view_max_pool_backward>::call);
 }

@@ -12,10 +12,11 @@
 // terms), never by more. NCHW; channels-last inputs are made contiguous first.
 #include <torch/library.h>
 
-#include "../math/grid_math.h"
-#include "../warp_bilinear.h"
+#include "../checks.h"
 #include "../composite/composite.h"
 #include "../cpu/route.h"
+#include "../math/grid_math.h"
+#include "../warp_bilinear.h"
 #include "launch.cuh"
 
 namespace mvcnet::ops::cuda {
@@ -56,7 +57,8 @@ struct BorderTaps {
 };
 
 template <typename scalar_t>
-__device__ inline BorderTaps<scalar_t> border_taps(const Taps<scalar_t>& t, int64_t Hs, int64_t Ws) {
+__device__ inline BorderTaps<scalar_t> border_taps(const Taps<scalar_t>& t, int64_t Hs,
+                                                   int64_t Ws) {
   const bool in_x0 = t.x0 >= 0, in_x1 = t.x0 + 1 < Ws, in_y0 = t.y0 >= 0, in_y1 = t.y0 + 1 < Hs;
   const int64_t cx0 = in_x0 ? t.x0 : t.x0 + 1, cx1 = in_x1 ? t.x0 + 1 : t.x0;
   const int64_t cy0 = in_y0 ? t.y0 : t.y0 + 1, cy1 = in_y1 ? t.y0 + 1 : t.y0;
@@ -108,22 +110,23 @@ __global__ void grad_src_kernel(const scalar_t* __restrict__ grad_out,
     scalar_t* gp = grad_src + (b * C + c) * Hs * Ws;
     if (t.interior) {
       const int64_t k = t.y0 * Ws + t.x0;
-      atomicAdd(gp + k, (1 - t.e) * (1 - t.s) * go);
-      atomicAdd(gp + k + 1, t.e * (1 - t.s) * go);
-      atomicAdd(gp + k + Ws, (1 - t.e) * t.s * go);
-      atomicAdd(gp + k + Ws + 1, t.e * t.s * go);
+      atomic_add(gp + k, (1 - t.e) * (1 - t.s) * go);
+      atomic_add(gp + k + 1, t.e * (1 - t.s) * go);
+      atomic_add(gp + k + Ws, (1 - t.e) * t.s * go);
+      atomic_add(gp + k + Ws + 1, t.e * t.s * go);
     } else {
       const BorderTaps<scalar_t> q = border_taps(t, Hs, Ws);
-      for (int j = 0; j < 4; ++j) atomicAdd(gp + q.index[j], q.weight[j] * go);
+      for (int j = 0; j < 4; ++j) atomic_add(gp + q.index[j], q.weight[j] * go);
     }
   }
 }
 
 template <typename scalar_t>
 __global__ void grad_grid_kernel(const scalar_t* __restrict__ grad_out,
-                                 const scalar_t* __restrict__ src, const scalar_t* __restrict__ grid,
-                                 const bool* __restrict__ valid, int64_t B, int64_t C, int64_t Hs,
-                                 int64_t Ws, int64_t H, int64_t W, scalar_t* __restrict__ grad_grid) {
+                                 const scalar_t* __restrict__ src,
+                                 const scalar_t* __restrict__ grid, const bool* __restrict__ valid,
+                                 int64_t B, int64_t C, int64_t Hs, int64_t Ws, int64_t H, int64_t W,
+                                 scalar_t* __restrict__ grad_grid) {
   const int64_t plane = H * W, n = B * plane;
   const scalar_t sx = scalar_t(Ws - 1) / 2, sy = scalar_t(Hs - 1) / 2;
   for (int64_t i = blockIdx.x * int64_t(blockDim.x) + threadIdx.x; i < n;
@@ -150,13 +153,16 @@ __global__ void grad_grid_kernel(const scalar_t* __restrict__ grad_out,
 }
 
 at::MemoryFormat format_like(const at::Tensor& t) {
-  return t.suggest_memory_format() == at::MemoryFormat::ChannelsLast ? at::MemoryFormat::ChannelsLast
-                                                                      : at::MemoryFormat::Contiguous;
+  return t.suggest_memory_format() == at::MemoryFormat::ChannelsLast
+             ? at::MemoryFormat::ChannelsLast
+             : at::MemoryFormat::Contiguous;
 }
 
 at::Tensor warp_bilinear_cuda(const at::Tensor& src_in, const at::Tensor& grid_in,
                               const at::Tensor& valid_in) {
   detail::check_warp_bilinear_args(src_in, grid_in, valid_in);
+  // InferenceMode calls skip the autograd kernel's device check (backend.h).
+  detail::check_warp_bilinear_devices(src_in, grid_in, valid_in);
   const c10::cuda::CUDAGuard guard(src_in.device());
   auto src = src_in.contiguous();
   auto grid = grid_in.contiguous();
@@ -164,13 +170,14 @@ at::Tensor warp_bilinear_cuda(const at::Tensor& src_in, const at::Tensor& grid_i
   const int64_t B = src.size(0), C = src.size(1), Hs = src.size(2), Ws = src.size(3);
   const int64_t H = grid.size(1), W = grid.size(2);
   auto out = at::empty({B, C, H, W}, src.options());
-  if (out.numel() > 0)
+  if (out.numel() > 0) {
     AT_DISPATCH_FLOATING_TYPES(src.scalar_type(), "warp_bilinear_cuda", [&] {
       forward_kernel<scalar_t><<<blocks_for(out.numel()), kThreads, 0, stream()>>>(
-          src.data_ptr<scalar_t>(), grid.data_ptr<scalar_t>(), valid.data_ptr<bool>(), B, C, Hs,
-          Ws, H, W, out.data_ptr<scalar_t>());
+          src.data_ptr<scalar_t>(), grid.data_ptr<scalar_t>(), valid.data_ptr<bool>(), B, C, Hs, Ws,
+          H, W, out.data_ptr<scalar_t>());
     });
-  check_launch("mvcnet::warp_bilinear");
+    check_launch("mvcnet::warp_bilinear");
+  }
   return out.contiguous(format_like(src_in));
 }
 
@@ -180,6 +187,9 @@ std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward_cuda(const at::Tensor&
                                                                const at::Tensor& valid_in,
                                                                std::array<bool, 2> output_mask) {
   detail::check_warp_bilinear_backward_args(grad_out_in, src_in, grid_in, valid_in);
+  detail::check_warp_bilinear_devices(src_in, grid_in, valid_in);
+  detail::check_same_device("mvcnet::_warp_bilinear_backward", "grad_out", grad_out_in, "src",
+                            src_in);
   const c10::cuda::CUDAGuard guard(src_in.device());
   auto src = src_in.contiguous();
   auto grid = grid_in.contiguous();
@@ -193,8 +203,8 @@ std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward_cuda(const at::Tensor&
       grad_src = at::zeros_like(src);
       if (grad_out.numel() > 0 && src.numel() > 0)
         grad_src_kernel<scalar_t><<<blocks_for(grad_out.numel()), kThreads, 0, stream()>>>(
-            grad_out.data_ptr<scalar_t>(), grid.data_ptr<scalar_t>(), valid.data_ptr<bool>(), B,
-            C, Hs, Ws, H, W, grad_src.data_ptr<scalar_t>());
+            grad_out.data_ptr<scalar_t>(), grid.data_ptr<scalar_t>(), valid.data_ptr<bool>(), B, C,
+            Hs, Ws, H, W, grad_src.data_ptr<scalar_t>());
       grad_src = grad_src.contiguous(format_like(src_in));
     }
     if (output_mask[1]) {
@@ -216,8 +226,9 @@ std::tuple<at::Tensor, at::Tensor> warp_bilinear_backward_cuda(const at::Tensor&
 // comparisons of scripts/gpu_check.sh): the router of the CPU kernels.
 TORCH_LIBRARY_IMPL(mvcnet, CUDA, m) {
   using mvcnet::ops::detail::CpuRoute;
-  m.impl("warp_bilinear",
-         &CpuRoute<&mvcnet::ops::cuda::warp_bilinear_cuda, &mvcnet::ops::composite::warp_bilinear>::call);
+  m.impl("warp_bilinear", &CpuRoute<&mvcnet::ops::cuda::warp_bilinear_cuda,
+                                    &mvcnet::ops::composite::warp_bilinear>::call);
   m.impl("_warp_bilinear_backward",
-         &CpuRoute<&mvcnet::ops::cuda::warp_bilinear_backward_cuda, &mvcnet::ops::composite::warp_bilinear_backward>::call);
+         &CpuRoute<&mvcnet::ops::cuda::warp_bilinear_backward_cuda,
+                   &mvcnet::ops::composite::warp_bilinear_backward>::call);
 }
