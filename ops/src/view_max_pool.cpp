@@ -51,6 +51,13 @@ void check_view_max_pool_backward_args(const at::Tensor& grad_pooled, const at::
   }
 }
 
+bool views_channels_last(const at::Tensor& feats) {
+  const int64_t B = feats.size(1), C = feats.size(2), H = feats.size(3), W = feats.size(4);
+  const auto s = feats.strides();
+  return !feats.is_contiguous() && s[4] == C && s[3] == W * C && s[2] == 1 && s[1] == H * W * C &&
+         (feats.size(0) == 1 || s[0] == B * H * W * C);
+}
+
 void check_view_max_pool_devices(const at::Tensor& feats, const at::Tensor& valid) {
   constexpr const char* op = "mvcnet::view_max_pool";
   check_same_device(op, "valid", valid, "feats", feats);

@@ -21,4 +21,8 @@ void check_view_max_pool_backward_args(const at::Tensor& grad_pooled, const at::
 at::Tensor view_max_pool_backward(const at::Tensor& grad_pooled, const at::Tensor& view_index,
                                   int64_t num_views);
 
+// Every view of feats [V,B,C,H,W] channels-last ([V,B,H,W,C] in memory) and not also
+// NCHW-contiguous (C or H*W of 1): the layout every backend keeps for the outputs.
+bool views_channels_last(const at::Tensor& feats);
+
 }  // namespace mvcnet::ops::detail

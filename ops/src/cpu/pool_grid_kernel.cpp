@@ -2,6 +2,7 @@
 #include <torch/library.h>
 
 #include "../composite/composite.h"
+#include "../math/block_pooling.h"
 #include "../math/grid_math.h"
 #include "../math/size_math.h"
 #include "../pool_grid.h"
@@ -28,23 +29,7 @@ std::tuple<at::Tensor, at::Tensor> pool_grid_cpu(const at::Tensor& grid_in,
     at::parallel_for(0, B * Hc * Wc, 256, [&](int64_t begin, int64_t end) {
       for (int64_t i = begin; i < end; ++i) {
         const int64_t b = i / (Hc * Wc), yc = (i / Wc) % Hc, xc = i % Wc;
-        const int64_t y1 = std::min(H, (yc + 1) * f), x1 = std::min(W, (xc + 1) * f);
-        bool all_valid = true;
-        scalar_t sx = 0, sy = 0;
-        for (int64_t y = yc * f; y < y1 && all_valid; ++y)
-          for (int64_t x = xc * f; x < x1; ++x) {
-            const int64_t p = (b * H + y) * W + x;
-            if (!v[p]) {
-              all_valid = false;
-              break;
-            }
-            sx += g[2 * p];
-            sy += g[2 * p + 1];
-          }
-        const scalar_t n = scalar_t((y1 - yc * f) * (x1 - xc * f));
-        ov[i] = all_valid;
-        og[2 * i] = all_valid ? sx / n : scalar_t(kInvalidGrid);
-        og[2 * i + 1] = all_valid ? sy / n : scalar_t(kInvalidGrid);
+        ov[i] = pool_grid_cell(g, v, b, H, W, f, yc, xc, og + 2 * i);
       }
     });
   });
@@ -67,11 +52,9 @@ at::Tensor pool_grid_backward_cpu(const at::Tensor& grad_coarse_in,
     at::parallel_for(0, B * H, 16, [&](int64_t begin, int64_t end) {
       for (int64_t r = begin; r < end; ++r) {
         const int64_t b = r / H, y = r % H, yc = y / f;
-        const int64_t bh = std::min(H, (yc + 1) * f) - yc * f;
         for (int64_t x = 0; x < W; ++x) {
-          const int64_t xc = x / f, bw = std::min(W, (xc + 1) * f) - xc * f;
-          const int64_t c = (b * Hc + yc) * Wc + xc;
-          const scalar_t s = v[c] ? scalar_t(1) / scalar_t(bh * bw) : scalar_t(0);
+          const int64_t c = (b * Hc + yc) * Wc + x / f;
+          const scalar_t s = pool_grid_share<scalar_t>(v[c], H, W, f, y, x);
           out[2 * (r * W + x)] = g[2 * c] * s;
           out[2 * (r * W + x) + 1] = g[2 * c + 1] * s;
         }

@@ -2,6 +2,7 @@
 #include <torch/library.h>
 
 #include "../composite/composite.h"
+#include "../math/block_pooling.h"
 #include "../math/counter_hash.h"
 #include "../math/size_math.h"
 #include "../stochastic_label_pool.h"
@@ -25,26 +26,7 @@ at::Tensor stochastic_label_pool_cpu(const at::Tensor& labels_in, int64_t f, int
   at::parallel_for(0, B * Hc * Wc, 256, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       const int64_t b = i / (Hc * Wc), yc = (i / Wc) % Hc, xc = i % Wc;
-      const int64_t y0 = yc * f, y1 = std::min(H, y0 + f), x0 = xc * f, x1 = std::min(W, x0 + f);
-      const int64_t* base = in + b * H * W;
-      uint64_t n = 0;
-      for (int64_t y = y0; y < y1; ++y)
-        for (int64_t x = x0; x < x1; ++x) n += base[y * W + x] != void_label;
-      if (n == 0) {
-        o[i] = void_label;
-        continue;
-      }
-      uint64_t k = uniform_below(splitmix64(key ^ static_cast<uint64_t>(i)), n);
-      int64_t label = void_label;
-      for (int64_t y = y0; y < y1 && label == void_label; ++y)
-        for (int64_t x = x0; x < x1; ++x) {
-          const int64_t l = base[y * W + x];
-          if (l != void_label && k-- == 0) {
-            label = l;
-            break;
-          }
-        }
-      o[i] = label;
+      o[i] = label_pool_cell(in + b * H * W, H, W, f, yc, xc, void_label, key, i);
     }
   });
   return out;

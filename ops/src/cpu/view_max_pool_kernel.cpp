@@ -52,15 +52,6 @@ void view_max_backward_range(const scalar_t* g, const int64_t* idx, int64_t n, i
     for (int64_t v = 0; v < V; ++v) out[v * stride + i] = idx[i] == v ? g[i] : scalar_t(0);
 }
 
-// Every view of feats [V,B,C,H,W] channels-last ([V,B,H,W,C] in memory) and not also
-// NCHW-contiguous (C or H*W of 1).
-bool views_channels_last(const at::Tensor& feats) {
-  const int64_t B = feats.size(1), C = feats.size(2), H = feats.size(3), W = feats.size(4);
-  const auto s = feats.strides();
-  return !feats.is_contiguous() && s[4] == C && s[3] == W * C && s[2] == 1 && s[1] == H * W * C &&
-         (feats.size(0) == 1 || s[0] == B * H * W * C);
-}
-
 // Channels-last views: one task per chunk of pixels; per pixel, one mask byte per view
 // decides for all its channels, which are contiguous (AVX2 over 8 channels at a time,
 // the rest here, with the rule of view_max_chunk).

@@ -4,6 +4,7 @@
 
 #include "../composite/composite.h"
 #include "../cpu/route.h"
+#include "../math/block_pooling.h"
 #include "../math/grid_math.h"
 #include "../math/size_math.h"
 #include "../pool_grid.h"
@@ -20,23 +21,7 @@ __global__ void pool_grid_kernel(const scalar_t* __restrict__ g, const bool* __r
   for (int64_t i = blockIdx.x * int64_t(blockDim.x) + threadIdx.x; i < n;
        i += int64_t(blockDim.x) * gridDim.x) {
     const int64_t b = i / (Hc * Wc), yc = (i / Wc) % Hc, xc = i % Wc;
-    const int64_t y1 = min(H, (yc + 1) * f), x1 = min(W, (xc + 1) * f);
-    bool all_valid = true;
-    scalar_t sx = 0, sy = 0;
-    for (int64_t y = yc * f; y < y1 && all_valid; ++y)
-      for (int64_t x = xc * f; x < x1; ++x) {
-        const int64_t p = (b * H + y) * W + x;
-        if (!v[p]) {
-          all_valid = false;
-          break;
-        }
-        sx += g[2 * p];
-        sy += g[2 * p + 1];
-      }
-    const scalar_t cells = scalar_t((y1 - yc * f) * (x1 - xc * f));
-    ov[i] = all_valid;
-    og[2 * i] = all_valid ? sx / cells : scalar_t(detail::kInvalidGrid);
-    og[2 * i + 1] = all_valid ? sy / cells : scalar_t(detail::kInvalidGrid);
+    ov[i] = detail::pool_grid_cell(g, v, b, H, W, f, yc, xc, og + 2 * i);
   }
 }
 
@@ -49,10 +34,8 @@ __global__ void pool_grid_backward_kernel(const scalar_t* __restrict__ g,
   for (int64_t i = blockIdx.x * int64_t(blockDim.x) + threadIdx.x; i < n;
        i += int64_t(blockDim.x) * gridDim.x) {
     const int64_t b = i / (H * W), y = (i / W) % H, x = i % W;
-    const int64_t yc = y / f, xc = x / f;
-    const int64_t bh = min(H, (yc + 1) * f) - yc * f, bw = min(W, (xc + 1) * f) - xc * f;
-    const int64_t c = (b * Hc + yc) * Wc + xc;
-    const scalar_t s = v[c] ? scalar_t(1) / scalar_t(bh * bw) : scalar_t(0);
+    const int64_t c = (b * Hc + y / f) * Wc + x / f;
+    const scalar_t s = detail::pool_grid_share<scalar_t>(v[c], H, W, f, y, x);
     out[2 * i] = g[2 * c] * s;
     out[2 * i + 1] = g[2 * c + 1] * s;
   }

@@ -5,6 +5,7 @@
 
 #include "../composite/composite.h"
 #include "../cpu/route.h"
+#include "../math/block_pooling.h"
 #include "../math/counter_hash.h"
 #include "../math/size_math.h"
 #include "../stochastic_label_pool.h"
@@ -20,26 +21,7 @@ __global__ void label_pool_kernel(const int64_t* __restrict__ in, int64_t B, int
   for (int64_t i = blockIdx.x * int64_t(blockDim.x) + threadIdx.x; i < n;
        i += int64_t(blockDim.x) * gridDim.x) {
     const int64_t b = i / (Hc * Wc), yc = (i / Wc) % Hc, xc = i % Wc;
-    const int64_t y0 = yc * f, y1 = min(H, y0 + f), x0 = xc * f, x1 = min(W, x0 + f);
-    const int64_t* base = in + b * H * W;
-    uint64_t count = 0;
-    for (int64_t y = y0; y < y1; ++y)
-      for (int64_t x = x0; x < x1; ++x) count += base[y * W + x] != void_label;
-    if (count == 0) {
-      out[i] = void_label;
-      continue;
-    }
-    uint64_t k = detail::uniform_below(detail::splitmix64(key ^ static_cast<uint64_t>(i)), count);
-    int64_t label = void_label;
-    for (int64_t y = y0; y < y1 && label == void_label; ++y)
-      for (int64_t x = x0; x < x1; ++x) {
-        const int64_t l = base[y * W + x];
-        if (l != void_label && k-- == 0) {
-          label = l;
-          break;
-        }
-      }
-    out[i] = label;
+    out[i] = detail::label_pool_cell(in + b * H * W, H, W, f, yc, xc, void_label, key, i);
   }
 }
 

@@ -43,21 +43,12 @@ __global__ void view_max_backward_kernel(const scalar_t* __restrict__ g,
     for (int64_t v = 0; v < V; ++v) out[v * N + i] = idx[i] == v ? g[i] : scalar_t(0);
 }
 
-// The CPU kernel's test (cpu/view_max_pool_kernel.cpp): every view of feats [V,B,C,H,W]
-// channels-last ([V,B,H,W,C] in memory) and not also NCHW-contiguous.
-bool channels_last_views(const at::Tensor& feats) {
-  const int64_t B = feats.size(1), C = feats.size(2), H = feats.size(3), W = feats.size(4);
-  const auto s = feats.strides();
-  return !feats.is_contiguous() && s[4] == C && s[3] == W * C && s[2] == 1 && s[1] == H * W * C &&
-         (feats.size(0) == 1 || s[0] == B * H * W * C);
-}
-
 std::tuple<at::Tensor, at::Tensor> view_max_pool_cuda(const at::Tensor& feats_in,
                                                       const at::Tensor& valid_in) {
   detail::check_view_max_pool_args(feats_in, valid_in);
   detail::check_view_max_pool_devices(feats_in, valid_in);
   const c10::cuda::CUDAGuard guard(feats_in.device());
-  const bool nhwc = channels_last_views(feats_in);
+  const bool nhwc = detail::views_channels_last(feats_in);
   auto feats = feats_in.contiguous();
   auto valid = valid_in.contiguous();
   const int64_t V = feats.size(0), B = feats.size(1), C = feats.size(2);
