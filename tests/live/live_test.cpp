@@ -219,10 +219,15 @@ fs::path tiny_model(const fs::path& dir, int64_t width, int64_t height) {
   return path;
 }
 
-struct LiveRun {
-  std::unique_ptr<live::LiveSummary> summary;
-  fs::path out;
-};
+// mvcnet-track's job with the pose graph off (the online map's poses), every 30 frames.
+void track_chained(const fs::path& dataset, const fs::path& out) {
+  pose::TrackDatasetOptions t;
+  t.dataset = dataset.string();
+  t.out = out.string();
+  t.tracker.graph.enabled = false;
+  t.progress = false;
+  pose::track_dataset(t);
+}
 
 live::LiveOptions live_options(const fs::path& stream, const fs::path& model, const fs::path& out) {
   live::LiveOptions o;
@@ -252,6 +257,23 @@ class LiveSynthetic : public ::testing::Test {
     model_ = tiny_model(dir_, 40, 30);
   }
   static fs::path scene() { return *world_ / "scene_000"; }
+  // The tool itself on the scene at half speed with snapshots every 0.2 s, its output in
+  // `log`; returns once the first snapshot exists (or after 30 s), -1 if it did not start.
+  static pid_t start_tool_until_first_snapshot(const fs::path& out, const fs::path& log) {
+    fs::create_directories(out.parent_path());
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      const std::string cmd = std::string(MVCNET_LIVE_TOOL) + " --tum " + scene().string() +
+                              " --model " + model_.string() + " --out " + out.string() +
+                              " --rate 0.5 --snapshot-every 0.2 --no-progress --threads 1 > " +
+                              log.string() + " 2>&1";
+      ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    for (int i = 0; pid > 0 && i < 600 && !fs::exists(out / "map.ply"); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return pid;
+  }
   static const fs::path* world_;
   static fs::path dir_, model_;
 };
@@ -263,13 +285,7 @@ fs::path LiveSynthetic::dir_, LiveSynthetic::model_;
 // 1): LibTorch's CPU convolutions give a frame other bits in a batch of 8 (1e-7 apart).
 TEST_F(LiveSynthetic, DeterministicModeEqualsTheOfflineToolsByteForByte) {
   const fs::path offline = dir_ / "offline" / "scene_000", online = dir_ / "online" / "scene_000";
-  pose::TrackDatasetOptions t;
-  t.dataset = scene().string();
-  t.out = offline.string();
-  t.keyframe_every = 30;
-  t.tracker.graph.enabled = false;
-  t.progress = false;
-  pose::track_dataset(t);
+  track_chained(scene(), offline);
   auto predictor = model::Predictor::load(model_.string());
   fusion::FuseOptions f;
   f.sequences = {offline.string()};
@@ -328,12 +344,7 @@ TEST_F(LiveSynthetic, DeterministicModeEqualsTheOfflineToolsByteForByte) {
 // almost everywhere, not bit for bit (the stated tolerance of docs/live.md).
 TEST_F(LiveSynthetic, DeterministicModeWithBatchesOfEightAgreesWithinItsTolerance) {
   const fs::path offline = dir_ / "offline8" / "scene_000", online = dir_ / "online8" / "scene_000";
-  pose::TrackDatasetOptions t;
-  t.dataset = scene().string();
-  t.out = offline.string();
-  t.tracker.graph.enabled = false;
-  t.progress = false;
-  pose::track_dataset(t);
+  track_chained(scene(), offline);
   auto predictor = model::Predictor::load(model_.string());
   fusion::FuseOptions f;
   f.sequences = {offline.string()};
@@ -383,12 +394,7 @@ TEST_F(LiveSynthetic, ChainedViewsTakeTheChainsPoses) {
   EXPECT_EQ(s->frames, 75);
   EXPECT_EQ(s->keyframes_labelled, 2);
   // The views' poses against mvcnet-track's chained trajectory (its own run).
-  pose::TrackDatasetOptions t;
-  t.dataset = scene().string();
-  t.out = (dir_ / "chained_track").string();
-  t.tracker.graph.enabled = false;
-  t.progress = false;
-  pose::track_dataset(t);
+  track_chained(scene(), (dir_ / "chained_track"));
   const auto trajectory =
       data::read_tum_trajectory((dir_ / "chained_track" / "trajectory.txt").string());
   ASSERT_EQ(trajectory.size(), 75u);
@@ -471,12 +477,7 @@ TEST_F(LiveSynthetic, AFollowedFolderGivesThePlaybacksTrajectory) {
   EXPECT_EQ(s->frames, n);
   // The first n frames of mvcnet-track's chained trajectory of the whole folder (the
   // chain is causal: later frames do not change earlier poses).
-  pose::TrackDatasetOptions t;
-  t.dataset = scene().string();
-  t.out = (dir_ / "followed_track").string();
-  t.tracker.graph.enabled = false;
-  t.progress = false;
-  pose::track_dataset(t);
+  track_chained(scene(), (dir_ / "followed_track"));
   const auto played =
       data::read_tum_trajectory((dir_ / "followed_track" / "trajectory.txt").string());
   const auto followed =
@@ -559,21 +560,10 @@ TEST_F(LiveSynthetic, ARerunNeverTakesOtherFilesAndBadInputLeavesTheOutputAsItWa
 // SIGINT while the stream plays: exit 0, the stream marked cut, a whole map written.
 TEST_F(LiveSynthetic, SigintWritesAWholeMapAndExitsZero) {
   const fs::path out = dir_ / "signal" / "scene_000", log = dir_ / "signal.log";
-  fs::create_directories(out.parent_path());
-  const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const std::string cmd = std::string(MVCNET_LIVE_TOOL) + " --tum " + scene().string() +
-                            " --model " + model_.string() + " --out " + out.string() +
-                            " --rate 0.5 --snapshot-every 0.2 --no-progress --threads 1 > " +
-                            log.string() + " 2>&1";
-    ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
   // 75 frames at half speed take 5 s; the signal comes once the first keyframe (frame 15)
   // is in a snapshot, however long the start took.
-  for (int i = 0; i < 600 && !fs::exists(out / "map.ply"); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const pid_t pid = start_tool_until_first_snapshot(out, log);
+  ASSERT_GT(pid, 0);
   ::kill(pid, SIGINT);
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);
@@ -592,20 +582,9 @@ TEST_F(LiveSynthetic, SigintWritesAWholeMapAndExitsZero) {
 // kill -9 while snapshots are being written: the last snapshot is a whole mesh.
 TEST_F(LiveSynthetic, KillNineLeavesTheLastSnapshotWhole) {
   const fs::path out = dir_ / "killed" / "scene_000", log = dir_ / "killed.log";
-  fs::create_directories(out.parent_path());
-  const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const std::string cmd = std::string(MVCNET_LIVE_TOOL) + " --tum " + scene().string() +
-                            " --model " + model_.string() + " --out " + out.string() +
-                            " --rate 0.5 --snapshot-every 0.2 --no-progress --threads 1 > " +
-                            log.string() + " 2>&1";
-    ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
   // Once the first snapshot is written, in the middle of the next ones (every 0.2 s).
-  for (int i = 0; i < 600 && !fs::exists(out / "map.ply"); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const pid_t pid = start_tool_until_first_snapshot(out, log);
+  ASSERT_GT(pid, 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(700));
   ::kill(pid, SIGKILL);
   int status = 0;
@@ -624,13 +603,7 @@ TEST(LiveTum, TracksEveryFrameOfTheTumSampleAsMvcnetTrackDoes) {
   if (shared.empty()) GTEST_SKIP() << "../shared/data is not beside this checkout (a user's clone)";
   const fs::path tum = shared / "tum_fr1_rpy_400", dir = fresh_dir("tum");
   const auto model = tiny_model(dir, 80, 60);
-  pose::TrackDatasetOptions t;
-  t.dataset = tum.string();
-  t.out = (dir / "track").string();
-  t.keyframe_every = 30;
-  t.tracker.graph.enabled = false;
-  t.progress = false;
-  pose::track_dataset(t);
+  track_chained(tum, (dir / "track"));
   auto o = live_options(tum, model, dir / "live");
   const auto s = run(o);
   EXPECT_EQ(s->frames, int(data::read_tum_dataset(tum.string()).frames.size()));

@@ -30,10 +30,7 @@ void warp_grid_rows(const scalar_t* depth, const scalar_t* dsrc, const Projectio
       const double Z = static_cast<double>(z_row[u]);
       double us, vs;
       const double Zs = project_to_source(P, ray, u, Z, us, vs);
-      // Comparisons are false for NaN, so missing (0 or NaN) and infinite depth fail here.
-      const bool ok = Z > 0 && Z < HUGE_VAL && Zs > 0 && us >= -kInsideTolerance &&
-                      us <= umax + kInsideTolerance && vs >= -kInsideTolerance &&
-                      vs <= vmax + kInsideTolerance;
+      const bool ok = lands_in_source(Z, Zs, us, vs, umax, vmax);
       const double uc = std::min(std::max(us, 0.0), umax), vc = std::min(std::max(vs, 0.0), vmax);
       g_row[2 * u] = static_cast<scalar_t>(ok ? uc * sx + ox : kInvalidGrid);
       g_row[2 * u + 1] = static_cast<scalar_t>(ok ? vc * sy + oy : kInvalidGrid);

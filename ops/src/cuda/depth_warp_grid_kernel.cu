@@ -36,9 +36,7 @@ __global__ void depth_warp_grid_kernel(const scalar_t* __restrict__ depth,
     const double Z = static_cast<double>(depth[i]);
     double us, vs;
     const double Zs = detail::project_to_source(P, ray, double(u), Z, us, vs);
-    bool ok = Z > 0 && Z < HUGE_VAL && Zs > 0 && us >= -detail::kInsideTolerance &&
-              us <= umax + detail::kInsideTolerance && vs >= -detail::kInsideTolerance &&
-              vs <= vmax + detail::kInsideTolerance;
+    bool ok = detail::lands_in_source(Z, Zs, us, vs, umax, vmax);
     if (ok && dsrc && detail::occluded(dsrc + b * Hs * Ws, Hs, Ws, us, vs, Zs, tol)) ok = false;
     const double uc = fmin(fmax(us, 0.0), umax), vc = fmin(fmax(vs, 0.0), vmax);
     grid[2 * i] = static_cast<scalar_t>(ok ? uc * sx + ox : detail::kInvalidGrid);

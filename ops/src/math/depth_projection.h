@@ -44,6 +44,15 @@ MVCNET_HOST_DEVICE inline double project_to_source(const Projection& P, const Ro
   return Zs;
 }
 
+// Whether keyframe depth Z (missing: 0 or NaN; infinite) projected to source depth Zs at
+// (us, vs) is valid: in front of the source camera and inside its image [0, umax] x
+// [0, vmax] (within kInsideTolerance). Comparisons are false for NaN.
+MVCNET_HOST_DEVICE inline bool lands_in_source(double Z, double Zs, double us, double vs,
+                                               double umax, double vmax) {
+  return Z > 0 && Z < HUGE_VAL && Zs > 0 && us >= -kInsideTolerance &&
+         us <= umax + kInsideTolerance && vs >= -kInsideTolerance && vs <= vmax + kInsideTolerance;
+}
+
 // A measured depth: finite and positive (0 or NaN mark a missing one).
 MVCNET_HOST_DEVICE inline bool depth_measured(double z) { return is_finite(z) && z > 0; }
 
